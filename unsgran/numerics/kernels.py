@@ -1,0 +1,436 @@
+"""Kernel templates: the edge and cell passes of one time step.
+
+These are plain Python functions written against a few free names — the plug-in seams:
+
+- ``riemann``: an edge solver of :mod:`unsgran.numerics.riemann`;
+- ``basal_stress``: a rheology of :mod:`unsgran.physics.rheology`;
+- ``earth_pressure``: an earth-pressure law of :mod:`unsgran.physics.earth_pressure`;
+- ``pore_ratio``: a pore-pressure closure of :mod:`unsgran.physics.pore`;
+- ``explicit_source``: the cell source of :mod:`unsgran.physics.sources` (zero for the
+  wave-propagation scheme, which folds gravity into the edge flux differences).
+
+:mod:`unsgran.numerics.bind` binds the names once per run configuration by writing a
+small module that imports the chosen functions under these names and compiles these
+templates with Numba there (``cache=True``, so a second run starts from the cache).
+Nothing is chosen by branching inside the loops.
+
+Passes of a step (all race-free):
+1. edge passes (interior, wall, open; parallel over edges): per edge the mass and pore
+   fluxes left -> right and the momentum fluctuations into each side, from the states
+   rotated into the edge frame;
+2. the CFL time step from the edge wave speeds;
+3. the cell pass (parallel over cells): gather the three edges, apply the explicit
+   sources and basal friction (which never reverses the velocity), update primitives.
+If the cell pass finds a negative thickness, ``drain_outflows`` scales down the outflows
+of the cells that would empty (mass stays conserved) and the cell pass is redone.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from unsgran.numerics.layout import (
+    C_AREA,
+    C_B,
+    C_GN,
+    C_INRAD,
+    C_K11,
+    C_K12,
+    C_K22,
+    C_PHI,
+    E_DIST,
+    E_LEN,
+    E_NL1,
+    E_NL2,
+    E_NR1,
+    E_NR2,
+    F_DIV,
+    F_MASS,
+    F_ML1,
+    F_ML2,
+    F_MR1,
+    F_MR2,
+    F_PORE,
+    HP,
+    HU,
+    HV,
+    P_H,
+    P_KG,
+    P_P,
+    P_TAUS,
+    P_U1,
+    P_U2,
+    H,
+)
+from unsgran.numerics.riemann import H_EPS
+
+# Placeholders for the seams; bind.py replaces them by real Numba functions.
+riemann = basal_stress = earth_pressure = pore_ratio = explicit_source = None
+
+TEMPLATES: dict[str, bool] = {}  # template name -> compile with parallel=True
+
+
+def template(parallel: bool):
+    """Mark a function as a kernel template to be compiled by :mod:`unsgran.numerics.bind`."""
+
+    def mark(fn):
+        TEMPLATES[fn.__name__] = parallel
+        return fn
+
+    return mark
+
+
+@njit(cache=True, inline="always")
+def to_edge(u1, u2, n1, n2):
+    """Cell-frame velocity -> (normal, tangential) components for edge normal (n1, n2)."""
+    return u1 * n1 + u2 * n2, -u1 * n2 + u2 * n1
+
+
+@njit(cache=True, inline="always")
+def from_edge(vn, vt, n1, n2):
+    """(normal, tangential) components -> cell-frame components."""
+    return vn * n1 - vt * n2, vn * n2 + vt * n1
+
+
+@njit(cache=True, inline="always")
+def zero_edge(eflux, rate, e):
+    for j in range(eflux.shape[1]):
+        eflux[e, j] = 0.0
+    rate[e] = 0.0
+
+
+@template(parallel=True)
+def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, eflux, rate):
+    """Wave-propagation edge pass over interior edges: f(q_R) - f(q_L) - dx S split in waves.
+
+    The source dx S folded in is the gravity and bed-bump potential drop between the two
+    centroids times the mean thickness (see :mod:`unsgran.numerics.riemann`), so a lake at
+    rest (g_n h + g z + g_n b constant) produces no wave. Where both cells are at rest and
+    the remaining normal force is within the static basal friction of the strip between
+    the centroids, the friction takes the value that balances it and the edge produces no
+    wave (DESIGN.md 2.3).
+    """
+    for e in prange(n_interior):
+        left = edge_cells[e, 0]
+        right = edge_cells[e, 1]
+        hl = prim[left, P_H]
+        hr = prim[right, P_H]
+        if hl <= H_EPS and hr <= H_EPS:
+            zero_edge(eflux, rate, e)
+            continue
+        length = egeo[e, E_LEN]
+        nl1 = egeo[e, E_NL1]
+        nl2 = egeo[e, E_NL2]
+        nr1 = egeo[e, E_NR1]
+        nr2 = egeo[e, E_NR2]
+        unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
+        unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
+        pl = prim[left, P_P]
+        pr = prim[right, P_P]
+        kgl = prim[left, P_KG]
+        kgr = prim[right, P_KG]
+        rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+
+        # A dry neighbour whose bed the wet side cannot reach acts as a wall (emerged bed).
+        if hr <= h_dry and blocked(hl, unl, left, right, cgeo):
+            wall_edge(eflux, rate, e, hl, unl, utl, pl, kgl, length, nl1, nl2, rate_scale, 0)
+            continue
+        if hl <= h_dry and blocked(hr, -unr, right, left, cgeo):
+            wall_edge(eflux, rate, e, hr, -unr, -utr, pr, kgr, length, nr1, nr2, rate_scale, 1)
+            continue
+
+        gn_mean = 0.5 * (cgeo[left, C_GN] + cgeo[right, C_GN])
+        dphi = (
+            cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B])
+        )
+        at_rest = (
+            prim[left, P_U1] == 0.0
+            and prim[left, P_U2] == 0.0
+            and prim[right, P_U1] == 0.0
+            and prim[right, P_U2] == 0.0
+        )
+        if at_rest:  # net normal force on the strip between the centroids vs static friction
+            z1 = 0.5 * (kgr * hr * hr - kgl * hl * hl) + 0.5 * (hl + hr) * dphi
+            if abs(z1) <= 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]:
+                zero_edge(eflux, rate, e)
+                continue
+        am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
+            hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn_mean
+        )
+        store_edge(
+            eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
+            nl1, nl2, nr1, nr2,
+        )  # fmt: skip
+        eflux[e, F_DIV] = 0.5 * length * (unl + unr)
+        rate[e] = smax * rate_scale
+
+
+@template(parallel=True)
+def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, eflux, rate):
+    """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux."""
+    for e in prange(n_interior):
+        left = edge_cells[e, 0]
+        right = edge_cells[e, 1]
+        hl = prim[left, P_H]
+        hr = prim[right, P_H]
+        if hl <= H_EPS and hr <= H_EPS:
+            zero_edge(eflux, rate, e)
+            continue
+        length = egeo[e, E_LEN]
+        nl1 = egeo[e, E_NL1]
+        nl2 = egeo[e, E_NL2]
+        nr1 = egeo[e, E_NR1]
+        nr2 = egeo[e, E_NR2]
+        unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
+        unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
+        pl = prim[left, P_P]
+        pr = prim[right, P_P]
+        kgl = prim[left, P_KG]
+        kgr = prim[right, P_KG]
+        am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
+            hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, 0.0, 0.0
+        )
+        store_edge(
+            eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
+            nl1, nl2, nr1, nr2,
+        )  # fmt: skip
+        eflux[e, F_DIV] = 0.5 * length * (unl + unr)
+        rate[e] = smax / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+
+
+@njit(cache=True, inline="always")
+def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, nl1, nl2, nr1, nr2):
+    ml1, ml2 = from_edge(am_n, am_t, nl1, nl2)
+    mr1, mr2 = from_edge(ap_n, ap_t, nr1, nr2)
+    eflux[e, F_MASS] = length * mass_flux
+    eflux[e, F_PORE] = length * pore_flux
+    eflux[e, F_ML1] = length * ml1
+    eflux[e, F_ML2] = length * ml2
+    eflux[e, F_MR1] = length * mr1
+    eflux[e, F_MR2] = length * mr2
+
+
+@njit(cache=True, inline="always")
+def blocked(h, un, wet, dry, cgeo):
+    """True if the wet cell's free-surface head (plus its velocity head towards the dry
+    cell) stays below the dry cell's bed, so its material cannot enter it."""
+    gn = cgeo[wet, C_GN]
+    head = cgeo[wet, C_PHI] + gn * (h + cgeo[wet, C_B]) + 0.5 * max(un, 0.0) ** 2
+    return head < cgeo[dry, C_PHI] + cgeo[dry, C_GN] * cgeo[dry, C_B]
+
+
+@template(parallel=False)
+def wall_edge(eflux, rate, e, h, un, ut, p, kg, length, n1, n2, rate_scale, side):
+    """Reflect one side off the edge (mirror ghost state); no mass or pore flux crosses.
+
+    ``side`` 0 writes the fluctuation into the left cell, 1 into the right cell (whose
+    normal components were passed negated, so the result is negated back).
+    """
+    am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
+        h, un, ut, p, kg, h, -un, ut, p, kg, 0.0, 0.0
+    )
+    m1, m2 = from_edge(am_n, am_t, n1, n2)
+    for j in range(eflux.shape[1]):
+        eflux[e, j] = 0.0
+    if side == 0:
+        eflux[e, F_ML1] = length * m1
+        eflux[e, F_ML2] = length * m2
+    else:
+        eflux[e, F_MR1] = -length * m1
+        eflux[e, F_MR2] = -length * m2
+    rate[e] = smax * rate_scale
+
+
+@template(parallel=True)
+def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
+    """Reflective (wall) boundary edges."""
+    for e in prange(start, stop):
+        c = edge_cells[e, 0]
+        h = prim[c, P_H]
+        if h <= H_EPS:
+            zero_edge(eflux, rate, e)
+            continue
+        n1 = egeo[e, E_NL1]
+        n2 = egeo[e, E_NL2]
+        un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
+        wall_edge(
+            eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], egeo[e, E_LEN], n1, n2,
+            1.0 / cgeo[c, C_INRAD], 0,
+        )  # fmt: skip
+
+
+@template(parallel=True)
+def open_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
+    """Open (free outflow) boundary edges: the outside repeats the inside state, so the
+    cell's own flux leaves; where the flow points inwards nothing may enter (a wall)."""
+    for e in prange(start, stop):
+        c = edge_cells[e, 0]
+        h = prim[c, P_H]
+        if h <= H_EPS:
+            zero_edge(eflux, rate, e)
+            continue
+        n1 = egeo[e, E_NL1]
+        n2 = egeo[e, E_NL2]
+        length = egeo[e, E_LEN]
+        un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
+        scale = 1.0 / cgeo[c, C_INRAD]
+        if un < 0.0:
+            wall_edge(
+                eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], length, n1, n2, scale, 0
+            )
+            continue
+        for j in range(eflux.shape[1]):
+            eflux[e, j] = 0.0
+        eflux[e, F_MASS] = length * h * un
+        eflux[e, F_PORE] = length * h * un * prim[c, P_P]
+        eflux[e, F_DIV] = length * un
+        rate[e] = (un + math.sqrt(prim[c, P_KG] * h)) * scale
+
+
+@template(parallel=True)
+def cell_pass(
+    q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+    q_new, prim_new, h_max, speed_max,
+):  # fmt: skip
+    """Gather the edges into each cell, apply explicit sources and basal friction.
+
+    Basal friction (Coulomb or any rheology) is applied after all other forces and may
+    only reduce the momentum, never reverse it: a cell whose driving force is below the
+    yield stress stops within the step and has velocity exactly 0. Returns the number of
+    cells with a negative or non-finite result.
+    """
+    n_cell = q.shape[0]
+    bad = 0
+    for c in prange(n_cell):
+        dh = 0.0
+        dp = 0.0
+        dm1 = 0.0
+        dm2 = 0.0
+        div = 0.0
+        for k in range(3):
+            e = cell_edges[c, k]
+            if cell_edge_side[c, k] == 0:
+                dh -= eflux[e, F_MASS]
+                dp -= eflux[e, F_PORE]
+                dm1 -= eflux[e, F_ML1]
+                dm2 -= eflux[e, F_ML2]
+                div += eflux[e, F_DIV]
+            else:
+                dh += eflux[e, F_MASS]
+                dp += eflux[e, F_PORE]
+                dm1 -= eflux[e, F_MR1]
+                dm2 -= eflux[e, F_MR2]
+                div -= eflux[e, F_DIV]
+        k_dt = dt / cgeo[c, C_AREA]
+        h = q[c, H] + k_dt * dh
+        hp = q[c, HP] + k_dt * dp
+        m1 = q[c, HU] + k_dt * dm1
+        m2 = q[c, HV] + k_dt * dm2
+        if h < 0.0 and h > -1e-12 * (q[c, H] + abs(k_dt * dh)):
+            h = 0.0  # round-off of a cell drained exactly empty
+        s1, s2 = explicit_source(h, c, cgeo)
+        m1 += dt * s1
+        m2 += dt * s2
+
+        u1 = prim[c, P_U1]
+        u2 = prim[c, P_U2]
+        gn = cgeo[c, C_GN]
+        lam = pore_ratio(h, hp, gn, pore)
+        centripetal = (
+            cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
+        )
+        sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
+        tau = basal_stress(h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
+        m_abs = math.sqrt(m1 * m1 + m2 * m2)
+        if m_abs > 0.0:
+            keep = max(0.0, 1.0 - dt * tau / m_abs)
+            m1 *= keep
+            m2 *= keep
+        if h <= h_dry:
+            m1 = 0.0
+            m2 = 0.0
+        if not (h >= 0.0 and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp)):
+            bad += 1
+        q_new[c, H] = h
+        q_new[c, HU] = m1
+        q_new[c, HV] = m2
+        q_new[c, HP] = hp
+        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore)
+        speed = math.sqrt(prim_new[c, P_U1] ** 2 + prim_new[c, P_U2] ** 2)
+        if h > h_max[c]:
+            h_max[c] = h
+        if speed > speed_max[c]:
+            speed_max[c] = speed
+    return bad
+
+
+@template(parallel=False)
+def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
+    """Velocity, pore variable, pressure coefficient and static friction capacity of a cell."""
+    wet = h > h_dry
+    prim[c, P_H] = h
+    prim[c, P_U1] = m1 / h if wet else 0.0
+    prim[c, P_U2] = m2 / h if wet else 0.0
+    prim[c, P_P] = hp / h if h > 0.0 else 0.0
+    lam = pore_ratio(h, hp, gn, pore)
+    k = earth_pressure(div, epress)
+    prim[c, P_KG] = ((1.0 - lam) * k + lam) * gn
+    prim[c, P_TAUS] = basal_stress(h, 0.0, (1.0 - lam) * h * gn, rheo)
+
+
+@template(parallel=True)
+def init_primitives(q, cgeo, h_dry, rheo, epress, pore, prim):
+    """Primitives of a state (at the start of a run; divergence taken as 0)."""
+    for c in prange(q.shape[0]):
+        set_primitives(
+            prim,
+            c,
+            q[c, H],
+            q[c, HU],
+            q[c, HV],
+            q[c, HP],
+            h_dry,
+            0.0,
+            cgeo[c, C_GN],
+            rheo,
+            epress,
+            pore,
+        )
+
+
+@template(parallel=False)
+def drain_outflows(q, cgeo, cell_edges, cell_edge_side, eflux, dt):
+    """Scale down the outflows of every cell that would empty below zero in this step.
+
+    Each such cell keeps exactly what it has plus its inflow; the flux it no longer sends
+    is not received either, so volume stays conserved. Repeats until no cell overdraws
+    (a neighbour that loses inflow may itself need draining). Returns the sweeps done.
+    """
+    n_cell = q.shape[0]
+    for sweep in range(100):
+        changed = False
+        for c in range(n_cell):
+            inflow = 0.0
+            outflow = 0.0
+            for k in range(3):
+                e = cell_edges[c, k]
+                out = eflux[e, F_MASS] if cell_edge_side[c, k] == 0 else -eflux[e, F_MASS]
+                if out > 0.0:
+                    outflow += out
+                else:
+                    inflow -= out
+            available = q[c, H] * cgeo[c, C_AREA] / dt + inflow
+            if outflow > available:
+                theta = available / outflow
+                for k in range(3):
+                    e = cell_edges[c, k]
+                    sign = 1.0 if cell_edge_side[c, k] == 0 else -1.0
+                    if sign * eflux[e, F_MASS] > 0.0:
+                        eflux[e, F_MASS] *= theta
+                        eflux[e, F_PORE] *= theta
+                changed = True
+        if not changed:
+            return sweep
+    return 100

@@ -1,0 +1,61 @@
+"""Column layout of the flat arrays the kernels share. Defined once, used everywhere.
+
+State ``q`` (n_cell, 4), conserved, in each cell's own frame:
+    H   bed-normal thickness h [m]
+    HU  h*u1, momentum along t1 [m^2/s]
+    HV  h*u2, momentum along t2 [m^2/s]
+    HP  h*p, the transported pore variable (h*p_b [Pa m] or h*lambda [m]; 0 when dry)
+
+Primitive/derived cell values ``prim`` (n_cell, 6), recomputed after every step:
+    H, U1, U2 [m/s], P (the specific pore variable), KG [m/s^2] the pressure coefficient
+    ((1-lambda) k + lambda) g_n, so that the wave speed is sqrt(KG h), and TAU_S [m^2/s^2]
+    the static friction capacity per unit area (yield stress / density).
+
+Static cell geometry ``cgeo`` (n_cell, 13): see the C_* names.
+Static edge geometry ``egeo`` (n_edge, 6): see the E_* names.
+"""
+
+H, HU, HV, HP = 0, 1, 2, 3
+N_STATE = 4
+
+P_H, P_U1, P_U2, P_P, P_KG, P_TAUS = 0, 1, 2, 3, 4, 5
+N_PRIM = 6
+
+(
+    C_AREA,  # true 3-D area [m^2]
+    C_INRAD,  # inradius [m]
+    C_GN,  # normal gravity g_n = -g.n [m/s^2]
+    C_GT1,  # tangential gravity components [m/s^2]
+    C_GT2,
+    C_PHI,  # gravitational potential g z of the centroid [m^2/s^2]
+    C_B,  # bed offset along the normal (bump) at the centroid [m]
+    C_DB1,  # gradient of the bed offset in the cell frame [-]
+    C_DB2,
+    C_K11,  # curvature tensor [1/m]
+    C_K12,
+    C_K22,
+    C_AOP,  # area / perimeter [m]
+) = range(13)
+N_CGEO = 13
+
+(
+    E_LEN,  # edge length [m]
+    E_NL1,  # in-plane normal (left -> right) in the left cell's frame
+    E_NL2,
+    E_NR1,  # the same normal in the right cell's frame
+    E_NR2,
+    E_DIST,  # distance between the two centroids along the normal [m]
+) = range(6)
+N_EGEO = 6
+
+# Per-edge results of the edge pass ``eflux`` (n_edge, 7):
+(
+    F_MASS,  # volume flux left -> right times edge length [m^3/s]
+    F_PORE,  # flux of h*p left -> right times edge length
+    F_ML1,  # momentum fluctuation into the left cell (its frame) times length [m^3/s^2]
+    F_ML2,
+    F_MR1,  # momentum fluctuation into the right cell (its frame) times length
+    F_MR2,
+    F_DIV,  # normal velocity at the edge times length [m^2/s] (for div u)
+) = range(7)
+N_EFLUX = 7

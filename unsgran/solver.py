@@ -1,0 +1,348 @@
+"""The time loop: binds the kernels once, advances the state, records outputs.
+
+Everything here is thin Python around the Numba passes of :mod:`unsgran.numerics.kernels`:
+arrays are allocated once in :class:`Simulation`, the loop only calls kernels and swaps
+buffers.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from unsgran.errors import CaseError, NumericalError
+from unsgran.mesh import Mesh
+from unsgran.numerics import layout as L
+from unsgran.numerics.bind import Binding, kernels_for
+from unsgran.physics.model import Model
+
+BOUNDARY_KINDS = ("wall", "open")
+
+SCHEMES = {
+    # scheme name -> (edge pass, cell source seam, {riemann name: solver function})
+    "wave-propagation": (
+        "edge_pass_wp",
+        "unsgran.physics.sources:none",
+        {"hllc": "unsgran.numerics.riemann:hllc", "hll": "unsgran.numerics.riemann:hll"},
+    ),
+    "fractional-step": (
+        "edge_pass_fs",
+        "unsgran.physics.sources:gravity",
+        {"hllc": "unsgran.numerics.riemann:hllc", "hll": "unsgran.numerics.riemann:hll"},
+    ),
+}
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Numerical options.
+
+    scheme : "wave-propagation" (the paper's method) or "fractional-step" (reference).
+    riemann : "hllc" or "hll".
+    order : 1 (second order is a later option).
+    cfl : Courant number on the cell inradius, in (0, 1].
+    h_dry : thickness [m] below which a cell carries no momentum.
+    rest_speed : speed [m/s] at or below which a cell counts as at rest for stop_at_rest.
+    """
+
+    scheme: str = "wave-propagation"
+    riemann: str = "hllc"
+    order: int = 1
+    cfl: float = 0.9
+    h_dry: float = 1e-6
+    rest_speed: float = 0.0
+
+    def edge_kernel_and_binding(self, model: Model) -> tuple[str, Binding]:
+        try:
+            edge_kernel, source, solvers = SCHEMES[self.scheme]
+        except KeyError:
+            raise CaseError(
+                f"unknown scheme {self.scheme!r}; choose from {sorted(SCHEMES)}"
+            ) from None
+        try:
+            riemann = solvers[self.riemann]
+        except KeyError:
+            raise CaseError(
+                f"unknown riemann solver {self.riemann!r}; choose from {sorted(solvers)}"
+            ) from None
+        binding = Binding(
+            riemann=riemann,
+            basal_stress=model.rheology_seam,
+            earth_pressure=model.earth_pressure_seam,
+            pore_ratio=model.pore_seam,
+            explicit_source=source,
+        )
+        return edge_kernel, binding
+
+
+@dataclass
+class Record:
+    """Outputs collected during a run (face fields in the cells' frames as global vectors)."""
+
+    times: list[float] = field(default_factory=list)
+    h: list[np.ndarray] = field(default_factory=list)
+    velocity: list[np.ndarray] = field(default_factory=list)
+    hp: list[np.ndarray] = field(default_factory=list)
+    volume: list[float] = field(default_factory=list)
+    outflow: list[float] = field(default_factory=list)
+
+
+class Simulation:
+    """One run: a mesh, a model, numerics and boundary kinds, and the evolving state.
+
+    Parameters
+    ----------
+    mesh : the validated mesh.
+    model : physics (material, gravity) — see :class:`unsgran.physics.model.Model`.
+    numerics : numerical options.
+    boundaries : boundary group name -> "wall" | "open"; groups not named are walls.
+    """
+
+    def __init__(self, mesh: Mesh, model: Model, numerics: Numerics, boundaries: dict[str, str]):
+        self.mesh = mesh
+        self.model = model
+        self.numerics = numerics
+        self.boundary_kinds = _boundary_kinds(mesh, boundaries)
+        edge_kernel, self.binding = numerics.edge_kernel_and_binding(model)
+        self.kernels = kernels_for(self.binding)
+        self._edge_kernel = getattr(self.kernels, edge_kernel)
+        self._order_edges()
+        self.cgeo = _cell_geometry(mesh, model.gravity)
+        n = mesh.n_cell
+        self.q = np.zeros((n, L.N_STATE))
+        self._q_new = np.zeros_like(self.q)
+        self.prim = np.zeros((n, L.N_PRIM))
+        self._prim_new = np.zeros_like(self.prim)
+        self.eflux = np.zeros((mesh.topology.n_edge, L.N_EFLUX))
+        self.rate = np.zeros(mesh.topology.n_edge)
+        self.h_max = np.zeros(n)
+        self.speed_max = np.zeros(n)
+        self.time = 0.0
+        self.steps = 0
+        self.outflow_volume = 0.0
+        self.wall_time = 0.0
+        self.drain_events = 0
+        self.set_state(np.zeros(n))
+        self._compile()
+
+    # -- set-up -----------------------------------------------------------------------
+    def _order_edges(self) -> None:
+        """Renumber edges: interior first, then wall, then open, so each pass is a range."""
+        m = self.mesh
+        kinds = np.full(m.topology.n_edge, 0)
+        for gi, name in enumerate(m.group_names):
+            kinds[m.edge_group == gi] = 1 if self.boundary_kinds[name] == "wall" else 2
+        perm = np.argsort(kinds, kind="stable")
+        inverse = np.empty_like(perm)
+        inverse[perm] = np.arange(len(perm))
+        self.n_interior = int(np.count_nonzero(kinds == 0))
+        self.n_wall_end = self.n_interior + int(np.count_nonzero(kinds == 1))
+        self.edge_perm = perm
+        self.edge_cells = np.ascontiguousarray(m.edge_cells[perm])
+        self.cell_edges = np.ascontiguousarray(inverse[m.topology.cell_edges])
+        self.cell_edge_side = np.ascontiguousarray(m.topology.cell_edge_side)
+        egeo = np.empty((len(perm), L.N_EGEO))
+        egeo[:, L.E_LEN] = m.edge_length
+        egeo[:, L.E_NL1 : L.E_NL2 + 1] = m.edge_nu_left
+        egeo[:, L.E_NR1 : L.E_NR2 + 1] = m.edge_nu_right
+        egeo[:, L.E_DIST] = m.edge_dist_left + m.edge_dist_right
+        self.egeo = np.ascontiguousarray(egeo[perm])
+
+    def _compile(self) -> None:
+        """Compile (or load from cache) every kernel before the clock starts."""
+        self._edges()
+        self._cell(0.0, self._q_new, self._prim_new)
+        self.kernels.drain_outflows(
+            self.q, self.cgeo, self.cell_edges, self.cell_edge_side, self.eflux.copy(), 1.0
+        )
+
+    def set_state(
+        self, h: np.ndarray, velocity: np.ndarray | None = None, hp: np.ndarray | None = None
+    ):
+        """Set thickness h [m] (n_cell,), optional velocity (n_cell, 2) in the cell frames
+        [m/s] and pore variable h*p (n_cell,)."""
+        h = np.asarray(h, dtype=float)
+        if h.shape != (self.mesh.n_cell,) or not np.isfinite(h).all() or (h < 0).any():
+            raise CaseError("initial thickness must be one finite, non-negative value per cell")
+        self.q[:] = 0.0
+        self.q[:, L.H] = h
+        if velocity is not None:
+            self.q[:, L.HU] = h * velocity[:, 0]
+            self.q[:, L.HV] = h * velocity[:, 1]
+        if hp is not None:
+            self.q[:, L.HP] = hp
+        self.q[h <= self.numerics.h_dry, L.HU : L.HV + 1] = 0.0
+        self.kernels.init_primitives(
+            self.q, self.cgeo, self.numerics.h_dry, self.model.rheology_params,
+            self.model.earth_pressure_params, self.model.pore_params, self.prim,
+        )  # fmt: skip
+        np.maximum(self.h_max, h, out=self.h_max)
+
+    # -- one step -------------------------------------------------------------------------
+    def _edges(self) -> None:
+        k = self.kernels
+        args = (self.prim, self.cgeo, self.egeo, self.edge_cells)
+        self._edge_kernel(*args, self.n_interior, self.numerics.h_dry, self.eflux, self.rate)
+        k.wall_pass(*args, self.n_interior, self.n_wall_end, self.eflux, self.rate)
+        k.open_pass(*args, self.n_wall_end, len(self.rate), self.eflux, self.rate)
+
+    def _cell(self, dt: float, q_new: np.ndarray, prim_new: np.ndarray) -> int:
+        m = self.model
+        return self.kernels.cell_pass(
+            self.q, self.prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.eflux, dt,
+            self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params,
+            q_new, prim_new, self.h_max, self.speed_max,
+        )  # fmt: skip
+
+    def step(self, dt_limit: float) -> float:
+        """Advance by one CFL-limited step no longer than ``dt_limit`` [s]; returns dt.
+
+        Returns 0.0 when nothing can change any more (every edge is dry or held at rest).
+        """
+        self._edges()
+        rmax = float(self.rate.max()) if len(self.rate) else 0.0
+        if rmax == 0.0:
+            return 0.0
+        dt = min(self.numerics.cfl / rmax, dt_limit)
+        bad = self._cell(dt, self._q_new, self._prim_new)
+        if bad:
+            self.drain_events += 1
+            self.kernels.drain_outflows(
+                self.q, self.cgeo, self.cell_edges, self.cell_edge_side, self.eflux, dt
+            )
+            bad = self._cell(dt, self._q_new, self._prim_new)
+            if bad:
+                raise NumericalError(self._diagnose(dt))
+        self.q, self._q_new = self._q_new, self.q
+        self.prim, self._prim_new = self._prim_new, self.prim
+        self.outflow_volume += dt * float(self.eflux[self.n_wall_end :, L.F_MASS].sum())
+        self.time += dt
+        self.steps += 1
+        return dt
+
+    # -- diagnostics --------------------------------------------------------------------
+    def volume(self) -> float:
+        """Volume of material in the domain [m^3] (thickness times true area)."""
+        return float(self.q[:, L.H] @ self.cgeo[:, L.C_AREA])
+
+    def at_rest(self) -> bool:
+        speed = np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2])
+        return bool(speed.max(initial=0.0) <= self.numerics.rest_speed)
+
+    def global_velocity(self) -> np.ndarray:
+        """(n_cell, 3) velocity in global x, y, z [m/s]."""
+        m = self.mesh
+        return self.prim[:, L.P_U1, None] * m.cell_t1 + self.prim[:, L.P_U2, None] * m.cell_t2
+
+    def _diagnose(self, dt: float) -> str:
+        qn = self._q_new
+        bad = np.flatnonzero(~np.isfinite(qn).all(axis=1) | (qn[:, L.H] < 0))
+        c = int(bad[0])
+        nbrs = self.mesh.topology.edge_cells[self.edge_perm[self.cell_edges[c]]].ravel()
+        nbrs = sorted({int(x) for x in nbrs if x >= 0 and x != c})
+        return (
+            f"numerical fault at t = {self.time:.6g} s, step {self.steps + 1}, dt = {dt:.3g} s: "
+            f"{bad.size} cells with negative or non-finite state, first cell {c} at "
+            f"{self.mesh.cell_centroid[c].round(5).tolist()}: before {self.q[c].tolist()}, "
+            f"after {qn[c].tolist()}; neighbours {nbrs}: {[self.q[n].tolist() for n in nbrs]}. "
+            "Try a smaller [numerics] cfl, a larger h_dry, or check the mesh around that cell."
+        )
+
+    # -- the loop -----------------------------------------------------------------------
+    def run(
+        self,
+        output_times: np.ndarray,
+        stop_at_rest: bool = False,
+        progress: bool | None = None,
+        on_output: Callable[[Simulation], None] | None = None,
+    ) -> Record:
+        """Advance to the last output time, recording at every output time (hit exactly).
+
+        With ``stop_at_rest`` the run ends at the first output time at which every cell is
+        at rest (speed <= rest_speed); the record then ends there.
+        """
+        rec = Record()
+        outputs = np.asarray(output_times, dtype=float)
+        bar = _progress_bar(float(outputs[-1]) if len(outputs) else 0.0, progress)
+        start = time.perf_counter()
+        try:
+            for t_out in outputs:
+                while self.time < t_out:
+                    dt = self.step(t_out - self.time)
+                    if dt == 0.0:  # frozen: nothing changes until t_out
+                        self.time = float(t_out)
+                    elif t_out - self.time <= 1e-12 * max(1.0, t_out):
+                        self.time = float(t_out)
+                    if bar is not None:
+                        bar.update(self.time - bar.n)
+                self.wall_time = time.perf_counter() - start
+                self._record(rec)
+                if on_output is not None:
+                    on_output(self)
+                if stop_at_rest and self.steps > 0 and self.at_rest():
+                    break
+        finally:
+            self.wall_time = time.perf_counter() - start
+            if bar is not None:
+                bar.close()
+        return rec
+
+    def _record(self, rec: Record) -> None:
+        rec.times.append(self.time)
+        rec.h.append(self.q[:, L.H].copy())
+        rec.velocity.append(self.global_velocity())
+        rec.hp.append(self.q[:, L.HP].copy())
+        rec.volume.append(self.volume())
+        rec.outflow.append(self.outflow_volume)
+
+
+def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
+    unknown = sorted(set(boundaries) - set(mesh.group_names))
+    if unknown:
+        raise CaseError(
+            f"[boundaries] names groups {unknown} that the mesh {mesh.source} does not have; "
+            f"its boundary groups are {list(mesh.group_names)}"
+        )
+    kinds = {}
+    for name in mesh.group_names:
+        kind = boundaries.get(name, "wall")
+        if kind not in BOUNDARY_KINDS:
+            raise CaseError(f"[boundaries] {name} = {kind!r}; choose from {list(BOUNDARY_KINDS)}")
+        kinds[name] = kind
+    return kinds
+
+
+def _cell_geometry(mesh: Mesh, g: float) -> np.ndarray:
+    cg = np.zeros((mesh.n_cell, L.N_CGEO))
+    gvec = np.array([0.0, 0.0, -g])
+    cg[:, L.C_AREA] = mesh.cell_area
+    cg[:, L.C_INRAD] = mesh.cell_inradius
+    cg[:, L.C_GN] = g * mesh.cell_normal[:, 2]
+    cg[:, L.C_GT1] = mesh.cell_t1 @ gvec
+    cg[:, L.C_GT2] = mesh.cell_t2 @ gvec
+    cg[:, L.C_PHI] = g * mesh.cell_centroid[:, 2]
+    cg[:, L.C_B] = mesh.cell_bed_offset
+    cg[:, L.C_DB1 : L.C_DB2 + 1] = mesh.cell_bed_offset_grad
+    cg[:, L.C_K11 : L.C_K22 + 1] = mesh.cell_curvature
+    cg[:, L.C_AOP] = mesh.cell_area / mesh.cell_perimeter
+    return np.ascontiguousarray(cg)
+
+
+def _progress_bar(total: float, progress: bool | None):
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress or total <= 0 or not math.isfinite(total):
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        unit="s",
+        unit_scale=False,
+        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]",
+    )
