@@ -122,6 +122,7 @@ class Simulation:
         self.rate = np.zeros(mesh.topology.n_edge)
         self.h_max = np.zeros(n)
         self.speed_max = np.zeros(n)
+        self._touched = np.zeros(8 * n + 16, dtype=np.int64)
         self.time = 0.0
         self.steps = 0
         self.outflow_volume = 0.0
@@ -157,9 +158,7 @@ class Simulation:
         """Compile (or load from cache) every kernel before the clock starts."""
         self._edges()
         self._cell(0.0, self._q_new, self._prim_new)
-        self.kernels.drain_outflows(
-            self.q, self.cgeo, self.cell_edges, self.cell_edge_side, self.eflux.copy(), 1.0
-        )
+        self._drain(1.0, self.eflux.copy())
 
     def set_state(
         self, h: np.ndarray, velocity: np.ndarray | None = None, hp: np.ndarray | None = None
@@ -199,6 +198,19 @@ class Simulation:
             q_new, prim_new, self.h_max, self.speed_max,
         )  # fmt: skip
 
+    def _drain(self, dt: float, eflux: np.ndarray) -> int:
+        """Drain overdrawn cells and advance the cells whose fluxes changed again."""
+        k, m = self.kernels, self.model
+        n = k.drain_outflows(
+            self.q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, eflux, dt,
+            self._q_new, self._touched,
+        )  # fmt: skip
+        return k.recompute_cells(
+            self._touched[:n], self.q, self.prim, self.cgeo, self.cell_edges, self.cell_edge_side,
+            eflux, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            m.pore_params, self._q_new, self._prim_new,
+        )  # fmt: skip
+
     def step(self, dt_limit: float) -> float:
         """Advance by one CFL-limited step no longer than ``dt_limit`` [s]; returns dt.
 
@@ -211,19 +223,25 @@ class Simulation:
         dt = min(self.numerics.cfl / rmax, dt_limit)
         bad = self._cell(dt, self._q_new, self._prim_new)
         if bad:
-            self.drain_events += 1
-            self.kernels.drain_outflows(
-                self.q, self.cgeo, self.cell_edges, self.cell_edge_side, self.eflux, dt
-            )
-            bad = self._cell(dt, self._q_new, self._prim_new)
-            if bad:
+            if not self._all_finite() or self._drain(dt, self.eflux):
                 raise NumericalError(self._diagnose(dt))
+            self.drain_events += 1
         self.q, self._q_new = self._q_new, self.q
         self.prim, self._prim_new = self._prim_new, self.prim
         self.outflow_volume += dt * float(self.eflux[self.n_wall_end :, L.F_MASS].sum())
         self.time += dt
         self.steps += 1
         return dt
+
+    def _all_finite(self) -> bool:
+        return bool(np.isfinite(self._q_new).all())
+
+    def update_peaks(self) -> None:
+        """Fold the current state into h_max and speed_max (the cell pass folds in the state
+        at the start of each step, so the latest state is folded in here)."""
+        np.maximum(self.h_max, self.q[:, L.H], out=self.h_max)
+        speed = np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2])
+        np.maximum(self.speed_max, speed, out=self.speed_max)
 
     # -- diagnostics --------------------------------------------------------------------
     def volume(self) -> float:
@@ -293,6 +311,7 @@ class Simulation:
         return rec
 
     def _record(self, rec: Record) -> None:
+        self.update_peaks()
         rec.times.append(self.time)
         rec.h.append(self.q[:, L.H].copy())
         rec.velocity.append(self.global_velocity())

@@ -108,11 +108,14 @@ def map_to_chute(raw: RawMesh, profile: ChuteProfile) -> RawMesh:
 
     Returns
     -------
-    A copy with nodes (X(s), y, Z(s)) [m]. X is increasing in s, so triangles that were
-    CCW in (s, y) stay CCW seen from above.
+    A copy with nodes (X(s), y, Z(s)) [m] and the arclength kept as node data ``"s"``
+    (the paper's x, in which its initial conditions are written). X is increasing in s, so
+    triangles that were CCW in (s, y) stay CCW seen from above.
     """
     x, z = profile.xz(raw.nodes[:, 0])
     nodes = np.column_stack([x, raw.nodes[:, 1], z])
+    node_data = dict(raw.node_data)
+    node_data["s"] = raw.nodes[:, 0].astype(float).copy()
     return dataclasses.replace(
-        raw, nodes=nodes, node_data=dict(raw.node_data), source=f"{raw.source} on {profile}"
+        raw, nodes=nodes, node_data=node_data, source=f"{raw.source} on {profile}"
     )

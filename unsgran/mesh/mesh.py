@@ -46,6 +46,7 @@ class Mesh:
     edge_dist_right: np.ndarray
     edge_group: np.ndarray
     group_names: tuple[str, ...]
+    node_data: dict[str, np.ndarray]
 
     @property
     def n_cell(self) -> int:
@@ -145,6 +146,7 @@ def build_mesh(raw: RawMesh) -> Mesh:
         edge_dist_right=d_r,
         edge_group=edge_group,
         group_names=names,
+        node_data={k: np.asarray(v, dtype=float) for k, v in raw.node_data.items()},
     )
 
 

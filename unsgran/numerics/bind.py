@@ -47,8 +47,11 @@ def cache_dir() -> Path:
 def _template_source(name: str) -> str:
     lines = inspect.getsource(getattr(kernels, name)).splitlines()
     body = [ln for ln in lines if not ln.startswith("@template")]
-    parallel = kernels.TEMPLATES[name]
-    return f"@njit(cache=True, parallel={parallel}, error_model='numpy')\n" + "\n".join(body) + "\n"
+    parallel, inline = kernels.TEMPLATES[name]
+    options = f"cache=True, parallel={parallel}, error_model='numpy'"
+    if inline:
+        options += ", inline='always'"
+    return f"@njit({options})\n" + "\n".join(body) + "\n"
 
 
 def _module_source(binding: Binding) -> str:

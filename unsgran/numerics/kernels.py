@@ -69,14 +69,14 @@ from unsgran.numerics.riemann import H_EPS
 # Placeholders for the seams; bind.py replaces them by real Numba functions.
 riemann = basal_stress = earth_pressure = pore_ratio = explicit_source = None
 
-TEMPLATES: dict[str, bool] = {}  # template name -> compile with parallel=True
+TEMPLATES: dict[str, tuple[bool, bool]] = {}  # template name -> (parallel, inline)
 
 
-def template(parallel: bool):
+def template(parallel: bool, inline: bool = False):
     """Mark a function as a kernel template to be compiled by :mod:`unsgran.numerics.bind`."""
 
     def mark(fn):
-        TEMPLATES[fn.__name__] = parallel
+        TEMPLATES[fn.__name__] = (parallel, inline)
         return fn
 
     return mark
@@ -294,76 +294,108 @@ def cell_pass(
     q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
     q_new, prim_new, h_max, speed_max,
 ):  # fmt: skip
-    """Gather the edges into each cell, apply explicit sources and basal friction.
+    """Advance every cell (see :func:`update_cell`); returns the number of bad cells.
 
-    Basal friction (Coulomb or any rheology) is applied after all other forces and may
-    only reduce the momentum, never reverse it: a cell whose driving force is below the
-    yield stress stops within the step and has velocity exactly 0. Returns the number of
-    cells with a negative or non-finite result.
+    Also folds the state at the start of the step (an accepted state) into the running
+    peak thickness and speed.
     """
     n_cell = q.shape[0]
     bad = 0
     for c in prange(n_cell):
-        dh = 0.0
-        dp = 0.0
-        dm1 = 0.0
-        dm2 = 0.0
-        div = 0.0
-        for k in range(3):
-            e = cell_edges[c, k]
-            if cell_edge_side[c, k] == 0:
-                dh -= eflux[e, F_MASS]
-                dp -= eflux[e, F_PORE]
-                dm1 -= eflux[e, F_ML1]
-                dm2 -= eflux[e, F_ML2]
-                div += eflux[e, F_DIV]
-            else:
-                dh += eflux[e, F_MASS]
-                dp += eflux[e, F_PORE]
-                dm1 -= eflux[e, F_MR1]
-                dm2 -= eflux[e, F_MR2]
-                div -= eflux[e, F_DIV]
-        k_dt = dt / cgeo[c, C_AREA]
-        h = q[c, H] + k_dt * dh
-        hp = q[c, HP] + k_dt * dp
-        m1 = q[c, HU] + k_dt * dm1
-        m2 = q[c, HV] + k_dt * dm2
-        if h < 0.0 and h > -1e-12 * (q[c, H] + abs(k_dt * dh)):
-            h = 0.0  # round-off of a cell drained exactly empty
-        s1, s2 = explicit_source(h, c, cgeo)
-        m1 += dt * s1
-        m2 += dt * s2
-
-        u1 = prim[c, P_U1]
-        u2 = prim[c, P_U2]
-        gn = cgeo[c, C_GN]
-        lam = pore_ratio(h, hp, gn, pore)
-        centripetal = (
-            cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
-        )
-        sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
-        tau = basal_stress(h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
-        m_abs = math.sqrt(m1 * m1 + m2 * m2)
-        if m_abs > 0.0:
-            keep = max(0.0, 1.0 - dt * tau / m_abs)
-            m1 *= keep
-            m2 *= keep
-        if h <= h_dry:
-            m1 = 0.0
-            m2 = 0.0
-        if not (h >= 0.0 and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp)):
-            bad += 1
-        q_new[c, H] = h
-        q_new[c, HU] = m1
-        q_new[c, HV] = m2
-        q_new[c, HP] = hp
-        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore)
-        speed = math.sqrt(prim_new[c, P_U1] ** 2 + prim_new[c, P_U2] ** 2)
-        if h > h_max[c]:
-            h_max[c] = h
+        if q[c, H] > h_max[c]:
+            h_max[c] = q[c, H]
+        speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
         if speed > speed_max[c]:
             speed_max[c] = speed
+        bad += update_cell(
+            c, q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+            q_new, prim_new,
+        )  # fmt: skip
     return bad
+
+
+@template(parallel=False)
+def recompute_cells(
+    cells, q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+    q_new, prim_new,
+):  # fmt: skip
+    """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
+    bad = 0
+    for i in range(len(cells)):
+        bad += update_cell(
+            cells[i], q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress,
+            pore, q_new, prim_new,
+        )  # fmt: skip
+    return bad
+
+
+@template(parallel=False, inline=True)
+def update_cell(
+    c, q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+    q_new, prim_new,
+):  # fmt: skip
+    """Gather the edges into cell c, apply explicit sources and basal friction.
+
+    Basal friction (Coulomb or any rheology) is applied after all other forces and may
+    only reduce the momentum, never reverse it: a cell whose driving force is below the
+    yield stress stops within the step and has velocity exactly 0. Returns 1 if the new
+    state is negative or non-finite, else 0.
+    """
+    dh = 0.0
+    dp = 0.0
+    dm1 = 0.0
+    dm2 = 0.0
+    div = 0.0
+    for k in range(3):
+        e = cell_edges[c, k]
+        if cell_edge_side[c, k] == 0:
+            dh -= eflux[e, F_MASS]
+            dp -= eflux[e, F_PORE]
+            dm1 -= eflux[e, F_ML1]
+            dm2 -= eflux[e, F_ML2]
+            div += eflux[e, F_DIV]
+        else:
+            dh += eflux[e, F_MASS]
+            dp += eflux[e, F_PORE]
+            dm1 -= eflux[e, F_MR1]
+            dm2 -= eflux[e, F_MR2]
+            div -= eflux[e, F_DIV]
+    k_dt = dt / cgeo[c, C_AREA]
+    h = q[c, H] + k_dt * dh
+    hp = q[c, HP] + k_dt * dp
+    m1 = q[c, HU] + k_dt * dm1
+    m2 = q[c, HV] + k_dt * dm2
+    if h < 0.0 and h > -1e-12 * (q[c, H] + abs(k_dt * dh)):
+        h = 0.0  # round-off of a cell drained exactly empty
+    s1, s2 = explicit_source(h, c, cgeo)
+    m1 += dt * s1
+    m2 += dt * s2
+
+    u1 = prim[c, P_U1]
+    u2 = prim[c, P_U2]
+    gn = cgeo[c, C_GN]
+    lam = pore_ratio(h, hp, gn, pore)
+    centripetal = (
+        cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
+    )
+    sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
+    tau = basal_stress(h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
+    m_abs = math.sqrt(m1 * m1 + m2 * m2)
+    if m_abs > 0.0:
+        keep = max(0.0, 1.0 - dt * tau / m_abs)
+        m1 *= keep
+        m2 *= keep
+    if h <= h_dry:
+        m1 = 0.0
+        m2 = 0.0
+    q_new[c, H] = h
+    q_new[c, HU] = m1
+    q_new[c, HV] = m2
+    q_new[c, HP] = hp
+    set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore)
+    if h >= 0.0 and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
+        return 0
+    return 1
 
 
 @template(parallel=False)
@@ -401,36 +433,46 @@ def init_primitives(q, cgeo, h_dry, rheo, epress, pore, prim):
 
 
 @template(parallel=False)
-def drain_outflows(q, cgeo, cell_edges, cell_edge_side, eflux, dt):
+def drain_outflows(q, cgeo, cell_edges, cell_edge_side, edge_cells, eflux, dt, q_new, touched):
     """Scale down the outflows of every cell that would empty below zero in this step.
 
     Each such cell keeps exactly what it has plus its inflow; the flux it no longer sends
-    is not received either, so volume stays conserved. Repeats until no cell overdraws
-    (a neighbour that loses inflow may itself need draining). Returns the sweeps done.
+    is not received either, so volume stays conserved. Starts from the cells the cell
+    pass left negative (``q_new[:, H] < 0``) and follows the neighbours that lose inflow
+    (they may then need draining too). Writes the cells whose fluxes changed into
+    ``touched`` (with repeats) and returns how many entries it wrote.
     """
     n_cell = q.shape[0]
-    for sweep in range(100):
-        changed = False
-        for c in range(n_cell):
-            inflow = 0.0
-            outflow = 0.0
-            for k in range(3):
-                e = cell_edges[c, k]
-                out = eflux[e, F_MASS] if cell_edge_side[c, k] == 0 else -eflux[e, F_MASS]
-                if out > 0.0:
-                    outflow += out
-                else:
-                    inflow -= out
-            available = q[c, H] * cgeo[c, C_AREA] / dt + inflow
-            if outflow > available:
-                theta = available / outflow
-                for k in range(3):
-                    e = cell_edges[c, k]
-                    sign = 1.0 if cell_edge_side[c, k] == 0 else -1.0
-                    if sign * eflux[e, F_MASS] > 0.0:
-                        eflux[e, F_MASS] *= theta
-                        eflux[e, F_PORE] *= theta
-                changed = True
-        if not changed:
-            return sweep
-    return 100
+    stack = [c for c in range(n_cell) if not q_new[c, H] >= 0.0]
+    n_touched = 0
+    while len(stack) > 0:
+        c = stack.pop()
+        inflow = 0.0
+        outflow = 0.0
+        for k in range(3):
+            e = cell_edges[c, k]
+            out = eflux[e, F_MASS] if cell_edge_side[c, k] == 0 else -eflux[e, F_MASS]
+            if out > 0.0:
+                outflow += out
+            else:
+                inflow -= out
+        available = q[c, H] * cgeo[c, C_AREA] / dt + inflow
+        if n_touched < len(touched) and not q_new[c, H] >= 0.0:
+            touched[n_touched] = c  # re-checked even if nothing needs scaling
+            n_touched += 1
+        if outflow <= available:
+            continue
+        theta = max(available, 0.0) / outflow * (1.0 - 1e-12)  # stay just inside
+        for k in range(3):
+            e = cell_edges[c, k]
+            side = cell_edge_side[c, k]
+            if (eflux[e, F_MASS] > 0.0) == (side == 0) and eflux[e, F_MASS] != 0.0:
+                eflux[e, F_MASS] *= theta
+                eflux[e, F_PORE] *= theta
+                other = edge_cells[e, 1 - side]
+                if other >= 0:
+                    stack.append(other)
+                    if n_touched < len(touched):
+                        touched[n_touched] = other
+                        n_touched += 1
+    return n_touched

@@ -1,0 +1,248 @@
+"""Case files: TOML in, a validated and fully resolved :class:`Case` out.
+
+Every key is declared once in :data:`SCHEMA` with its type, default and meaning; unknown
+keys, wrong types and out-of-range values raise :class:`CaseError` naming the file, the
+key, what was expected and how to fix it. ``Case.to_toml()`` gives the resolved case
+(defaults filled in), which every result file carries.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from unsgran.errors import CaseError
+
+REQUIRED = object()  # marker: the key has no default
+
+
+@dataclass(frozen=True)
+class Key:
+    """One case-file key: accepted types, default and a check returning an error or None."""
+
+    types: tuple[type, ...]
+    default: Any = REQUIRED
+    doc: str = ""
+    check: Callable[[Any], str | None] | None = None
+
+
+def _positive(v) -> str | None:
+    return None if v > 0 and math.isfinite(v) else "a finite number > 0"
+
+
+def _non_negative(v) -> str | None:
+    return None if v >= 0 and math.isfinite(v) else "a finite number >= 0"
+
+
+def _angle(v) -> str | None:
+    return None if 0 <= v < 90 else "an angle in degrees in [0, 90)"
+
+
+def _one_of(*choices: str) -> Callable[[Any], str | None]:
+    def check(v):
+        return None if v in choices else f"one of {list(choices)}"
+
+    return check
+
+
+def _cfl(v) -> str | None:
+    return None if 0 < v <= 1 else "a Courant number in (0, 1]"
+
+
+NUM = (int, float)
+SCHEMA: dict[str, dict[str, Key]] = {
+    "mesh": {
+        "file": Key((str,), doc="mesh file (gmsh .msh or any triangle mesh meshio reads)"),
+        "build": Key(
+            (dict,), None, "if the file is missing, build it: {kind = flume|plane|rectangle, ...}"
+        ),
+    },
+    "terrain": {
+        "dem": Key((str,), None, "DEM raster (GeoTIFF or ESRI ASCII) sampled at the nodes for z"),
+    },
+    "release": {
+        "raster": Key((str,), None, "raster of initial thickness [m] sampled at cell centroids"),
+        "expression": Key(
+            (str,), None, "initial thickness [m] as a formula of x, y, z (and s on chute meshes)"
+        ),
+        "thickness": Key(
+            (str,), "normal", "how the given thickness is measured", _one_of("normal", "vertical")
+        ),
+    },
+    "material": {
+        "model": Key((str,), "savage-hutter", "material model", _one_of("savage-hutter")),
+        "phi_bed": Key(NUM, REQUIRED, "basal friction angle [deg]", _angle),
+        "phi_int": Key(NUM, None, "internal friction angle [deg] (default: phi_bed)", _angle),
+        "earth_pressure": Key(
+            (str,),
+            "hydrostatic",
+            "earth-pressure coefficient",
+            _one_of("hydrostatic", "savage-hutter"),
+        ),
+        "density": Key(NUM, 1600.0, "bulk density [kg/m^3]", _positive),
+    },
+    "physics": {
+        "gravity": Key(NUM, 9.81, "gravitational acceleration [m/s^2]", _positive),
+    },
+    "numerics": {
+        "scheme": Key(
+            (str,), "wave-propagation", "", _one_of("wave-propagation", "fractional-step")
+        ),
+        "order": Key((int,), 1, "spatial order", _one_of(1)),
+        "riemann": Key((str,), "hllc", "Riemann solver", _one_of("hllc", "hll")),
+        "cfl": Key(NUM, 0.9, "Courant number on the cell inradius", _cfl),
+        "h_dry": Key(NUM, 1e-6, "thickness [m] below which cells carry no momentum", _positive),
+        "rest_speed": Key(NUM, 0.0, "speed [m/s] counted as at rest", _non_negative),
+    },
+    "time": {
+        "end": Key(NUM, REQUIRED, "end time [s]", _positive),
+        "output_interval": Key(NUM, REQUIRED, "time between outputs [s]", _positive),
+        "stop_at_rest": Key((bool,), False, "stop at the first output where all is at rest"),
+    },
+    "boundaries": {},  # free keys: boundary group name -> "wall" | "open"
+}
+
+
+@dataclass(frozen=True)
+class Case:
+    """A resolved case: ``sections`` holds every section with defaults filled in."""
+
+    source: str
+    base_dir: Path
+    sections: dict[str, dict[str, Any]]
+
+    def __getitem__(self, section: str) -> dict[str, Any]:
+        return self.sections[section]
+
+    @property
+    def name(self) -> str:
+        return Path(self.source).stem if self.source != "<dict>" else "case"
+
+    def path(self, value: str) -> Path:
+        """A path from the case file, relative to the case file's folder."""
+        p = Path(value).expanduser()
+        return p if p.is_absolute() else self.base_dir / p
+
+    def to_toml(self) -> str:
+        return dumps_toml(self.sections)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Case:
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            raise CaseError(f"case file {path} does not exist") from None
+        except OSError as err:
+            raise CaseError(f"cannot read case file {path}: {err}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise CaseError(f"{path}: not valid TOML: {err}") from None
+        return cls.from_dict(data, base_dir=path.resolve().parent, source=str(path))
+
+    @classmethod
+    def from_dict(cls, data: dict, base_dir: str | Path = ".", source: str = "<dict>") -> Case:
+        if not isinstance(data, dict):
+            raise CaseError(f"{source}: a case is a table of sections")
+        unknown = sorted(set(data) - set(SCHEMA))
+        if unknown:
+            raise CaseError(
+                f"{source}: unknown section(s) {unknown}; known sections are {list(SCHEMA)}"
+            )
+        sections = {name: _resolve_section(source, name, data.get(name, {})) for name in SCHEMA}
+        _check_consistency(source, sections)
+        return cls(source=source, base_dir=Path(base_dir), sections=sections)
+
+
+def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
+    if not isinstance(given, dict):
+        raise CaseError(f"{source}: [{name}] must be a table, got {type(given).__name__}")
+    if name == "boundaries":
+        out = {}
+        for group, kind in given.items():
+            if kind not in ("wall", "open"):
+                raise CaseError(
+                    f"{source}: [boundaries] {group} = {kind!r}; expected 'wall' or 'open'"
+                )
+            out[group] = kind
+        return out
+    keys = SCHEMA[name]
+    unknown = sorted(set(given) - set(keys))
+    if unknown:
+        raise CaseError(
+            f"{source}: unknown key(s) {unknown} in [{name}]; known keys are {sorted(keys)}"
+        )
+    out = {}
+    for key, spec in keys.items():
+        if key not in given:
+            if spec.default is REQUIRED:
+                raise CaseError(f"{source}: [{name}] {key} is required ({spec.doc})")
+            if spec.default is not None:
+                out[key] = spec.default
+            continue
+        value = given[key]
+        ok = isinstance(value, spec.types) and not (
+            isinstance(value, bool) and bool not in spec.types
+        )
+        if not ok:
+            want = " or ".join(t.__name__ for t in spec.types)
+            raise CaseError(
+                f"{source}: [{name}] {key} = {value!r} has type {type(value).__name__}; expected {want}"
+                + (f" ({spec.doc})" if spec.doc else "")
+            )
+        if spec.check is not None and (problem := spec.check(value)) is not None:
+            raise CaseError(f"{source}: [{name}] {key} = {value!r}; expected {problem}")
+        out[key] = float(value) if spec.types == NUM else value
+    return out
+
+
+def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
+    rel = s["release"]
+    if ("raster" in rel) == ("expression" in rel):
+        raise CaseError(f"{source}: [release] needs exactly one of 'raster' or 'expression'")
+    mat = s["material"]
+    mat.setdefault("phi_int", mat["phi_bed"])
+    if mat["earth_pressure"] == "savage-hutter" and mat["phi_int"] < mat["phi_bed"]:
+        raise CaseError(
+            f"{source}: [material] phi_int = {mat['phi_int']} < phi_bed = {mat['phi_bed']}; the "
+            "Savage-Hutter earth pressure needs phi_int >= phi_bed (or earth_pressure = 'hydrostatic')"
+        )
+    t = s["time"]
+    if t["output_interval"] > t["end"]:
+        raise CaseError(
+            f"{source}: [time] output_interval = {t['output_interval']} exceeds end = {t['end']}"
+        )
+
+
+def dumps_toml(sections: dict[str, dict[str, Any]]) -> str:
+    """TOML text of a two-level table of scalars (and one level of inline tables)."""
+    lines = []
+    for name, table in sections.items():
+        lines.append(f"[{name}]")
+        for key, value in table.items():
+            lines.append(f"{_toml_key(key)} = {_toml_value(value)}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _toml_key(key: str) -> str:
+    return key if key.replace("_", "").replace("-", "").isalnum() else _toml_value(key)
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")

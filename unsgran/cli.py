@@ -1,0 +1,72 @@
+"""Command line: ``unsgran run | check | mesh | paper``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from unsgran.errors import UnsgranError
+
+
+def _run(args: argparse.Namespace) -> int:
+    from unsgran.run import run
+
+    out = args.out if args.out is not None else Path("out") / Path(args.case).stem
+    ds = run(args.case, out_dir=out, progress=None if not args.quiet else False)
+    a = ds.attrs
+    print(
+        f"{args.case}: {a['steps']} steps to t = {a['end_time_s']:.4g} s in {a['solver_wall_time_s']:.2f} s "
+        f"(time loop), relative volume error {a['relative_volume_error']:.2e}, "
+        f"{'at rest' if a['at_rest'] else 'still moving'}; wrote {out / 'result.nc'}"
+    )
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    from unsgran.run import prepare
+
+    p = prepare(args.case)
+    print(f"{args.case}: OK — {p.mesh.summary()}; initial volume {p.initial_volume:.6g} m^3")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="unsgran", description="Shallow granular flows on triangle meshes"
+    )
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a case file and write DIR/result.nc")
+    r.add_argument("case", type=Path, help="case TOML file")
+    r.add_argument("--out", type=Path, help="output folder (default out/<case name>)")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_run)
+    c = sub.add_parser("check", help="validate a case (files, keys, mesh) without running it")
+    c.add_argument("case", type=Path)
+    c.set_defaults(func=_check)
+    from unsgran.geometry.cli import register_cli
+
+    register_cli(sub)
+    try:
+        from unsgran.paper.cli import register_cli as register_paper
+    except ImportError:  # pragma: no cover - the paper package is optional during development
+        pass
+    else:
+        register_paper(sub)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except UnsgranError as err:
+        print(f"unsgran {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"unsgran {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

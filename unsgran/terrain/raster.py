@@ -1,0 +1,125 @@
+"""Regular rasters (GeoTIFF through rasterio, ESRI ASCII grids natively) and bilinear sampling."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from unsgran.errors import CaseError
+
+
+@dataclass(frozen=True)
+class Raster:
+    """A north-up raster: ``values[row, col]`` with row 0 at the top (north).
+
+    x0, y0 : coordinates of the upper-left corner of the upper-left cell [m];
+    dx, dy : cell sizes [m] (both positive); nodata : the no-data value or None;
+    crs_wkt : the coordinate reference system as WKT, or None if the file has none.
+    """
+
+    values: np.ndarray
+    x0: float
+    y0: float
+    dx: float
+    dy: float
+    nodata: float | None
+    crs_wkt: str | None
+    source: str
+
+    def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        ny, nx = self.values.shape
+        return self.x0 + (np.arange(nx) + 0.5) * self.dx, self.y0 - (np.arange(ny) + 0.5) * self.dy
+
+    def sample(self, x: np.ndarray, y: np.ndarray, what: str) -> np.ndarray:
+        """Bilinear interpolation between cell centres at points (x, y) [m].
+
+        Raises :class:`CaseError` naming the first offending point when a point lies outside
+        the raster or next to a no-data cell.
+        """
+        ny, nx = self.values.shape
+        fx = (np.asarray(x) - self.x0) / self.dx - 0.5
+        fy = (self.y0 - np.asarray(y)) / self.dy - 0.5
+        outside = (fx < -0.5) | (fx > nx - 0.5) | (fy < -0.5) | (fy > ny - 0.5)
+        if outside.any():
+            i = int(np.flatnonzero(outside)[0])
+            raise CaseError(
+                f"{self.source}: {what} point ({float(np.ravel(x)[i]):.3f}, {float(np.ravel(y)[i]):.3f}) "
+                f"lies outside the raster (x {self.x0}..{self.x0 + nx * self.dx}, "
+                f"y {self.y0 - ny * self.dy}..{self.y0}); {outside.sum()} points outside — "
+                "use a raster that covers the whole mesh, in the mesh's coordinates"
+            )
+        c0 = np.clip(np.floor(fx).astype(int), 0, max(nx - 2, 0))
+        r0 = np.clip(np.floor(fy).astype(int), 0, max(ny - 2, 0))
+        c1 = np.minimum(c0 + 1, nx - 1)
+        r1 = np.minimum(r0 + 1, ny - 1)
+        tx = np.clip(fx - c0, 0.0, 1.0)
+        ty = np.clip(fy - r0, 0.0, 1.0)
+        v = self.values
+        corners = (v[r0, c0], v[r0, c1], v[r1, c0], v[r1, c1])
+        if self.nodata is not None:
+            bad = np.zeros(np.shape(tx), dtype=bool)
+            for corner in corners:
+                bad |= np.isclose(corner, self.nodata) | ~np.isfinite(corner)
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise CaseError(
+                    f"{self.source}: no-data cells under the {what} at {bad.sum()} points, first "
+                    f"near ({float(np.ravel(x)[i]):.3f}, {float(np.ravel(y)[i]):.3f}); fill the gaps "
+                    "(e.g. gdal_fillnodata) or shrink the domain"
+                )
+        top = corners[0] * (1 - tx) + corners[1] * tx
+        bottom = corners[2] * (1 - tx) + corners[3] * tx
+        return top * (1 - ty) + bottom * ty
+
+
+def read_raster(path: str | Path) -> Raster:
+    """Read a GeoTIFF (needs rasterio) or an ESRI ASCII grid (.asc)."""
+    path = Path(path)
+    if not path.exists():
+        raise CaseError(f"raster {path} does not exist")
+    if path.suffix.lower() in (".asc", ".txt", ".grd"):
+        return _read_ascii_grid(path)
+    try:
+        import rasterio
+    except ImportError:
+        raise CaseError(f"{path}: reading GeoTIFF needs rasterio (pip install rasterio)") from None
+    with rasterio.open(path) as src:
+        t = src.transform
+        if t.b != 0 or t.d != 0 or t.e >= 0:
+            raise CaseError(f"{path}: only north-up rasters without rotation are supported")
+        values = src.read(1).astype(float)
+        return Raster(
+            values=values, x0=t.c, y0=t.f, dx=t.a, dy=-t.e, nodata=src.nodata,
+            crs_wkt=src.crs.to_wkt() if src.crs else None, source=str(path),
+        )  # fmt: skip
+
+
+def _read_ascii_grid(path: Path) -> Raster:
+    header = {}
+    with path.open() as fh:
+        for _ in range(6):
+            pos = fh.tell()
+            parts = fh.readline().split()
+            if len(parts) != 2 or parts[0][0].isdigit() or parts[0][0] in "-+.":
+                fh.seek(pos)
+                break
+            header[parts[0].lower()] = float(parts[1])
+        try:
+            values = np.loadtxt(fh, ndmin=2)
+        except ValueError as err:
+            raise CaseError(f"{path}: cannot read the grid values: {err}") from None
+    need = {"ncols", "nrows", "cellsize"}
+    if not need <= set(header) or not ({"xllcorner", "xllcenter"} & set(header)):
+        raise CaseError(
+            f"{path}: ESRI ASCII header needs ncols, nrows, xllcorner/yllcorner, cellsize"
+        )
+    ny, nx, d = int(header["nrows"]), int(header["ncols"]), header["cellsize"]
+    if values.shape != (ny, nx):
+        raise CaseError(f"{path}: header says {ny} x {nx} values, file has {values.shape}")
+    x0 = header.get("xllcorner", header.get("xllcenter", 0) - d / 2)
+    yll = header.get("yllcorner", header.get("yllcenter", 0) - d / 2)
+    prj = path.with_suffix(".prj")
+    crs = prj.read_text() if prj.exists() else None
+    return Raster(values, x0, yll + ny * d, d, d, header.get("nodata_value"), crs, str(path))
