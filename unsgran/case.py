@@ -57,9 +57,7 @@ NUM = (int, float)
 SCHEMA: dict[str, dict[str, Key]] = {
     "mesh": {
         "file": Key((str,), doc="mesh file (gmsh .msh or any triangle mesh meshio reads)"),
-        "build": Key(
-            (dict,), None, "if the file is missing, build it: {kind = flume|plane|rectangle, ...}"
-        ),
+        "build": Key((dict,), None, "if the file is missing, build it: {kind = flume|plane|rectangle, ...}"),
     },
     "terrain": {
         "dem": Key((str,), None, "DEM raster (GeoTIFF or ESRI ASCII) sampled at the nodes for z"),
@@ -89,9 +87,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "gravity": Key(NUM, 9.81, "gravitational acceleration [m/s^2]", _positive),
     },
     "numerics": {
-        "scheme": Key(
-            (str,), "wave-propagation", "", _one_of("wave-propagation", "fractional-step")
-        ),
+        "scheme": Key((str,), "wave-propagation", "", _one_of("wave-propagation", "fractional-step")),
         "order": Key((int,), 1, "spatial order", _one_of(1)),
         "riemann": Key((str,), "hllc", "Riemann solver", _one_of("hllc", "hll")),
         "cfl": Key(NUM, 0.9, "Courant number on the cell inradius", _cfl),
@@ -151,9 +147,7 @@ class Case:
             raise CaseError(f"{source}: a case is a table of sections")
         unknown = sorted(set(data) - set(SCHEMA))
         if unknown:
-            raise CaseError(
-                f"{source}: unknown section(s) {unknown}; known sections are {list(SCHEMA)}"
-            )
+            raise CaseError(f"{source}: unknown section(s) {unknown}; known sections are {list(SCHEMA)}")
         sections = {name: _resolve_section(source, name, data.get(name, {})) for name in SCHEMA}
         _check_consistency(source, sections)
         return cls(source=source, base_dir=Path(base_dir), sections=sections)
@@ -166,17 +160,13 @@ def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
         out = {}
         for group, kind in given.items():
             if kind not in ("wall", "open"):
-                raise CaseError(
-                    f"{source}: [boundaries] {group} = {kind!r}; expected 'wall' or 'open'"
-                )
+                raise CaseError(f"{source}: [boundaries] {group} = {kind!r}; expected 'wall' or 'open'")
             out[group] = kind
         return out
     keys = SCHEMA[name]
     unknown = sorted(set(given) - set(keys))
     if unknown:
-        raise CaseError(
-            f"{source}: unknown key(s) {unknown} in [{name}]; known keys are {sorted(keys)}"
-        )
+        raise CaseError(f"{source}: unknown key(s) {unknown} in [{name}]; known keys are {sorted(keys)}")
     out = {}
     for key, spec in keys.items():
         if key not in given:
@@ -186,9 +176,7 @@ def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
                 out[key] = spec.default
             continue
         value = given[key]
-        ok = isinstance(value, spec.types) and not (
-            isinstance(value, bool) and bool not in spec.types
-        )
+        ok = isinstance(value, spec.types) and not (isinstance(value, bool) and bool not in spec.types)
         if not ok:
             want = " or ".join(t.__name__ for t in spec.types)
             raise CaseError(
@@ -214,9 +202,7 @@ def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
         )
     t = s["time"]
     if t["output_interval"] > t["end"]:
-        raise CaseError(
-            f"{source}: [time] output_interval = {t['output_interval']} exceeds end = {t['end']}"
-        )
+        raise CaseError(f"{source}: [time] output_interval = {t['output_interval']} exceeds end = {t['end']}")
 
 
 def dumps_toml(sections: dict[str, dict[str, Any]]) -> str:

@@ -32,9 +32,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="unsgran", description="Shallow granular flows on triangle meshes"
-    )
+    ap = argparse.ArgumentParser(prog="unsgran", description="Shallow granular flows on triangle meshes")
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a case file and write DIR/result.nc")
     r.add_argument("case", type=Path, help="case TOML file")

@@ -37,9 +37,7 @@ def _check_positive(name: str, value: float) -> float:
     return float(value)
 
 
-def _rarefaction_fan(
-    xi: np.ndarray, t: float, wave_speed: float, g: float
-) -> tuple[np.ndarray, np.ndarray]:
+def _rarefaction_fan(xi: np.ndarray, t: float, wave_speed: float, g: float) -> tuple[np.ndarray, np.ndarray]:
     """Centred simple wave from a still reservoir of wave speed ``c``: h and u at xi = x/t."""
     similarity = xi / t
     h = (2.0 * wave_speed - similarity) ** 2 / (9.0 * g)

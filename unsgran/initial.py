@@ -48,24 +48,18 @@ def compile_expression(expr: str, names: set[str], where: str):
     known = set(FUNCTIONS) | set(CONSTANTS) | names
     for node in ast.walk(tree):
         if not isinstance(node, _ALLOWED_NODES):
-            raise CaseError(
-                f"{where}: {type(node).__name__} is not allowed in a formula ({expr!r})"
-            )
+            raise CaseError(f"{where}: {type(node).__name__} is not allowed in a formula ({expr!r})")
         if isinstance(node, ast.Name) and node.id not in known:
             raise CaseError(
                 f"{where}: unknown name {node.id!r} in {expr!r}; available: {sorted(names)}, "
                 f"constants pi, e and functions {sorted(FUNCTIONS)}"
             )
-        if isinstance(node, ast.Call) and not (
-            isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS
-        ):
+        if isinstance(node, ast.Call) and not (isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS):
             raise CaseError(f"{where}: only the functions {sorted(FUNCTIONS)} may be called")
     return compile(tree, where, "eval")
 
 
-def thickness_from_expression(
-    mesh: Mesh, expr: str, where: str = "[release] expression"
-) -> np.ndarray:
+def thickness_from_expression(mesh: Mesh, expr: str, where: str = "[release] expression") -> np.ndarray:
     """Cell averages of a thickness formula [m] over each triangle (16-point rule).
 
     The formula sees the coordinates x, y, z [m] and every node field of the mesh (for

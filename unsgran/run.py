@@ -77,9 +77,7 @@ def initial_thickness(case: Case, mesh: Mesh) -> np.ndarray:
     """Bed-normal initial thickness per cell [m] from ``[release]``."""
     rel = case["release"]
     if "expression" in rel:
-        h = thickness_from_expression(
-            mesh, rel["expression"], f"{case.source}: [release] expression"
-        )
+        h = thickness_from_expression(mesh, rel["expression"], f"{case.source}: [release] expression")
     else:
         raster = read_raster(case.path(rel["raster"]))
         c = mesh.cell_centroid
@@ -158,9 +156,7 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         speed_max=sim.speed_max,
         volume=volume,
         attrs=attrs,
-        extra_time_vars={
-            "outflow_volume": (outflow, "m3", "cumulative volume left through open boundaries")
-        },
+        extra_time_vars={"outflow_volume": (outflow, "m3", "cumulative volume left through open boundaries")},
     )
 
 

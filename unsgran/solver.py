@@ -61,9 +61,7 @@ class Numerics:
         try:
             edge_kernel, source, solvers = SCHEMES[self.scheme]
         except KeyError:
-            raise CaseError(
-                f"unknown scheme {self.scheme!r}; choose from {sorted(SCHEMES)}"
-            ) from None
+            raise CaseError(f"unknown scheme {self.scheme!r}; choose from {sorted(SCHEMES)}") from None
         try:
             riemann = solvers[self.riemann]
         except KeyError:
@@ -160,9 +158,7 @@ class Simulation:
         self._cell(0.0, self._q_new, self._prim_new)
         self._drain(1.0, self.eflux.copy())
 
-    def set_state(
-        self, h: np.ndarray, velocity: np.ndarray | None = None, hp: np.ndarray | None = None
-    ):
+    def set_state(self, h: np.ndarray, velocity: np.ndarray | None = None, hp: np.ndarray | None = None):
         """Set thickness h [m] (n_cell,), optional velocity (n_cell, 2) in the cell frames
         [m/s] and pore variable h*p (n_cell,)."""
         h = np.asarray(h, dtype=float)

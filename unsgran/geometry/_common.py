@@ -30,9 +30,7 @@ def orient_boundary_edges(triangles: np.ndarray, edges: np.ndarray) -> np.ndarra
     n = int(max(triangles.max(), edges.max())) + 1
     # Directed edges of CCW triangles run with the domain on their left; encode each
     # directed edge (a, b) as the integer a * n + b so membership is one searchsorted.
-    directed = np.sort(
-        np.concatenate([triangles[:, k] * n + triangles[:, (k + 1) % 3] for k in range(3)])
-    )
+    directed = np.sort(np.concatenate([triangles[:, k] * n + triangles[:, (k + 1) % 3] for k in range(3)]))
     keys = edges[:, 0] * n + edges[:, 1]
     pos = np.minimum(np.searchsorted(directed, keys), len(directed) - 1)
     along_a_triangle = directed[pos] == keys

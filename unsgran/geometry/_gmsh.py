@@ -99,9 +99,7 @@ def extract_raw_mesh(source: str) -> RawMesh:
     index_of_tag[node_tags.astype(np.int64)] = np.arange(len(node_tags))
     nodes = coords.reshape(-1, 3)
 
-    triangles = np.concatenate(
-        [_elements(2, entity, 3) for entity in _physical_entities(2)]
-    ).astype(np.int64)
+    triangles = np.concatenate([_elements(2, entity, 3) for entity in _physical_entities(2)]).astype(np.int64)
     names, edges, tags = [], [], []
     for _, group in sorted(gmsh.model.getPhysicalGroups(1)):
         group_edges = [_elements(1, c, 2) for c in gmsh.model.getEntitiesForPhysicalGroup(1, group)]
@@ -111,9 +109,7 @@ def extract_raw_mesh(source: str) -> RawMesh:
     edges_arr = np.concatenate(edges) if edges else np.empty((0, 2), np.int64)
     tags_arr = np.concatenate(tags) if tags else np.empty(0, np.int64)
 
-    nodes, triangles, edges_arr = _keep_used_nodes(
-        nodes, index_of_tag[triangles], index_of_tag[edges_arr]
-    )
+    nodes, triangles, edges_arr = _keep_used_nodes(nodes, index_of_tag[triangles], index_of_tag[edges_arr])
     triangles = orient_ccw(nodes, triangles)
     return RawMesh(
         nodes=nodes,

@@ -34,8 +34,7 @@ class ChuteProfile:
             raise ValueError(f"theta0_deg must be in [0, 90), got {self.theta0_deg}")
         if self.transition_end < self.transition_start:
             raise ValueError(
-                f"transition_end ({self.transition_end}) is before "
-                f"transition_start ({self.transition_start})"
+                f"transition_end ({self.transition_end}) is before transition_start ({self.transition_start})"
             )
 
     @property
@@ -116,6 +115,4 @@ def map_to_chute(raw: RawMesh, profile: ChuteProfile) -> RawMesh:
     nodes = np.column_stack([x, raw.nodes[:, 1], z])
     node_data = dict(raw.node_data)
     node_data["s"] = raw.nodes[:, 0].astype(float).copy()
-    return dataclasses.replace(
-        raw, nodes=nodes, node_data=node_data, source=f"{raw.source} on {profile}"
-    )
+    return dataclasses.replace(raw, nodes=nodes, node_data=node_data, source=f"{raw.source} on {profile}")

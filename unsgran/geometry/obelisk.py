@@ -74,6 +74,4 @@ def _corners(r: Rect) -> np.ndarray:
 
 
 #: The obelisk of problem IV.
-PAPER_OBELISK = Frustum(
-    ground=(0.465, 0.535, -0.035, 0.035), top=(0.476, 0.523, -0.023, 0.023), height=0.6
-)
+PAPER_OBELISK = Frustum(ground=(0.465, 0.535, -0.035, 0.035), top=(0.476, 0.523, -0.023, 0.023), height=0.6)

@@ -164,9 +164,7 @@ def _add_chute_surface(half_width: float, hole: Frustum | None) -> int:
     return surface
 
 
-def _add_rectangle(
-    x_min: float, x_max: float, y_min: float, y_max: float
-) -> tuple[int, dict[str, int]]:
+def _add_rectangle(x_min: float, x_max: float, y_min: float, y_max: float) -> tuple[int, dict[str, int]]:
     """Add a rectangle to gmsh's geo kernel; return its curve loop and its sides by compass name."""
     corners = [(x_min, y_min), (x_max, y_min), (x_max, y_max), (x_min, y_max)]
     points = [gmsh.model.geo.addPoint(x, y, 0.0) for x, y in corners]

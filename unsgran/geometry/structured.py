@@ -55,9 +55,7 @@ def structured_rectangle(
         centres = 0.25 * (xy[a] + xy[b] + xy[c] + xy[d])
         e = len(xy) + np.arange(nx * ny)
         xy = np.vstack([xy, centres])
-        triangles = np.concatenate(
-            [np.column_stack(t) for t in ((a, b, e), (b, c, e), (c, d, e), (d, a, e))]
-        )
+        triangles = np.concatenate([np.column_stack(t) for t in ((a, b, e), (b, c, e), (c, d, e), (d, a, e))])
     else:
         flipped = _checkerboard(nx, ny) if pattern == "alternating" else np.zeros(nx * ny, bool)
         triangles = np.concatenate(

@@ -150,9 +150,7 @@ def _checked_global_attrs(attrs: Mapping[str, object]) -> dict[str, str | int | 
         elif isinstance(value, float | np.floating):
             checked[key] = float(value)
         else:
-            raise TypeError(
-                f"global attribute {key!r} must be str, int or float, got {type(value).__name__}"
-            )
+            raise TypeError(f"global attribute {key!r} must be str, int or float, got {type(value).__name__}")
     return checked
 
 
@@ -201,9 +199,7 @@ def _extra_variables(
             raise ValueError(f"extra variable name {name!r} is already used by the result file")
         array = _as_float_array(name, values, shape)
         attrs = (
-            _mesh_attrs("face", units, long_name)
-            if on_faces
-            else {"units": units, "long_name": long_name}
+            _mesh_attrs("face", units, long_name) if on_faces else {"units": units, "long_name": long_name}
         )
         variables[name] = xr.DataArray(array, dims=dims, attrs=attrs)
     return variables

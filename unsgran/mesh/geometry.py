@@ -48,9 +48,7 @@ def cell_frames(nodes: np.ndarray, triangles: np.ndarray, source: str = "<memory
 
 def frame_components(vectors: np.ndarray, t1: np.ndarray, t2: np.ndarray) -> np.ndarray:
     """(n, 2) components of 3-D vectors in the cells' tangent frames."""
-    return np.stack(
-        [np.einsum("ij,ij->i", vectors, t1), np.einsum("ij,ij->i", vectors, t2)], axis=1
-    )
+    return np.stack([np.einsum("ij,ij->i", vectors, t1), np.einsum("ij,ij->i", vectors, t2)], axis=1)
 
 
 def edge_geometry(nodes, edge_nodes, edge_cells, centroid, normal, t1, t2):

@@ -116,9 +116,7 @@ def build_mesh(raw: RawMesh) -> Mesh:
     perimeter = np.zeros(len(tri))
     for k in range(3):
         perimeter += length[topo.cell_edges[:, k]]
-    offset = np.ascontiguousarray(
-        raw.node_data.get("bed_offset", np.zeros(len(nodes))), dtype=float
-    )
+    offset = np.ascontiguousarray(raw.node_data.get("bed_offset", np.zeros(len(nodes))), dtype=float)
     if offset.shape != (len(nodes),) or not np.isfinite(offset).all():
         raise MeshError(f"{src}: node data 'bed_offset' must be one finite value per node")
     edge_group, names = _boundary_groups(raw, topo, len(nodes))

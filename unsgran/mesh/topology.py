@@ -57,9 +57,7 @@ def build_topology(triangles: np.ndarray, n_node: int, source: str = "<memory>")
 
     if (bad := np.flatnonzero(counts > 2)).size:
         pairs = [(int(lo[order[starts[i]]]), int(hi[order[starts[i]]])) for i in bad[:5]]
-        cells = sorted(
-            {int(order[j] // 3) for i in bad[:5] for j in range(starts[i], starts[i] + counts[i])}
-        )
+        cells = sorted({int(order[j] // 3) for i in bad[:5] for j in range(starts[i], starts[i] + counts[i])})
         raise MeshError(
             f"{source}: {bad.size} non-manifold edges (shared by more than two triangles), "
             f"first node pairs {pairs}, cells {cells[:10]}; every edge may border at most two "
@@ -72,9 +70,7 @@ def build_topology(triangles: np.ndarray, n_node: int, source: str = "<memory>")
     # In a consistently oriented mesh the two half-edges of an interior edge run opposite ways.
     same_way = interior & (half[first, 0] == half[np.where(interior, second, 0), 0])
     if (bad := np.flatnonzero(same_way)).size:
-        cells = sorted(
-            {int(first[i] // 3) for i in bad[:5]} | {int(second[i] // 3) for i in bad[:5]}
-        )
+        cells = sorted({int(first[i] // 3) for i in bad[:5]} | {int(second[i] // 3) for i in bad[:5]})
         raise MeshError(
             f"{source}: {bad.size} edges whose two triangles are oriented inconsistently "
             f"(one clockwise, one counter-clockwise), cells {cells[:10]}; reorient the "
@@ -105,14 +101,10 @@ def build_topology(triangles: np.ndarray, n_node: int, source: str = "<memory>")
 def check_indices(triangles: np.ndarray, n_node: int, source: str) -> None:
     """Raise if triangles index outside the node array or repeat a node."""
     if triangles.ndim != 2 or triangles.shape[1] != 3 or len(triangles) == 0:
-        raise MeshError(
-            f"{source}: expected an (n, 3) array of triangles, got shape {triangles.shape}"
-        )
+        raise MeshError(f"{source}: expected an (n, 3) array of triangles, got shape {triangles.shape}")
     if triangles.min() < 0 or triangles.max() >= n_node:
         bad = np.flatnonzero((triangles < 0).any(1) | (triangles >= n_node).any(1))
-        raise MeshError(
-            f"{source}: triangles {bad[:10].tolist()} reference nodes outside 0..{n_node - 1}"
-        )
+        raise MeshError(f"{source}: triangles {bad[:10].tolist()} reference nodes outside 0..{n_node - 1}")
     rep = (
         (triangles[:, 0] == triangles[:, 1])
         | (triangles[:, 1] == triangles[:, 2])

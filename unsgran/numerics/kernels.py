@@ -142,9 +142,7 @@ def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, eflux, rate):
             continue
 
         gn_mean = 0.5 * (cgeo[left, C_GN] + cgeo[right, C_GN])
-        dphi = (
-            cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B])
-        )
+        dphi = cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B])
         at_rest = (
             prim[left, P_U1] == 0.0
             and prim[left, P_U2] == 0.0
@@ -277,9 +275,7 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
         un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
         scale = 1.0 / cgeo[c, C_INRAD]
         if un < 0.0:
-            wall_edge(
-                eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], length, n1, n2, scale, 0
-            )
+            wall_edge(eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], length, n1, n2, scale, 0)
             continue
         for j in range(eflux.shape[1]):
             eflux[e, j] = 0.0
@@ -375,9 +371,7 @@ def update_cell(
     u2 = prim[c, P_U2]
     gn = cgeo[c, C_GN]
     lam = pore_ratio(h, hp, gn, pore)
-    centripetal = (
-        cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
-    )
+    centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
     sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
     tau = basal_stress(h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
     m_abs = math.sqrt(m1 * m1 + m2 * m2)

@@ -108,9 +108,7 @@ def hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn):
     s1, s2, s3 = wave_speeds(hl, unl, kgl, hr, unr, kgr)
     fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, pl, kgl)
     fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, pr, kgr)
-    am_h, am_n, ap_h, ap_n = hll_normal(
-        hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn
-    )
+    am_h, am_n, ap_h, ap_n = hll_normal(hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn)
     mass = fl0 + am_h
     if s2 >= 0.0:  # the contact is right of the edge: the edge sees the left values
         f_t = mass * (utl if hl > H_EPS else utr)
@@ -127,9 +125,7 @@ def hll(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn):
     s1, s2, s3 = wave_speeds(hl, unl, kgl, hr, unr, kgr)
     fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, pl, kgl)
     fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, pr, kgr)
-    am_h, am_n, ap_h, ap_n = hll_normal(
-        hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn
-    )
+    am_h, am_n, ap_h, ap_n = hll_normal(hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn)
     f_t = hll_scalar(s1, s3, hl * utl, hr * utr, fl2, fr2)
     f_p = hll_scalar(s1, s3, hl * pl, hr * pr, fl3, fr3)
     return am_h, am_n, f_t - fl2, f_p - fl3, ap_h, ap_n, fr2 - f_t, fr3 - f_p, max(abs(s1), abs(s3))

@@ -39,8 +39,7 @@ class SavageHutter:
                 raise CaseError(f"[material] {name[:-4]} = {v}: an angle in degrees in [0, 90)")
         if self.earth_pressure not in EARTH_PRESSURES:
             raise CaseError(
-                f"[material] earth_pressure = {self.earth_pressure!r}; "
-                f"choose from {list(EARTH_PRESSURES)}"
+                f"[material] earth_pressure = {self.earth_pressure!r}; choose from {list(EARTH_PRESSURES)}"
             )
         if self.earth_pressure == "savage-hutter" and self.phi_int_deg < self.phi_bed_deg:
             raise CaseError(

@@ -112,9 +112,7 @@ def _read_ascii_grid(path: Path) -> Raster:
             raise CaseError(f"{path}: cannot read the grid values: {err}") from None
     need = {"ncols", "nrows", "cellsize"}
     if not need <= set(header) or not ({"xllcorner", "xllcenter"} & set(header)):
-        raise CaseError(
-            f"{path}: ESRI ASCII header needs ncols, nrows, xllcorner/yllcorner, cellsize"
-        )
+        raise CaseError(f"{path}: ESRI ASCII header needs ncols, nrows, xllcorner/yllcorner, cellsize")
     ny, nx, d = int(header["nrows"]), int(header["ncols"]), header["cellsize"]
     if values.shape != (ny, nx):
         raise CaseError(f"{path}: header says {ny} x {nx} values, file has {values.shape}")
