@@ -49,6 +49,10 @@ def _one_of(*choices: str) -> Callable[[Any], str | None]:
     return check
 
 
+def _fraction(v) -> str | None:
+    return None if 0 <= v < 1 else "a fraction in [0, 1)"
+
+
 def _cfl(v) -> str | None:
     return None if 0 < v <= 1 else "a Courant number in (0, 1]"
 
@@ -72,19 +76,38 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
     },
     "material": {
-        "model": Key((str,), "savage-hutter", "material model", _one_of("savage-hutter")),
-        "phi_bed": Key(NUM, REQUIRED, "basal friction angle [deg]", _angle),
+        "model": Key(
+            (str,), "savage-hutter", "material model", _one_of("savage-hutter", "iverson-denlinger")
+        ),
+        "preset": Key((str,), None, "fill in the paper's Table 1", _one_of("paper-dry", "paper-saturated")),
+        "phi_bed": Key(NUM, None, "basal friction angle [deg] (required without a preset)", _angle),
         "phi_int": Key(NUM, None, "internal friction angle [deg] (default: phi_bed)", _angle),
         "earth_pressure": Key(
-            (str,),
-            "hydrostatic",
-            "earth-pressure coefficient",
-            _one_of("hydrostatic", "savage-hutter"),
+            (str,), "hydrostatic", "earth-pressure coefficient", _one_of("hydrostatic", "savage-hutter")
         ),
-        "density": Key(NUM, 1600.0, "bulk density [kg/m^3]", _positive),
+        "density": Key(NUM, None, "bulk density [kg/m^3] (default 1600)", _positive),
+        # Iverson-Denlinger only:
+        "fluid_fraction": Key(NUM, None, "pore-fluid volume fraction v_f [-]", _fraction),
+        "fluid_viscosity": Key(NUM, None, "pore-fluid viscosity mu [Pa s]", _non_negative),
+        "solid_density": Key(NUM, None, "grain density [kg/m^3]", _positive),
+        "fluid_density": Key(NUM, None, "pore-fluid density [kg/m^3]", _positive),
+        "diffusivity": Key(NUM, None, "hydraulic diffusivity D [m^2/s]", _non_negative),
+        "pore_pressure_ratio": Key(
+            (int, float, str), None, "initial lambda = p_b / (rho g_n h), a number or a raster file"
+        ),
+        "pore_pressure_transport": Key(
+            (str,), None, "conserved pore variable: h p_b or h lambda", _one_of("pressure", "ratio")
+        ),
+        "max_pore_pressure_ratio": Key(NUM, None, "upper clip of lambda, < 1", _fraction),
     },
     "physics": {
         "gravity": Key(NUM, 9.81, "gravitational acceleration [m/s^2]", _positive),
+        "basal_friction": Key((bool,), True, "Coulomb basal friction"),
+        "basal_drag": Key((bool,), True, "pore-fluid basal drag -3 v_f mu u / (rho h)"),
+        "viscous_diffusion": Key((bool,), True, "viscous diffusion v_f mu h lap(u) / rho"),
+        "internal_friction": Key((bool,), True, "cross-slope internal friction of eqs. (3)-(4)"),
+        "pore_pressure_diffusion": Key((bool,), True, "basal pore-pressure drainage (eq. 5)"),
+        "curvature": Key((bool,), True, "bed curvature in the basal normal stress"),
     },
     "numerics": {
         "scheme": Key((str,), "wave-propagation", "", _one_of("wave-propagation", "fractional-step")),
@@ -193,8 +216,8 @@ def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
     rel = s["release"]
     if ("raster" in rel) == ("expression" in rel):
         raise CaseError(f"{source}: [release] needs exactly one of 'raster' or 'expression'")
+    _resolve_material(source, s["material"])
     mat = s["material"]
-    mat.setdefault("phi_int", mat["phi_bed"])
     if mat["earth_pressure"] == "savage-hutter" and mat["phi_int"] < mat["phi_bed"]:
         raise CaseError(
             f"{source}: [material] phi_int = {mat['phi_int']} < phi_bed = {mat['phi_bed']}; the "
@@ -203,6 +226,51 @@ def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
     t = s["time"]
     if t["output_interval"] > t["end"]:
         raise CaseError(f"{source}: [time] output_interval = {t['output_interval']} exceeds end = {t['end']}")
+
+
+ID_KEYS = (
+    "fluid_fraction", "fluid_viscosity", "solid_density", "fluid_density", "diffusivity",
+    "pore_pressure_ratio", "pore_pressure_transport", "max_pore_pressure_ratio",
+)  # fmt: skip
+ID_DEFAULTS = {"pore_pressure_transport": "pressure", "max_pore_pressure_ratio": 0.99}
+PRESET_KEYS = {  # case key -> material field
+    "phi_bed": "phi_bed_deg", "phi_int": "phi_int_deg", "density": "density",
+    "fluid_fraction": "fluid_fraction", "fluid_viscosity": "fluid_viscosity",
+    "solid_density": "solid_density", "fluid_density": "fluid_density",
+    "diffusivity": "diffusivity", "pore_pressure_ratio": "pore_pressure_ratio",
+}  # fmt: skip
+DRY_PRESET_KEYS = ("phi_bed", "phi_int", "density")
+
+
+def _resolve_material(source: str, mat: dict[str, Any]) -> None:
+    """Fill a preset's values (explicit keys win), defaults, and check model-specific keys."""
+    from unsgran.physics.model import PRESETS
+
+    saturated = mat["model"] == "iverson-denlinger"
+    if "preset" in mat:
+        for key, name in PRESET_KEYS.items():
+            if key not in mat and (saturated or key in DRY_PRESET_KEYS):
+                mat[key] = PRESETS[mat["preset"]][name]
+    if "phi_bed" not in mat:
+        raise CaseError(
+            f"{source}: [material] phi_bed is required (basal friction angle [deg]) unless a preset is given"
+        )
+    mat.setdefault("phi_int", mat["phi_bed"])
+    mat.setdefault("density", 1600.0)
+    if saturated:
+        for key, value in ID_DEFAULTS.items():
+            mat.setdefault(key, value)
+        missing = [k for k in ID_KEYS if k not in mat]
+        if missing:
+            raise CaseError(
+                f"{source}: [material] model = 'iverson-denlinger' needs {missing} "
+                "(or preset = 'paper-saturated' / 'paper-dry' to take the paper's Table 1)"
+            )
+    elif extra := [k for k in ID_KEYS if k in mat]:
+        raise CaseError(
+            f"{source}: [material] {extra} apply to model = 'iverson-denlinger' only; "
+            "remove them or set the model"
+        )
 
 
 def dumps_toml(sections: dict[str, dict[str, Any]]) -> str:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +16,8 @@ from unsgran.initial import thickness_from_expression, to_bed_normal
 from unsgran.io.meshfile import read_mesh, write_mesh
 from unsgran.io.ugrid import build_dataset, write_result
 from unsgran.mesh import Mesh, RawMesh, build_mesh
-from unsgran.physics.model import Model, SavageHutter
+from unsgran.numerics.layout import C_GN
+from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
 from unsgran.solver import Numerics, Record, Simulation
 from unsgran.terrain import read_raster
 
@@ -86,14 +87,26 @@ def initial_thickness(case: Case, mesh: Mesh) -> np.ndarray:
 
 
 def model_of(case: Case) -> Model:
+    """The physics of a case: material (with its preset resolved), switches and gravity."""
     mat = case["material"]
-    material = SavageHutter(
-        phi_bed_deg=mat["phi_bed"],
-        phi_int_deg=mat["phi_int"],
-        earth_pressure=mat["earth_pressure"],
+    common = dict(
+        phi_bed_deg=mat["phi_bed"], phi_int_deg=mat["phi_int"], earth_pressure=mat["earth_pressure"],
         density=mat["density"],
-    )
-    return Model(material, gravity=case["physics"]["gravity"])
+    )  # fmt: skip
+    if mat["model"] == "iverson-denlinger":
+        ratio = mat["pore_pressure_ratio"]
+        material = IversonDenlinger(
+            **common, fluid_fraction=mat["fluid_fraction"], fluid_viscosity=mat["fluid_viscosity"],
+            solid_density=mat["solid_density"], fluid_density=mat["fluid_density"],
+            diffusivity=mat["diffusivity"], pore_pressure_ratio=0.0 if isinstance(ratio, str) else ratio,
+            pore_pressure_transport=mat["pore_pressure_transport"],
+            max_pore_pressure_ratio=mat["max_pore_pressure_ratio"],
+        )  # fmt: skip
+    else:
+        material = SavageHutter(**common)
+    phys = case["physics"]
+    switches = Switches(**{f.name: phys[f.name] for f in fields(Switches)})
+    return Model(material, gravity=phys["gravity"], switches=switches)
 
 
 def numerics_of(case: Case) -> Numerics:
@@ -119,7 +132,12 @@ def prepare(case: Case | str | Path) -> Prepared:
         case = Case.load(case)
     mesh = build_mesh(apply_dem(case, load_raw_mesh(case)))
     sim = Simulation(mesh, model_of(case), numerics_of(case), case["boundaries"])
-    sim.set_state(initial_thickness(case, mesh))
+    h0 = initial_thickness(case, mesh)
+    ratio = case["material"].get("pore_pressure_ratio")
+    if isinstance(ratio, str):  # a raster of the initial pore-pressure ratio
+        c = mesh.cell_centroid
+        ratio = np.clip(read_raster(case.path(ratio)).sample(c[:, 0], c[:, 1], "cell centroid"), 0.0, None)
+    sim.set_state(h0, pore_pressure_ratio=ratio)
     return Prepared(case, mesh, sim, output_times(case), sim.volume())
 
 
@@ -157,7 +175,25 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         volume=volume,
         attrs=attrs,
         extra_time_vars={"outflow_volume": (outflow, "m3", "cumulative volume left through open boundaries")},
+        extra_face_vars=_pore_fields(p, rec),
     )
+
+
+def _pore_fields(p: Prepared, rec: Record) -> dict:
+    """pore_pressure_ratio and pore_pressure face variables (saturated models only)."""
+    model = p.sim.model
+    if not isinstance(model.material, IversonDenlinger):
+        return {}
+    gn = p.sim.cgeo[:, C_GN]
+    pairs = [model.pore_pressure(h, hp, gn) for h, hp in zip(rec.h, rec.hp, strict=True)]
+    return {
+        "pore_pressure_ratio": (
+            np.array([a for a, _ in pairs]),
+            "1",
+            "basal pore pressure / basal normal stress",
+        ),
+        "pore_pressure": (np.array([b for _, b in pairs]), "Pa", "basal pore-fluid pressure p_b"),
+    }
 
 
 def _node_normal_z(mesh: Mesh) -> np.ndarray:

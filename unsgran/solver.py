@@ -23,18 +23,11 @@ from unsgran.physics.model import Model
 
 BOUNDARY_KINDS = ("wall", "open")
 
+RIEMANN_SOLVERS = {"hllc": "unsgran.numerics.riemann:hllc", "hll": "unsgran.numerics.riemann:hll"}
 SCHEMES = {
-    # scheme name -> (edge pass, cell source seam, {riemann name: solver function})
-    "wave-propagation": (
-        "edge_pass_wp",
-        "unsgran.physics.sources:none",
-        {"hllc": "unsgran.numerics.riemann:hllc", "hll": "unsgran.numerics.riemann:hll"},
-    ),
-    "fractional-step": (
-        "edge_pass_fs",
-        "unsgran.physics.sources:gravity",
-        {"hllc": "unsgran.numerics.riemann:hllc", "hll": "unsgran.numerics.riemann:hll"},
-    ),
+    # scheme name -> (interior edge pass, weight of the explicit cell source)
+    "wave-propagation": ("edge_pass_wp", 0.0),
+    "fractional-step": ("edge_pass_fs", 1.0),
 }
 
 
@@ -57,25 +50,26 @@ class Numerics:
     h_dry: float = 1e-6
     rest_speed: float = 0.0
 
-    def edge_kernel_and_binding(self, model: Model) -> tuple[str, Binding]:
+    def edge_kernel_and_binding(self, model: Model) -> tuple[str, float, Binding]:
+        """(interior edge pass, explicit source weight, seams to bind) for this scheme."""
         try:
-            edge_kernel, source, solvers = SCHEMES[self.scheme]
+            edge_kernel, source_weight = SCHEMES[self.scheme]
         except KeyError:
             raise CaseError(f"unknown scheme {self.scheme!r}; choose from {sorted(SCHEMES)}") from None
         try:
-            riemann = solvers[self.riemann]
+            riemann = RIEMANN_SOLVERS[self.riemann]
         except KeyError:
             raise CaseError(
-                f"unknown riemann solver {self.riemann!r}; choose from {sorted(solvers)}"
+                f"unknown riemann solver {self.riemann!r}; choose from {sorted(RIEMANN_SOLVERS)}"
             ) from None
         binding = Binding(
             riemann=riemann,
             basal_stress=model.rheology_seam,
             earth_pressure=model.earth_pressure_seam,
             pore_ratio=model.pore_seam,
-            explicit_source=source,
+            pore_relax=model.pore_relax_seam,
         )
-        return edge_kernel, binding
+        return edge_kernel, source_weight, binding
 
 
 @dataclass
@@ -86,6 +80,7 @@ class Record:
     h: list[np.ndarray] = field(default_factory=list)
     velocity: list[np.ndarray] = field(default_factory=list)
     hp: list[np.ndarray] = field(default_factory=list)
+    lam: list[np.ndarray] = field(default_factory=list)
     volume: list[float] = field(default_factory=list)
     outflow: list[float] = field(default_factory=list)
 
@@ -106,11 +101,13 @@ class Simulation:
         self.model = model
         self.numerics = numerics
         self.boundary_kinds = _boundary_kinds(mesh, boundaries)
-        edge_kernel, self.binding = numerics.edge_kernel_and_binding(model)
+        edge_kernel, source_weight, self.binding = numerics.edge_kernel_and_binding(model)
+        self.phys = model.phys.copy()
+        self.phys[L.PH_SOURCE] = source_weight
         self.kernels = kernels_for(self.binding)
         self._edge_kernel = getattr(self.kernels, edge_kernel)
         self._order_edges()
-        self.cgeo = _cell_geometry(mesh, model.gravity)
+        self.cgeo = _cell_geometry(mesh, model.gravity, model.switches.curvature)
         n = mesh.n_cell
         self.q = np.zeros((n, L.N_STATE))
         self._q_new = np.zeros_like(self.q)
@@ -158,9 +155,16 @@ class Simulation:
         self._cell(0.0, self._q_new, self._prim_new)
         self._drain(1.0, self.eflux.copy())
 
-    def set_state(self, h: np.ndarray, velocity: np.ndarray | None = None, hp: np.ndarray | None = None):
+    def set_state(
+        self,
+        h: np.ndarray,
+        velocity: np.ndarray | None = None,
+        hp: np.ndarray | None = None,
+        pore_pressure_ratio: np.ndarray | float | None = None,
+    ):
         """Set thickness h [m] (n_cell,), optional velocity (n_cell, 2) in the cell frames
-        [m/s] and pore variable h*p (n_cell,)."""
+        [m/s], and either the pore variable hp (n_cell,) or the pore-pressure ratio lambda
+        (default: the material's initial ratio)."""
         h = np.asarray(h, dtype=float)
         if h.shape != (self.mesh.n_cell,) or not np.isfinite(h).all() or (h < 0).any():
             raise CaseError("initial thickness must be one finite, non-negative value per cell")
@@ -169,28 +173,32 @@ class Simulation:
         if velocity is not None:
             self.q[:, L.HU] = h * velocity[:, 0]
             self.q[:, L.HV] = h * velocity[:, 1]
-        if hp is not None:
-            self.q[:, L.HP] = hp
+        if hp is None:
+            ratio = getattr(self.model.material, "pore_pressure_ratio", 0.0)
+            ratio = ratio if pore_pressure_ratio is None else pore_pressure_ratio
+            hp = self.model.initial_pore_variable(h, self.cgeo[:, L.C_GN], ratio)
+        self.q[:, L.HP] = hp
         self.q[h <= self.numerics.h_dry, L.HU : L.HV + 1] = 0.0
         self.kernels.init_primitives(
             self.q, self.cgeo, self.numerics.h_dry, self.model.rheology_params,
             self.model.earth_pressure_params, self.model.pore_params, self.prim,
         )  # fmt: skip
+        self.initial_pore_total = self.pore_total()
         np.maximum(self.h_max, h, out=self.h_max)
 
     # -- one step -------------------------------------------------------------------------
     def _edges(self) -> None:
         k = self.kernels
         args = (self.prim, self.cgeo, self.egeo, self.edge_cells)
-        self._edge_kernel(*args, self.n_interior, self.numerics.h_dry, self.eflux, self.rate)
+        self._edge_kernel(*args, self.n_interior, self.numerics.h_dry, self.phys, self.eflux, self.rate)
         k.wall_pass(*args, self.n_interior, self.n_wall_end, self.eflux, self.rate)
         k.open_pass(*args, self.n_wall_end, len(self.rate), self.eflux, self.rate)
 
     def _cell(self, dt: float, q_new: np.ndarray, prim_new: np.ndarray) -> int:
         m = self.model
         return self.kernels.cell_pass(
-            self.q, self.prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.eflux, dt,
-            self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params,
+            self.q, self.prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, dt,
+            self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
             q_new, prim_new, self.h_max, self.speed_max,
         )  # fmt: skip
 
@@ -202,21 +210,20 @@ class Simulation:
             self._q_new, self._touched,
         )  # fmt: skip
         return k.recompute_cells(
-            self._touched[:n], self.q, self.prim, self.cgeo, self.cell_edges, self.cell_edge_side,
+            self._touched[:n], self.q, self.prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side,
             eflux, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
-            m.pore_params, self._q_new, self._prim_new,
+            m.pore_params, self.phys, self._q_new, self._prim_new,
         )  # fmt: skip
 
     def step(self, dt_limit: float) -> float:
         """Advance by one CFL-limited step no longer than ``dt_limit`` [s]; returns dt.
 
-        Returns 0.0 when nothing can change any more (every edge is dry or held at rest).
+        Where no edge carries a wave (everything dry or held at rest) the step takes the
+        whole ``dt_limit``: only cell-local processes (pore-pressure drainage) go on.
         """
         self._edges()
         rmax = float(self.rate.max()) if len(self.rate) else 0.0
-        if rmax == 0.0:
-            return 0.0
-        dt = min(self.numerics.cfl / rmax, dt_limit)
+        dt = min(self.numerics.cfl / rmax, dt_limit) if rmax > 0.0 else dt_limit
         bad = self._cell(dt, self._q_new, self._prim_new)
         if bad:
             if not self._all_finite() or self._drain(dt, self.eflux):
@@ -243,6 +250,10 @@ class Simulation:
     def volume(self) -> float:
         """Volume of material in the domain [m^3] (thickness times true area)."""
         return float(self.q[:, L.H] @ self.cgeo[:, L.C_AREA])
+
+    def pore_total(self) -> float:
+        """Integral of the pore variable h p over the domain (h p_b [Pa m^3] or h lambda [m^3])."""
+        return float(self.q[:, L.HP] @ self.cgeo[:, L.C_AREA])
 
     def at_rest(self) -> bool:
         speed = np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2])
@@ -287,10 +298,8 @@ class Simulation:
         try:
             for t_out in outputs:
                 while self.time < t_out:
-                    dt = self.step(t_out - self.time)
-                    if dt == 0.0:  # frozen: nothing changes until t_out
-                        self.time = float(t_out)
-                    elif t_out - self.time <= 1e-12 * max(1.0, t_out):
+                    self.step(t_out - self.time)
+                    if t_out - self.time <= 1e-12 * max(1.0, t_out):
                         self.time = float(t_out)
                     if bar is not None:
                         bar.update(self.time - bar.n)
@@ -312,6 +321,7 @@ class Simulation:
         rec.h.append(self.q[:, L.H].copy())
         rec.velocity.append(self.global_velocity())
         rec.hp.append(self.q[:, L.HP].copy())
+        rec.lam.append(self.prim[:, L.P_LAM].copy())
         rec.volume.append(self.volume())
         rec.outflow.append(self.outflow_volume)
 
@@ -332,7 +342,7 @@ def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
     return kinds
 
 
-def _cell_geometry(mesh: Mesh, g: float) -> np.ndarray:
+def _cell_geometry(mesh: Mesh, g: float, curvature: bool = True) -> np.ndarray:
     cg = np.zeros((mesh.n_cell, L.N_CGEO))
     gvec = np.array([0.0, 0.0, -g])
     cg[:, L.C_AREA] = mesh.cell_area
@@ -343,7 +353,8 @@ def _cell_geometry(mesh: Mesh, g: float) -> np.ndarray:
     cg[:, L.C_PHI] = g * mesh.cell_centroid[:, 2]
     cg[:, L.C_B] = mesh.cell_bed_offset
     cg[:, L.C_DB1 : L.C_DB2 + 1] = mesh.cell_bed_offset_grad
-    cg[:, L.C_K11 : L.C_K22 + 1] = mesh.cell_curvature
+    if curvature:
+        cg[:, L.C_K11 : L.C_K22 + 1] = mesh.cell_curvature
     cg[:, L.C_AOP] = mesh.cell_area / mesh.cell_perimeter
     return np.ascontiguousarray(cg)
 

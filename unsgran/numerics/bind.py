@@ -3,7 +3,7 @@
 Numba caches a compiled function only when every function it calls is a plain module
 global, so passing solvers around as first-class values would recompile every run. Here
 a small module is written once per combination of seams (riemann solver, rheology,
-earth pressure, pore closure, explicit source) into the cache directory
+earth pressure, pore closure) into the cache directory
 (``$UNSGRAN_CACHE_DIR``, default ``~/.cache/unsgran/kernels``), importing the chosen
 functions under the seam names and holding the templates of
 :mod:`unsgran.numerics.kernels` with ``@njit(cache=True)``. A second run with the same
@@ -26,7 +26,7 @@ import numba
 
 from unsgran.numerics import kernels, layout, riemann
 
-SEAMS = ("riemann", "basal_stress", "earth_pressure", "pore_ratio", "explicit_source")
+SEAMS = ("riemann", "basal_stress", "earth_pressure", "pore_ratio", "pore_relax")
 
 
 @dataclass(frozen=True)
@@ -37,7 +37,7 @@ class Binding:
     basal_stress: str
     earth_pressure: str
     pore_ratio: str
-    explicit_source: str
+    pore_relax: str
 
 
 def cache_dir() -> Path:

@@ -5,9 +5,11 @@ These are plain Python functions written against a few free names — the plug-i
 - ``riemann``: an edge solver of :mod:`unsgran.numerics.riemann`;
 - ``basal_stress``: a rheology of :mod:`unsgran.physics.rheology`;
 - ``earth_pressure``: an earth-pressure law of :mod:`unsgran.physics.earth_pressure`;
-- ``pore_ratio``: a pore-pressure closure of :mod:`unsgran.physics.pore`;
-- ``explicit_source``: the cell source of :mod:`unsgran.physics.sources` (zero for the
-  wave-propagation scheme, which folds gravity into the edge flux differences).
+- ``pore_ratio`` and ``pore_relax``: a pore-pressure closure of :mod:`unsgran.physics.pore`.
+
+The two schemes share one binding: they differ in the interior edge pass and in the
+weight ``phys[PH_SOURCE]`` of the explicit cell source (0 for wave propagation, which
+folds gravity into the edge flux differences).
 
 :mod:`unsgran.numerics.bind` binds the names once per run configuration by writing a
 small module that imports the chosen functions under these names and compiles these
@@ -53,21 +55,29 @@ from unsgran.numerics.layout import (
     F_MR1,
     F_MR2,
     F_PORE,
+    F_SIG,
+    F_UT,
     HP,
     HU,
     HV,
     P_H,
     P_KG,
+    P_LAM,
     P_P,
     P_TAUS,
     P_U1,
     P_U2,
+    PH_DRAG,
+    PH_INT,
+    PH_SOURCE,
+    PH_VISC,
     H,
 )
 from unsgran.numerics.riemann import H_EPS
+from unsgran.physics.sources import gravity_source
 
 # Placeholders for the seams; bind.py replaces them by real Numba functions.
-riemann = basal_stress = earth_pressure = pore_ratio = explicit_source = None
+riemann = basal_stress = earth_pressure = pore_ratio = pore_relax = None
 
 TEMPLATES: dict[str, tuple[bool, bool]] = {}  # template name -> (parallel, inline)
 
@@ -102,7 +112,7 @@ def zero_edge(eflux, rate, e):
 
 
 @template(parallel=True)
-def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, eflux, rate):
+def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, eflux, rate):
     """Wave-propagation edge pass over interior edges: f(q_R) - f(q_L) - dx S split in waves.
 
     The source dx S folded in is the gravity and bed-bump potential drop between the two
@@ -135,10 +145,12 @@ def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, eflux, rate):
 
         # A dry neighbour whose bed the wet side cannot reach acts as a wall (emerged bed).
         if hr <= h_dry and blocked(hl, unl, left, right, cgeo):
-            wall_edge(eflux, rate, e, hl, unl, utl, pl, kgl, length, nl1, nl2, rate_scale, 0)
+            sig = driving_stress(prim, cgeo, left)
+            wall_edge(eflux, rate, e, hl, unl, utl, pl, kgl, sig, length, nl1, nl2, rate_scale, 0)
             continue
         if hl <= h_dry and blocked(hr, -unr, right, left, cgeo):
-            wall_edge(eflux, rate, e, hr, -unr, -utr, pr, kgr, length, nr1, nr2, rate_scale, 1)
+            sig = driving_stress(prim, cgeo, right)
+            wall_edge(eflux, rate, e, hr, -unr, -utr, pr, kgr, sig, length, nr1, nr2, rate_scale, 1)
             continue
 
         gn_mean = 0.5 * (cgeo[left, C_GN] + cgeo[right, C_GN])
@@ -161,12 +173,14 @@ def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, eflux, rate):
             eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
             nl1, nl2, nr1, nr2,
         )  # fmt: skip
-        eflux[e, F_DIV] = 0.5 * length * (unl + unr)
-        rate[e] = smax * rate_scale
+        finish_edge(
+            eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
+            unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
+        )  # fmt: skip
 
 
 @template(parallel=True)
-def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, eflux, rate):
+def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, eflux, rate):
     """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux."""
     for e in prange(n_interior):
         left = edge_cells[e, 0]
@@ -194,8 +208,11 @@ def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, eflux, rate):
             eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
             nl1, nl2, nr1, nr2,
         )  # fmt: skip
-        eflux[e, F_DIV] = 0.5 * length * (unl + unr)
-        rate[e] = smax / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+        scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+        finish_edge(
+            eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
+            unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * scale, scale,
+        )  # fmt: skip
 
 
 @njit(cache=True, inline="always")
@@ -211,6 +228,43 @@ def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, n
 
 
 @njit(cache=True, inline="always")
+def driving_stress(prim, cgeo, c):
+    """g_n h (1 - lambda) [m^2/s^2]: the effective normal stress per density without curvature."""
+    return cgeo[c, C_GN] * prim[c, P_H] * (1.0 - prim[c, P_LAM])
+
+
+@njit(cache=True, inline="always")
+def finish_edge(
+    eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, dist,
+    unl, utl, unr, utr, nl1, nl2, nr1, nr2, wave_rate, rate_scale,
+):  # fmt: skip
+    """Edge means for the cell gradients, viscous momentum exchange, and the edge's rate.
+
+    Viscous diffusion v_f mu h lap(u) / rho is explicit: two-point differences of the
+    velocity across the edge (in the edge frame, shared by both sides) times each side's
+    own thickness; it adds 2 nu / r^2 to the edge's stability rate.
+    """
+    eflux[e, F_DIV] = 0.5 * length * (unl + unr)
+    eflux[e, F_UT] = 0.5 * length * (utl + utr)
+    eflux[e, F_SIG] = 0.5 * length * (driving_stress(prim, cgeo, left) + driving_stress(prim, cgeo, right))
+    nu = phys[PH_VISC]
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    if nu > 0.0 and hl > h_dry and hr > h_dry:
+        k = nu * length / dist
+        dun = unr - unl
+        dut = utr - utl
+        a1, a2 = from_edge(dun, dut, nl1, nl2)
+        b1, b2 = from_edge(dun, dut, nr1, nr2)
+        eflux[e, F_ML1] -= k * hl * a1  # the cell pass subtracts fluctuations
+        eflux[e, F_ML2] -= k * hl * a2
+        eflux[e, F_MR1] += k * hr * b1
+        eflux[e, F_MR2] += k * hr * b2
+        wave_rate += 2.0 * nu * rate_scale * rate_scale
+    rate[e] = wave_rate
+
+
+@njit(cache=True, inline="always")
 def blocked(h, un, wet, dry, cgeo):
     """True if the wet cell's free-surface head (plus its velocity head towards the dry
     cell) stays below the dry cell's bed, so its material cannot enter it."""
@@ -220,7 +274,7 @@ def blocked(h, un, wet, dry, cgeo):
 
 
 @template(parallel=False)
-def wall_edge(eflux, rate, e, h, un, ut, p, kg, length, n1, n2, rate_scale, side):
+def wall_edge(eflux, rate, e, h, un, ut, p, kg, sig, length, n1, n2, rate_scale, side):
     """Reflect one side off the edge (mirror ghost state); no mass or pore flux crosses.
 
     ``side`` 0 writes the fluctuation into the left cell, 1 into the right cell (whose
@@ -235,9 +289,12 @@ def wall_edge(eflux, rate, e, h, un, ut, p, kg, length, n1, n2, rate_scale, side
     if side == 0:
         eflux[e, F_ML1] = length * m1
         eflux[e, F_ML2] = length * m2
+        eflux[e, F_UT] = length * ut
     else:
         eflux[e, F_MR1] = -length * m1
         eflux[e, F_MR2] = -length * m2
+        eflux[e, F_UT] = -length * ut
+    eflux[e, F_SIG] = length * sig  # the wall sees the cell's own values (no normal flow)
     rate[e] = smax * rate_scale
 
 
@@ -254,8 +311,8 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
         n2 = egeo[e, E_NL2]
         un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
         wall_edge(
-            eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], egeo[e, E_LEN], n1, n2,
-            1.0 / cgeo[c, C_INRAD], 0,
+            eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], driving_stress(prim, cgeo, c),
+            egeo[e, E_LEN], n1, n2, 1.0 / cgeo[c, C_INRAD], 0,
         )  # fmt: skip
 
 
@@ -275,19 +332,22 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
         un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
         scale = 1.0 / cgeo[c, C_INRAD]
         if un < 0.0:
-            wall_edge(eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], length, n1, n2, scale, 0)
+            sig = driving_stress(prim, cgeo, c)
+            wall_edge(eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], sig, length, n1, n2, scale, 0)
             continue
         for j in range(eflux.shape[1]):
             eflux[e, j] = 0.0
         eflux[e, F_MASS] = length * h * un
         eflux[e, F_PORE] = length * h * un * prim[c, P_P]
         eflux[e, F_DIV] = length * un
+        eflux[e, F_UT] = length * ut
+        eflux[e, F_SIG] = length * driving_stress(prim, cgeo, c)
         rate[e] = (un + math.sqrt(prim[c, P_KG] * h)) * scale
 
 
 @template(parallel=True)
 def cell_pass(
-    q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore, phys,
     q_new, prim_new, h_max, speed_max,
 ):  # fmt: skip
     """Advance every cell (see :func:`update_cell`); returns the number of bad cells.
@@ -304,38 +364,39 @@ def cell_pass(
         if speed > speed_max[c]:
             speed_max[c] = speed
         bad += update_cell(
-            c, q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
-            q_new, prim_new,
+            c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+            phys, q_new, prim_new,
         )  # fmt: skip
     return bad
 
 
 @template(parallel=False)
 def recompute_cells(
-    cells, q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
-    q_new, prim_new,
+    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+    phys, q_new, prim_new,
 ):  # fmt: skip
     """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
     bad = 0
     for i in range(len(cells)):
         bad += update_cell(
-            cells[i], q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress,
-            pore, q_new, prim_new,
+            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress,
+            pore, phys, q_new, prim_new,
         )  # fmt: skip
     return bad
 
 
 @template(parallel=False, inline=True)
 def update_cell(
-    c, q, prim, cgeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore, phys,
     q_new, prim_new,
 ):  # fmt: skip
-    """Gather the edges into cell c, apply explicit sources and basal friction.
+    """Gather the edges into cell c, apply the cell sources and basal friction.
 
-    Basal friction (Coulomb or any rheology) is applied after all other forces and may
-    only reduce the momentum, never reverse it: a cell whose driving force is below the
-    yield stress stops within the step and has velocity exactly 0. Returns 1 if the new
-    state is negative or non-finite, else 0.
+    Order: transport (edge fluxes), explicit sources (fractional step only), cross-slope
+    internal friction, pore-pressure relaxation, basal friction, basal drag. Basal
+    friction (Coulomb or any rheology) may only reduce the momentum, never reverse it: a
+    cell whose driving force is below the yield stress stops within the step and has
+    velocity exactly 0. Returns 1 if the new state is negative or non-finite, else 0.
     """
     dh = 0.0
     dp = 0.0
@@ -356,20 +417,28 @@ def update_cell(
             dm1 -= eflux[e, F_MR1]
             dm2 -= eflux[e, F_MR2]
             div -= eflux[e, F_DIV]
-    k_dt = dt / cgeo[c, C_AREA]
+    area = cgeo[c, C_AREA]
+    k_dt = dt / area
     h = q[c, H] + k_dt * dh
     hp = q[c, HP] + k_dt * dp
     m1 = q[c, HU] + k_dt * dm1
     m2 = q[c, HV] + k_dt * dm2
     if h < 0.0 and h > -1e-12 * (q[c, H] + abs(k_dt * dh)):
         h = 0.0  # round-off of a cell drained exactly empty
-    s1, s2 = explicit_source(h, c, cgeo)
-    m1 += dt * s1
-    m2 += dt * s2
+    if phys[PH_SOURCE] != 0.0:
+        s1, s2 = gravity_source(h, c, cgeo)
+        m1 += dt * phys[PH_SOURCE] * s1
+        m2 += dt * phys[PH_SOURCE] * s2
+    gn = cgeo[c, C_GN]
+    k_earth = earth_pressure(div, epress)
+    if phys[PH_INT] > 0.0 and h > h_dry:
+        f1, f2 = internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, phys[PH_INT])
+        m1 += dt * f1
+        m2 += dt * f2
+    hp = pore_relax(h, hp, gn, dt, pore)
 
     u1 = prim[c, P_U1]
     u2 = prim[c, P_U2]
-    gn = cgeo[c, C_GN]
     lam = pore_ratio(h, hp, gn, pore)
     centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
     sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
@@ -382,6 +451,10 @@ def update_cell(
     if h <= h_dry:
         m1 = 0.0
         m2 = 0.0
+    elif phys[PH_DRAG] > 0.0:  # -3 v_f mu u / (rho h), integrated exactly over the step
+        decay = math.exp(-dt * phys[PH_DRAG] / (h * h))
+        m1 *= decay
+        m2 *= decay
     q_new[c, H] = h
     q_new[c, HU] = m1
     q_new[c, HV] = m2
@@ -390,6 +463,40 @@ def update_cell(
     if h >= 0.0 and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
         return 0
     return 1
+
+
+@njit(cache=True, inline="always")
+def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, sin_phi_int):
+    """Cross-slope internal friction of eqs. (3)-(4) in the cell frame [m^2/s^2].
+
+    -sgn(du1/dx2) h k d2[g_n h (1-lambda)] sin(phi_int) along t1 and
+    -sgn(du2/dx1) h k d1[g_n h (1-lambda)] sin(phi_int) along t2 (Iverson & Denlinger 2001;
+    the paper's eq. (4) prints d/dy twice, read as the cross derivatives), with
+    Green-Gauss gradients from the edge means.
+    """
+    g12 = 0.0
+    g21 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for k in range(3):
+        e = cell_edges[c, k]
+        if cell_edge_side[c, k] == 0:  # nu (left -> right) in this cell's frame, and outward sign
+            nu1 = egeo[e, E_NL1]
+            nu2 = egeo[e, E_NL2]
+            out = 1.0
+        else:
+            nu1 = egeo[e, E_NR1]
+            nu2 = egeo[e, E_NR2]
+            out = -1.0
+        a1, a2 = from_edge(eflux[e, F_DIV], eflux[e, F_UT], nu1, nu2)  # mean velocity x length
+        g12 += a1 * out * nu2
+        g21 += a2 * out * nu1
+        s1 += eflux[e, F_SIG] * out * nu1
+        s2 += eflux[e, F_SIG] * out * nu2
+    area = cgeo[c, C_AREA]
+    f1 = -math.copysign(1.0, g12) * h * k_earth * (s2 / area) * sin_phi_int if g12 != 0.0 else 0.0
+    f2 = -math.copysign(1.0, g21) * h * k_earth * (s1 / area) * sin_phi_int if g21 != 0.0 else 0.0
+    return f1, f2
 
 
 @template(parallel=False)
@@ -402,6 +509,7 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
     prim[c, P_P] = hp / h if h > 0.0 else 0.0
     lam = pore_ratio(h, hp, gn, pore)
     k = earth_pressure(div, epress)
+    prim[c, P_LAM] = lam
     prim[c, P_KG] = ((1.0 - lam) * k + lam) * gn
     prim[c, P_TAUS] = basal_stress(h, 0.0, (1.0 - lam) * h * gn, rheo)
 

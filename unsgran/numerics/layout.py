@@ -6,10 +6,18 @@ State ``q`` (n_cell, 4), conserved, in each cell's own frame:
     HV  h*u2, momentum along t2 [m^2/s]
     HP  h*p, the transported pore variable (h*p_b [Pa m] or h*lambda [m]; 0 when dry)
 
-Primitive/derived cell values ``prim`` (n_cell, 6), recomputed after every step:
+Primitive/derived cell values ``prim`` (n_cell, 7), recomputed after every step:
     H, U1, U2 [m/s], P (the specific pore variable), KG [m/s^2] the pressure coefficient
-    ((1-lambda) k + lambda) g_n, so that the wave speed is sqrt(KG h), and TAU_S [m^2/s^2]
-    the static friction capacity per unit area (yield stress / density).
+    ((1-lambda) k + lambda) g_n, so that the wave speed is sqrt(KG h), TAU_S [m^2/s^2]
+    the static friction capacity per unit area (yield stress / density) and LAM the pore
+    pressure ratio lambda = p_b / (rho g_n h).
+
+Physics coefficients ``phys`` (float64 array, 0 switches a term off):
+    PH_DRAG  3 v_f mu / rho [m^2/s]: basal pore-fluid drag  -PH_DRAG u / h
+    PH_VISC  v_f mu / rho [m^2/s]: viscous diffusion  PH_VISC h lap(u)
+    PH_INT   sin(phi_int) (0: off): cross-slope internal friction of eqs. (3)-(4)
+    PH_SOURCE  weight of the explicit cell source h (g_t - g_n grad b): 1 for the
+             fractional-step scheme, 0 for wave propagation (which folds it into the edges)
 
 Static cell geometry ``cgeo`` (n_cell, 13): see the C_* names.
 Static edge geometry ``egeo`` (n_edge, 6): see the E_* names.
@@ -18,8 +26,11 @@ Static edge geometry ``egeo`` (n_edge, 6): see the E_* names.
 H, HU, HV, HP = 0, 1, 2, 3
 N_STATE = 4
 
-P_H, P_U1, P_U2, P_P, P_KG, P_TAUS = 0, 1, 2, 3, 4, 5
-N_PRIM = 6
+P_H, P_U1, P_U2, P_P, P_KG, P_TAUS, P_LAM = 0, 1, 2, 3, 4, 5, 6
+N_PRIM = 7
+
+PH_DRAG, PH_VISC, PH_INT, PH_SOURCE = 0, 1, 2, 3
+N_PHYS = 4
 
 (
     C_AREA,  # true 3-D area [m^2]
@@ -48,7 +59,7 @@ N_CGEO = 13
 ) = range(6)
 N_EGEO = 6
 
-# Per-edge results of the edge pass ``eflux`` (n_edge, 7):
+# Per-edge results of the edge pass ``eflux`` (n_edge, 9):
 (
     F_MASS,  # volume flux left -> right times edge length [m^3/s]
     F_PORE,  # flux of h*p left -> right times edge length
@@ -56,6 +67,8 @@ N_EGEO = 6
     F_ML2,
     F_MR1,  # momentum fluctuation into the right cell (its frame) times length
     F_MR2,
-    F_DIV,  # normal velocity at the edge times length [m^2/s] (for div u)
-) = range(7)
-N_EFLUX = 7
+    F_DIV,  # mean normal velocity at the edge times length [m^2/s] (div u, grad u)
+    F_UT,  # mean tangential velocity at the edge times length [m^2/s] (grad u)
+    F_SIG,  # mean g_n h (1 - lambda) at the edge times length [m^3/s^2] (its gradient)
+) = range(9)
+N_EFLUX = 9

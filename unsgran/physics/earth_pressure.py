@@ -12,15 +12,10 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def hydrostatic(div, params):
-    """k = 1 (Mangeney, D-Claw and most codes)."""
-    return 1.0
-
-
-@njit(cache=True, inline="always")
 def active_passive(div, params):
     """k_act where the flow extends (div >= 0, also at rest), k_pass where it is compressed;
-    params = [k_act, k_pass]."""
+    params = [k_act, k_pass]. The hydrostatic law (Mangeney, D-Claw, most codes) is
+    k_act = k_pass = 1."""
     return params[0] if div >= 0.0 else params[1]
 
 

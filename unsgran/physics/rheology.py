@@ -14,11 +14,5 @@ from numba import njit
 
 @njit(cache=True, inline="always")
 def coulomb(h, speed, sigma, params):
-    """Coulomb friction: tau = tan(phi_bed) sigma; params = [tan(phi_bed)]."""
+    """Coulomb friction: tau = tan(phi_bed) sigma; params = [tan(phi_bed)] (0: frictionless)."""
     return params[0] * sigma
-
-
-@njit(cache=True, inline="always")
-def frictionless(h, speed, sigma, params):
-    """No basal resistance (water, verification problems)."""
-    return 0.0

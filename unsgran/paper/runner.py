@@ -1,0 +1,252 @@
+"""Run the paper's problems with both schemes (plus the grid and orientation studies).
+
+Every run writes ``OUT/<group path>/result.nc`` and ``metrics.json`` next to it;
+``OUT/runs.json`` lists every run with its status: ``ok``, ``reused`` (``--reuse`` and
+an identical case already ran), ``skipped`` (the case cannot be built, e.g. a material
+model that does not exist yet) or ``failed`` (the run raised). Nothing is dropped
+silently: skipped and failed runs are printed and appear in the report.
+
+Runs are independent, so they go to ``jobs`` worker processes, each with ``threads``
+Numba threads: on a small machine one thread per run and one run per core is faster
+than Numba's threads inside one run (no barrier per kernel, nothing to oversubscribe).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from unsgran.case import Case
+from unsgran.errors import CaseError, UnsgranError
+from unsgran.paper import cases
+from unsgran.paper.metrics import compute_metrics
+
+
+@dataclass
+class RunSpec:
+    """One run to do.
+
+    group : "main", "grid" or "orientation".
+    problem : problem key ("I", ..., "IV-bump", "V").
+    scheme : numerical scheme.
+    folder : output folder, relative to OUT.
+    case : the case dictionary.
+    label : short name for progress lines and tables.
+    structured : (nx, ny) when the mesh is the structured flume the runner builds.
+    """
+
+    group: str
+    problem: str
+    scheme: str
+    folder: str
+    case: dict[str, Any]
+    label: str
+    structured: tuple[int, int] | None = None
+
+
+@dataclass
+class RunOutcome:
+    """What happened to a run; ``metrics`` is the metrics.json path relative to OUT."""
+
+    group: str
+    problem: str
+    scheme: str
+    folder: str
+    label: str
+    status: str
+    message: str = ""
+    wall_time_s: float = 0.0
+    metrics: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def plan(
+    out: Path,
+    problems: Sequence[str],
+    schemes: Sequence[str],
+    quick: bool,
+    studies: bool = True,
+) -> list[RunSpec]:
+    """The runs of ``unsgran paper``: every problem × scheme, then (for problem I, if
+    ``studies``) the grid study and the mesh-orientation check."""
+    mesh_dir = out / "meshes"
+    specs = []
+    for key in problems:
+        for scheme in schemes:
+            case = cases.case_dict(key, scheme, mesh_dir, quick)
+            specs.append(RunSpec("main", key, scheme, f"{key}/{scheme}", case, f"{key} {scheme}"))
+    if studies and "I" in problems:
+        base = cases.mesh_size(cases.PROBLEMS["I"], quick)
+        for factor in cases.GRID_FACTORS[:-1]:  # factor 1 is the main run
+            size = round(base * factor, 5)
+            for scheme in schemes:
+                case = cases.case_dict("I", scheme, mesh_dir, size=size)
+                label = f"I {scheme} dx={1e3 * size:.3g} mm"
+                specs.append(RunSpec("grid", "I", scheme, f"grid/I-{size:g}/{scheme}", case, label))
+        nx, ny = cases.STRUCTURED_QUADS[quick]
+        mesh_file = mesh_dir / f"flume_I_structured_{nx}x{ny}.msh"
+        scheme = schemes[0]
+        case = cases.structured_flume_case(scheme, mesh_file)
+        label = f"I {scheme} structured {nx}x{ny}"
+        specs.append(
+            RunSpec("orientation", "I", scheme, f"orientation/{scheme}", case, label, structured=(nx, ny))
+        )
+    return specs
+
+
+def prepare_mesh(spec: RunSpec) -> None:
+    """Build the run's mesh file if it is missing (raises CaseError for a bad case)."""
+    from unsgran.geometry import map_to_chute, profile_for, structured_rectangle
+    from unsgran.io.meshfile import write_mesh
+    from unsgran.run import load_raw_mesh
+
+    case = Case.from_dict(spec.case, source=spec.label)
+    path = case.path(case["mesh"]["file"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if spec.structured is not None:
+        if not path.exists():
+            nx, ny = spec.structured
+            flat = structured_rectangle(nx, ny, 2.2, 0.2, 0.0, -0.1, pattern="diagonal")
+            write_mesh(map_to_chute(flat, profile_for("I")), path)
+        return
+    load_raw_mesh(case)
+
+
+def execute(spec: RunSpec, out: Path, progress: bool | None, reuse: bool, threads: int | None) -> RunOutcome:
+    """Do one run (in this process): case, mesh, solver, result.nc, metrics.json."""
+    from unsgran.run import run
+
+    if threads:
+        import numba
+
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    folder = out / spec.folder
+    outcome = RunOutcome(spec.group, spec.problem, spec.scheme, spec.folder, spec.label, "ok")
+    start = time.perf_counter()
+    try:
+        case = Case.from_dict(spec.case, source=f"paper {spec.label}")
+    except CaseError as err:
+        outcome.status, outcome.message = "skipped", f"case not available: {err}"
+        return outcome
+    metrics_path = folder / "metrics.json"
+    toml = case.to_toml()
+    if reuse and metrics_path.exists() and (folder / "result.nc").exists():
+        stored = json.loads(metrics_path.read_text())
+        if stored.get("case_toml") == toml:
+            outcome.status, outcome.metrics = "reused", str(metrics_path.relative_to(out))
+            outcome.wall_time_s = stored.get("run_wall_time_s", 0.0)
+            return outcome
+    try:
+        prepare_mesh(spec)
+        ds = run(case, out_dir=folder, progress=progress)
+        metrics = compute_metrics(ds, spec.problem, spec.scheme, shock=spec.problem == "II")
+    except (CaseError, NotImplementedError) as err:
+        outcome.status, outcome.message = "skipped", f"case not available: {err}"
+        return outcome
+    except Exception as err:  # report any failure of one run, carry on with the others
+        outcome.status = "failed"
+        outcome.message = f"{type(err).__name__}: {err}"
+        outcome.extra["traceback"] = traceback.format_exc(limit=6)
+        return outcome
+    outcome.wall_time_s = time.perf_counter() - start
+    data = metrics.to_dict() | {"case_toml": toml, "run_wall_time_s": outcome.wall_time_s}
+    metrics_path.write_text(json.dumps(data, indent=1))
+    outcome.metrics = str(metrics_path.relative_to(out))
+    return outcome
+
+
+def _init_worker(threads: int) -> None:
+    import numba
+
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+
+
+def _execute_in_worker(spec: RunSpec, out: str, reuse: bool) -> RunOutcome:
+    return execute(spec, Path(out), progress=False, reuse=reuse, threads=None)
+
+
+def describe(outcome: RunOutcome, out: Path) -> str:
+    """One line about a finished run."""
+    if outcome.status in ("skipped", "failed"):
+        return f"{outcome.status.upper()}: {outcome.message}"
+    m = json.loads((out / outcome.metrics).read_text()) if outcome.metrics else {}
+    state = (
+        f"at rest at {m['end_time_s']:.2f} s"
+        if m.get("at_rest")
+        else f"still moving at {m['end_time_s']:.2f} s"
+    )
+    what = "reused" if outcome.status == "reused" else f"done in {outcome.wall_time_s:.1f} s"
+    return (
+        f"{what}: {m['n_faces']:,} faces, {m['steps']:,} steps, {state}, runout s = {m['runout_m']:.3f} m, "
+        f"volume error {m['relative_volume_error']:.1e}"
+    )
+
+
+def run_all(
+    specs: Sequence[RunSpec],
+    out: Path,
+    jobs: int = 1,
+    threads: int | None = None,
+    reuse: bool = False,
+    progress: bool | None = None,
+    echo: Callable[[str], None] = print,
+) -> list[RunOutcome]:
+    """Do every run, ``jobs`` at a time; print one line per run; write OUT/runs.json."""
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = max(1, min(jobs, len(specs)))
+    threads = threads or max(1, (os.cpu_count() or 1) // jobs)
+    ready, skipped = [], []
+    for spec in specs:  # meshes first, one at a time (gmsh is not for concurrent use)
+        try:
+            prepare_mesh(spec)
+            ready.append(spec)
+        except (CaseError, UnsgranError) as err:
+            status = "skipped" if isinstance(err, CaseError) else "failed"
+            message = f"case not available: {err}" if status == "skipped" else f"mesh: {err}"
+            echo(f"[paper] {spec.label}: {status.upper()}: {message}")
+            skipped.append(
+                RunOutcome(spec.group, spec.problem, spec.scheme, spec.folder, spec.label, status, message)
+            )
+    echo(f"[paper] {len(ready)} runs in {out} ({jobs} at a time, {threads} Numba thread(s) each)")
+    outcomes: list[RunOutcome] = []
+    n = len(ready)
+    if jobs == 1:
+        for k, spec in enumerate(ready, 1):
+            echo(f"[{k:2d}/{n}] {spec.label} ...")
+            outcome = execute(spec, out, progress, reuse, threads)
+            echo(f"[{k:2d}/{n}] {spec.label}: {describe(outcome, out)}")
+            outcomes.append(outcome)
+    else:
+        context = get_context("spawn")
+        with ProcessPoolExecutor(
+            jobs, mp_context=context, initializer=_init_worker, initargs=(threads,)
+        ) as pool:
+            futures = {pool.submit(_execute_in_worker, spec, str(out), reuse): spec for spec in ready}
+            for k, future in enumerate(as_completed(futures), 1):
+                spec = futures[future]
+                try:
+                    outcome = future.result()
+                except Exception as err:  # a crashed worker: report, never drop
+                    outcome = RunOutcome(
+                        spec.group, spec.problem, spec.scheme, spec.folder, spec.label, "failed",
+                        f"worker died: {type(err).__name__}: {err}",
+                    )  # fmt: skip
+                echo(f"[{k:2d}/{n}] {spec.label}: {describe(outcome, out)}")
+                outcomes.append(outcome)
+    order = {s.label: i for i, s in enumerate(specs)}
+    outcomes = sorted(outcomes + skipped, key=lambda o: order[o.label])
+    (out / "runs.json").write_text(json.dumps([asdict(o) for o in outcomes], indent=1))
+    return outcomes
+
+
+def load_outcomes(out: Path) -> list[RunOutcome]:
+    """The runs.json of an earlier ``unsgran paper`` into RunOutcome objects."""
+    return [RunOutcome(**d) for d in json.loads((out / "runs.json").read_text())]
