@@ -82,7 +82,7 @@ def test_written_file_opens_in_gmsh(tmp_path) -> None:
         names = {gmsh.model.getPhysicalName(dim, tag) for dim, tag in groups}
         assert names == {"upslope", "downslope", "side", "obelisk", "domain"}
         assert len(gmsh.model.mesh.getNodes()[0]) == len(raw.nodes)
-        assert len(gmsh.view.getTags()) == 1  # bed_offset as $NodeData
+        assert len(gmsh.view.getTags()) == len(raw.node_data)  # bed_offset, s as $NodeData
     finally:
         gmsh.finalize()
 
