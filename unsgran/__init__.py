@@ -12,8 +12,8 @@ except PackageNotFoundError:  # running from a source tree without installing
 
 
 def run(case, out_dir=None, progress=None, write=True):
-    """Run a case (a :class:`unsgran.case.Case` or a TOML path); see :func:`unsgran.run.run`."""
-    from unsgran.run import run as _run
+    """Run a case (a :class:`unsgran.case.Case` or a TOML path); see :func:`unsgran.runner.run`."""
+    from unsgran.runner import run as _run
 
     return _run(case, out_dir=out_dir, progress=progress, write=write)
 

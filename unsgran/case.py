@@ -46,6 +46,7 @@ def _one_of(*choices: str) -> Callable[[Any], str | None]:
     def check(v):
         return None if v in choices else f"one of {list(choices)}"
 
+    check.choices = choices  # for the generated reference
     return check
 
 
@@ -300,3 +301,30 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def schema_markdown() -> str:
+    """A Markdown reference of every case-file key (docs/case-file.md is generated from it)."""
+    lines = []
+    for name, keys in SCHEMA.items():
+        lines += [f"### [{name}]", ""]
+        if not keys:
+            lines += [
+                'Free keys: boundary group name = `"wall"` or `"open"` (groups not named are walls).',
+                "",
+            ]
+            continue
+        lines += ["| key | type | default | meaning |", "|---|---|---|---|"]
+        for key, spec in keys.items():
+            types = " or ".join(t.__name__ for t in spec.types)
+            default = (
+                "required"
+                if spec.default is REQUIRED
+                else ("—" if spec.default is None else repr(spec.default))
+            )
+            doc = spec.doc
+            if choices := getattr(spec.check, "choices", None):
+                doc += (": " if doc else "") + " / ".join(f"`{c}`" for c in choices)
+            lines.append(f"| `{key}` | {types} | {default} | {doc} |")
+        lines.append("")
+    return "\n".join(lines)

@@ -10,7 +10,7 @@ from unsgran.errors import UnsgranError
 
 
 def _run(args: argparse.Namespace) -> int:
-    from unsgran.run import run
+    from unsgran.runner import run
 
     out = args.out if args.out is not None else Path("out") / Path(args.case).stem
     ds = run(args.case, out_dir=out, progress=None if not args.quiet else False)
@@ -24,7 +24,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from unsgran.run import prepare
+    from unsgran.runner import prepare
 
     p = prepare(args.case)
     print(f"{args.case}: OK — {p.mesh.summary()}; initial volume {p.initial_volume:.6g} m^3")

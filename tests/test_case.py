@@ -1,0 +1,96 @@
+"""Case files: every bad input is a CaseError naming the key; the resolved case round-trips."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from unsgran.case import Case, schema_markdown
+from unsgran.errors import CaseError
+
+BASE = {
+    "mesh": {"file": "m.msh"},
+    "release": {"expression": "0.01"},
+    "material": {"phi_bed": 30.0},
+    "time": {"end": 1.0, "output_interval": 0.5},
+}
+
+
+def case_with(section: str, **keys) -> dict:
+    data = {k: dict(v) for k, v in BASE.items()}
+    data.setdefault(section, {}).update(keys)
+    return data
+
+
+@pytest.mark.parametrize(
+    ("data", "words"),
+    [
+        ({**BASE, "materials": {}}, ["unknown section", "materials"]),
+        (case_with("material", phi_bedd=3.0), ["unknown key", "phi_bedd", "[material]"]),
+        (case_with("material", phi_bed="30"), ["phi_bed", "str", "expected int or float"]),
+        (case_with("material", phi_bed=90.0), ["phi_bed", "[0, 90)"]),
+        (case_with("material", phi_bed=-1.0), ["phi_bed", "[0, 90)"]),
+        (
+            case_with("material", phi_bed=35.0, phi_int=30.0, earth_pressure="savage-hutter"),
+            ["phi_int", ">= phi_bed"],
+        ),
+        (case_with("numerics", cfl=1.5), ["cfl", "(0, 1]"]),
+        (case_with("numerics", cfl=0.0), ["cfl", "(0, 1]"]),
+        (case_with("numerics", scheme="magic"), ["scheme", "wave-propagation"]),
+        (case_with("numerics", riemann="roe"), ["riemann", "hllc"]),
+        (case_with("time", end=0.0), ["end", "> 0"]),
+        (case_with("time", end=-1.0), ["end", "> 0"]),
+        (case_with("time", output_interval=2.0), ["output_interval", "exceeds end"]),
+        (case_with("time", stop_at_rest="yes"), ["stop_at_rest", "bool"]),
+        (case_with("boundaries", side="closed"), ["side", "'wall' or 'open'"]),
+        (case_with("release", raster="r.asc"), ["exactly one of"]),
+        ({k: v for k, v in BASE.items() if k != "time"}, ["[time] end is required"]),
+        (case_with("material", fluid_density=1000.0), ["fluid_density", "'iverson-denlinger' only"]),
+        (case_with("material", model="iverson-denlinger"), ["needs", "fluid_fraction", "preset"]),
+        (case_with("material", model="granite"), ["model", "savage-hutter"]),
+        (case_with("material", preset="paper-wet"), ["preset", "paper-saturated"]),
+    ],
+)
+def test_bad_input_names_the_key(data, words):
+    with pytest.raises(CaseError) as err:
+        Case.from_dict(data, source="case.toml")
+    message = str(err.value)
+    assert "case.toml" in message
+    for word in words:
+        assert word in message, (word, message)
+
+
+def test_missing_and_broken_files(tmp_path: Path):
+    with pytest.raises(CaseError, match="does not exist"):
+        Case.load(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[mesh\nfile = 1")
+    with pytest.raises(CaseError, match="not valid TOML"):
+        Case.load(bad)
+
+
+def test_preset_fills_table_1_and_explicit_keys_win():
+    data = case_with("material", model="iverson-denlinger", preset="paper-saturated", phi_bed=25.0)
+    del data["material"]["phi_bed"]
+    mat = Case.from_dict(data)["material"]
+    assert (mat["phi_bed"], mat["phi_int"], mat["density"]) == (28.0, 42.0, 2000.0)
+    assert (mat["fluid_viscosity"], mat["diffusivity"], mat["pore_pressure_ratio"]) == (0.1, 1e-4, 0.9)
+    assert mat["pore_pressure_transport"] == "pressure"
+    mat = Case.from_dict(
+        case_with("material", model="iverson-denlinger", preset="paper-saturated", phi_bed=25.0)
+    )["material"]
+    assert mat["phi_bed"] == 25.0
+
+
+def test_resolved_case_round_trips():
+    case = Case.from_dict(case_with("boundaries", east="open", **{"odd-name": "wall"}))
+    again = Case.from_dict(tomllib.loads(case.to_toml()))
+    assert again.sections == case.sections
+    assert case["numerics"]["scheme"] == "wave-propagation" and case["numerics"]["cfl"] == 0.9
+
+
+def test_case_file_reference_is_up_to_date():
+    doc = (Path(__file__).parents[1] / "docs" / "case-file.md").read_text()
+    assert schema_markdown() in doc, "regenerate docs/case-file.md from unsgran.case.schema_markdown()"
