@@ -9,6 +9,7 @@ key, what was expected and how to fix it. ``Case.to_toml()`` gives the resolved 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -58,19 +59,45 @@ def _cfl(v) -> str | None:
     return None if 0 < v <= 1 else "a Courant number in (0, 1]"
 
 
+def _non_negative_thickness(v) -> str | None:
+    if isinstance(v, str):
+        return None if v.strip() else "a thickness [m] or the name of a polygon attribute"
+    return _non_negative(v)
+
+
+def _times(v) -> str | None:
+    ok = all(isinstance(t, int | float) and not isinstance(t, bool) and t >= 0 for t in v)
+    return None if ok and v else "a non-empty list of times [s] >= 0"
+
+
 NUM = (int, float)
 SCHEMA: dict[str, dict[str, Key]] = {
     "mesh": {
         "file": Key((str,), doc="mesh file (gmsh .msh or any triangle mesh meshio reads)"),
-        "build": Key((dict,), None, "if the file is missing, build it: {kind = flume|plane|rectangle, ...}"),
+        "build": Key(
+            (dict,), None, "if the file is missing, build it: {kind = flume|plane|rectangle|dem, ...}"
+        ),
     },
     "terrain": {
         "dem": Key((str,), None, "DEM raster (GeoTIFF or ESRI ASCII) sampled at the nodes for z"),
+        "crs": Key((str,), None, "CRS of a DEM (or mesh) whose file has none, e.g. 'EPSG:32632'"),
+        "reproject": Key(
+            (bool, str), False, "warp a geographic DEM: true = to its UTM zone, or a CRS like 'EPSG:32616'"
+        ),
     },
     "release": {
         "raster": Key((str,), None, "raster of initial thickness [m] sampled at cell centroids"),
         "expression": Key(
             (str,), None, "initial thickness [m] as a formula of x, y, z (and s on chute meshes)"
+        ),
+        "polygon": Key(
+            (str,), None, "release polygon(s) (GeoJSON, shapefile, GeoPackage), filled to polygon_thickness"
+        ),
+        "polygon_thickness": Key(
+            (int, float, str),
+            None,
+            "thickness [m] in the release polygons, or the name of their attribute that holds it",
+            _non_negative_thickness,
         ),
         "thickness": Key(
             (str,), "normal", "how the given thickness is measured", _one_of("normal", "vertical")
@@ -112,7 +139,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "numerics": {
         "scheme": Key((str,), "wave-propagation", "", _one_of("wave-propagation", "fractional-step")),
-        "order": Key((int,), 1, "spatial order", _one_of(1)),
+        "order": Key((int,), 1, "order of accuracy", _one_of(1, 2)),
         "riemann": Key((str,), "hllc", "Riemann solver", _one_of("hllc", "hll")),
         "cfl": Key(NUM, 0.9, "Courant number on the cell inradius", _cfl),
         "h_dry": Key(NUM, 1e-6, "thickness [m] below which cells carry no momentum", _positive),
@@ -124,6 +151,27 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "stop_at_rest": Key((bool,), False, "stop at the first output where all is at rest"),
     },
     "boundaries": {},  # free keys: boundary group name -> "wall" | "open"
+    "output": {
+        "rasters": Key(
+            (bool,), False, "hazard GeoTIFFs (peak thickness, speed, pressure, deposit, arrival), runout.gpkg"
+        ),
+        "vtu": Key((bool,), False, "ParaView time series: paraview/result.pvd + one .vtu per output time"),
+        "render": Key((bool,), False, "3-D images, an animation and maps of the peak fields (render/)"),
+        "threshold": Key(
+            NUM, None, "thickness [m] counted as reached (default 1 % of the largest initial h)", _positive
+        ),
+        "raster_cell_size": Key(
+            NUM, None, "raster cell [m] without a DEM (default: half the median edge)", _positive
+        ),
+        "render_times": Key(
+            (list,), None, "times [s] of the 3-D images (default: 4 spread over the run)", _times
+        ),
+        "animation": Key((str,), "mp4", "animation of the rendered flow", _one_of("mp4", "gif", "none")),
+        "checkpoint_interval": Key(
+            NUM, 60.0, "wall-clock seconds between checkpoints (result.nc + checkpoint.npz), at outputs",
+            _non_negative,
+        ),  # fmt: skip
+    },
 }
 
 
@@ -200,6 +248,8 @@ def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
                 out[key] = spec.default
             continue
         value = given[key]
+        if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**63:
+            raise CaseError(f"{source}: [{name}] {key} = {value}; expected a number of at most 2^63")
         ok = isinstance(value, spec.types) and not (isinstance(value, bool) and bool not in spec.types)
         if not ok:
             want = " or ".join(t.__name__ for t in spec.types)
@@ -215,8 +265,13 @@ def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
 
 def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
     rel = s["release"]
-    if ("raster" in rel) == ("expression" in rel):
-        raise CaseError(f"{source}: [release] needs exactly one of 'raster' or 'expression'")
+    if sum(key in rel for key in ("raster", "expression", "polygon")) != 1:
+        raise CaseError(f"{source}: [release] needs exactly one of 'raster', 'expression' or 'polygon'")
+    if ("polygon" in rel) != ("polygon_thickness" in rel):
+        raise CaseError(
+            f"{source}: [release] 'polygon' and 'polygon_thickness' go together (the polygons and their "
+            "thickness [m], or the attribute holding it)"
+        )
     _resolve_material(source, s["material"])
     mat = s["material"]
     if mat["earth_pressure"] == "savage-hutter" and mat["phi_int"] < mat["phi_bed"]:
@@ -227,6 +282,26 @@ def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
     t = s["time"]
     if t["output_interval"] > t["end"]:
         raise CaseError(f"{source}: [time] output_interval = {t['output_interval']} exceeds end = {t['end']}")
+    if t["end"] / t["output_interval"] > MAX_OUTPUTS:
+        raise CaseError(
+            f"{source}: [time] end / output_interval = {t['end'] / t['output_interval']:.3g} outputs; "
+            f"at most {MAX_OUTPUTS:,} are kept in memory and written — increase output_interval"
+        )
+    _check_build(source, s["mesh"].get("build"))
+
+
+#: Largest number of output times a case may ask for (every output is kept in memory).
+MAX_OUTPUTS = 1_000_000
+
+
+def _check_build(source: str, build: dict | None) -> None:
+    """``[mesh] build`` is an inline table of builder arguments: scalars only."""
+    for key, value in (build or {}).items():
+        if not isinstance(value, str | int | float | bool):
+            raise CaseError(
+                f"{source}: [mesh] build.{key} = {value!r}; expected a number, string or boolean "
+                "(the arguments of the mesh builder)"
+            )
 
 
 ID_KEYS = (
@@ -286,7 +361,24 @@ def dumps_toml(sections: dict[str, dict[str, Any]]) -> str:
 
 
 def _toml_key(key: str) -> str:
-    return key if key.replace("_", "").replace("-", "").isalnum() else _toml_value(key)
+    # TOML bare keys are ASCII letters, digits, "_" and "-" only; anything else is quoted.
+    return key if _BARE_KEY.fullmatch(key) else _toml_value(key)
+
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def _toml_string(v: str) -> str:
+    """A TOML basic string: backslash, quote and control characters escaped."""
+    out = []
+    for ch in v:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ord(ch) < 0x20 or ch == "\x7f":
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
 
 
 def _toml_value(v: Any) -> str:
@@ -295,7 +387,7 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, int | float):
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return _toml_string(v)
     if isinstance(v, dict):
         return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
     if isinstance(v, list | tuple):

@@ -17,6 +17,7 @@ import numpy as np
 
 from unsgran.errors import CaseError, NumericalError
 from unsgran.mesh import Mesh
+from unsgran.mesh.reconstruction import reconstruction_geometry
 from unsgran.numerics import layout as L
 from unsgran.numerics.bind import Binding, kernels_for
 from unsgran.physics.model import Model
@@ -37,7 +38,7 @@ class Numerics:
 
     scheme : "wave-propagation" (the paper's method) or "fractional-step" (reference).
     riemann : "hllc" or "hll".
-    order : 1 (second order is a later option).
+    order : 1, or 2 (limited linear reconstruction with SSP-RK2 time stepping).
     cfl : Courant number on the cell inradius, in (0, 1].
     h_dry : thickness [m] below which a cell carries no momentum.
     rest_speed : speed [m/s] at or below which a cell counts as at rest for stop_at_rest.
@@ -118,6 +119,12 @@ class Simulation:
         self.h_max = np.zeros(n)
         self.speed_max = np.zeros(n)
         self._touched = np.zeros(8 * n + 16, dtype=np.int64)
+        self._q2 = np.zeros_like(self.q)  # Heun's second stage
+        self._prim2 = np.zeros_like(self.prim)
+        self._peak_scratch = np.zeros(n)  # peaks of intermediate stages are not recorded
+        second = numerics.order == 2
+        self.grad = np.zeros((n if second else 1, L.N_GRAD, 2))
+        self.rgeo = reconstruction_geometry(mesh) if second else np.zeros((1, 3, L.N_RGEO))
         self.time = 0.0
         self.steps = 0
         self.outflow_volume = 0.0
@@ -147,13 +154,28 @@ class Simulation:
         egeo[:, L.E_NL1 : L.E_NL2 + 1] = m.edge_nu_left
         egeo[:, L.E_NR1 : L.E_NR2 + 1] = m.edge_nu_right
         egeo[:, L.E_DIST] = m.edge_dist_left + m.edge_dist_right
+        egeo[:, L.E_PHI] = self.model.gravity * m.edge_midpoint[:, 2]
+        egeo[:, L.E_B] = m.node_bed_offset[m.topology.edge_nodes].mean(axis=1)
         self.egeo = np.ascontiguousarray(egeo[perm])
+        # local index (0..2) of each edge in its left and right cell
+        local = np.full((len(perm), 2), -1, dtype=np.int64)
+        for k in range(3):
+            local[self.cell_edges[:, k], self.cell_edge_side[:, k]] = k
+        self.edge_local = local
 
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
-        self._edges()
-        self._cell(0.0, self._q_new, self._prim_new)
-        self._drain(1.0, self.eflux.copy())
+        self._edges(self.prim)
+        self._cell(
+            0.0, self.q, self.prim, self._q_new, self._prim_new, self._peak_scratch, self._peak_scratch
+        )
+        self._drain(1.0, self.q, self.prim, self._q_new, self._prim_new)
+        if self.numerics.order == 2:
+            m = self.model
+            self.kernels.average_states(
+                self.q, self.q, self.prim, self.cgeo, self.numerics.h_dry, m.rheology_params,
+                m.earth_pressure_params, m.pore_params, self._q2, self._prim2,
+            )  # fmt: skip
 
     def set_state(
         self,
@@ -187,57 +209,82 @@ class Simulation:
         np.maximum(self.h_max, h, out=self.h_max)
 
     # -- one step -------------------------------------------------------------------------
-    def _edges(self) -> None:
+    def _edges(self, prim: np.ndarray) -> None:
+        """All edge passes on the state ``prim`` (with its limited gradients at order 2)."""
         k = self.kernels
-        args = (self.prim, self.cgeo, self.egeo, self.edge_cells)
-        self._edge_kernel(*args, self.n_interior, self.numerics.h_dry, self.phys, self.eflux, self.rate)
+        second = self.numerics.order == 2
+        if second:
+            k.gradient_pass(
+                prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.egeo, self.rgeo,
+                self.numerics.h_dry, 1.0 - self.phys[L.PH_SOURCE], self.grad,
+            )  # fmt: skip
+        args = (prim, self.cgeo, self.egeo, self.edge_cells)
+        self._edge_kernel(
+            *args, self.n_interior, self.numerics.h_dry, self.phys, self.grad, self.rgeo, self.edge_local,
+            second, self.eflux, self.rate,
+        )  # fmt: skip
         k.wall_pass(*args, self.n_interior, self.n_wall_end, self.eflux, self.rate)
         k.open_pass(*args, self.n_wall_end, len(self.rate), self.eflux, self.rate)
 
-    def _cell(self, dt: float, q_new: np.ndarray, prim_new: np.ndarray) -> int:
+    def _cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
         m = self.model
         return self.kernels.cell_pass(
-            self.q, self.prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, dt,
+            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, dt,
             self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
-            q_new, prim_new, self.h_max, self.speed_max,
+            q_new, prim_new, h_max, speed_max,
         )  # fmt: skip
 
-    def _drain(self, dt: float, eflux: np.ndarray) -> int:
+    def _drain(self, dt, q, prim, q_new, prim_new) -> int:
         """Drain overdrawn cells and advance the cells whose fluxes changed again."""
         k, m = self.kernels, self.model
         n = k.drain_outflows(
-            self.q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, eflux, dt,
-            self._q_new, self._touched,
+            q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.eflux, dt, q_new, self._touched
         )  # fmt: skip
         return k.recompute_cells(
-            self._touched[:n], self.q, self.prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side,
-            eflux, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
-            m.pore_params, self.phys, self._q_new, self._prim_new,
+            self._touched[:n], q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side,
+            self.eflux, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            m.pore_params, self.phys, q_new, prim_new,
         )  # fmt: skip
+
+    def _stage(self, dt: float, q, prim, q_new, prim_new, h_max, speed_max) -> None:
+        """One forward-Euler stage from (q, prim) whose edge passes have run: cell pass,
+        and the positivity safeguard where a cell would go negative."""
+        bad = self._cell(dt, q, prim, q_new, prim_new, h_max, speed_max)
+        if bad:
+            if not np.isfinite(q_new).all() or self._drain(dt, q, prim, q_new, prim_new):
+                raise NumericalError(self._diagnose(dt, q, q_new))
+            self.drain_events += 1
 
     def step(self, dt_limit: float) -> float:
         """Advance by one CFL-limited step no longer than ``dt_limit`` [s]; returns dt.
 
-        Where no edge carries a wave (everything dry or held at rest) the step takes the
-        whole ``dt_limit``: only cell-local processes (pore-pressure drainage) go on.
+        Order 1: one forward-Euler stage. Order 2: Heun's SSP-RK2, the average of the state
+        and two stages (a convex combination, so it keeps h >= 0 and a state at rest
+        exactly). Where no edge carries a wave (everything dry or held at rest) the step
+        takes the whole ``dt_limit``: only cell-local processes (pore drainage) go on.
         """
-        self._edges()
+        self._edges(self.prim)
         rmax = float(self.rate.max()) if len(self.rate) else 0.0
         dt = min(self.numerics.cfl / rmax, dt_limit) if rmax > 0.0 else dt_limit
-        bad = self._cell(dt, self._q_new, self._prim_new)
-        if bad:
-            if not self._all_finite() or self._drain(dt, self.eflux):
-                raise NumericalError(self._diagnose(dt))
-            self.drain_events += 1
+        outflow = float(self.eflux[self.n_wall_end :, L.F_MASS].sum())
+        self._stage(dt, self.q, self.prim, self._q_new, self._prim_new, self.h_max, self.speed_max)
+        if self.numerics.order == 2:
+            self._edges(self._prim_new)
+            outflow = 0.5 * (outflow + float(self.eflux[self.n_wall_end :, L.F_MASS].sum()))
+            self._stage(
+                dt, self._q_new, self._prim_new, self._q2, self._prim2, self._peak_scratch, self._peak_scratch
+            )
+            m = self.model
+            self.kernels.average_states(
+                self.q, self._q2, self._prim2, self.cgeo, self.numerics.h_dry, m.rheology_params,
+                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new,
+            )  # fmt: skip
         self.q, self._q_new = self._q_new, self.q
         self.prim, self._prim_new = self._prim_new, self.prim
-        self.outflow_volume += dt * float(self.eflux[self.n_wall_end :, L.F_MASS].sum())
+        self.outflow_volume += dt * outflow
         self.time += dt
         self.steps += 1
         return dt
-
-    def _all_finite(self) -> bool:
-        return bool(np.isfinite(self._q_new).all())
 
     def update_peaks(self) -> None:
         """Fold the current state into h_max and speed_max (the cell pass folds in the state
@@ -264,8 +311,7 @@ class Simulation:
         m = self.mesh
         return self.prim[:, L.P_U1, None] * m.cell_t1 + self.prim[:, L.P_U2, None] * m.cell_t2
 
-    def _diagnose(self, dt: float) -> str:
-        qn = self._q_new
+    def _diagnose(self, dt: float, q: np.ndarray, qn: np.ndarray) -> str:
         bad = np.flatnonzero(~np.isfinite(qn).all(axis=1) | (qn[:, L.H] < 0))
         c = int(bad[0])
         nbrs = self.mesh.topology.edge_cells[self.edge_perm[self.cell_edges[c]]].ravel()
@@ -273,8 +319,8 @@ class Simulation:
         return (
             f"numerical fault at t = {self.time:.6g} s, step {self.steps + 1}, dt = {dt:.3g} s: "
             f"{bad.size} cells with negative or non-finite state, first cell {c} at "
-            f"{self.mesh.cell_centroid[c].round(5).tolist()}: before {self.q[c].tolist()}, "
-            f"after {qn[c].tolist()}; neighbours {nbrs}: {[self.q[n].tolist() for n in nbrs]}. "
+            f"{self.mesh.cell_centroid[c].round(5).tolist()}: before {q[c].tolist()}, "
+            f"after {qn[c].tolist()}; neighbours {nbrs}: {[q[n].tolist() for n in nbrs]}. "
             "Try a smaller [numerics] cfl, a larger h_dry, or check the mesh around that cell."
         )
 

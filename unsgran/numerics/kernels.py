@@ -42,12 +42,14 @@ from unsgran.numerics.layout import (
     C_K12,
     C_K22,
     C_PHI,
+    E_B,
     E_DIST,
     E_LEN,
     E_NL1,
     E_NL2,
     E_NR1,
     E_NR2,
+    E_PHI,
     F_DIV,
     F_MASS,
     F_ML1,
@@ -57,9 +59,14 @@ from unsgran.numerics.layout import (
     F_PORE,
     F_SIG,
     F_UT,
+    G_ETA,
+    G_P,
+    G_U1,
+    G_U2,
     HP,
     HU,
     HV,
+    P_DIV,
     P_H,
     P_KG,
     P_LAM,
@@ -71,9 +78,13 @@ from unsgran.numerics.layout import (
     PH_INT,
     PH_SOURCE,
     PH_VISC,
+    R_C1,
+    R_C2,
+    R_D1,
+    R_D2,
     H,
 )
-from unsgran.numerics.riemann import H_EPS
+from unsgran.numerics.riemann import H_EPS, physical_flux
 from unsgran.physics.sources import gravity_source
 
 # Placeholders for the seams; bind.py replaces them by real Numba functions.
@@ -112,107 +123,286 @@ def zero_edge(eflux, rate, e):
 
 
 @template(parallel=True)
-def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, eflux, rate):
-    """Wave-propagation edge pass over interior edges: f(q_R) - f(q_L) - dx S split in waves.
+def edge_pass_wp(
+    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, grad, rgeo, edge_local, second, eflux, rate
+):
+    """Wave-propagation edge pass over interior edges (see :func:`wp_edge`)."""
+    for e in prange(n_interior):
+        wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, second, eflux, rate)
+
+
+@template(parallel=True)
+def edge_pass_fs(
+    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, grad, rgeo, edge_local, second, eflux, rate
+):
+    """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux."""
+    for e in prange(n_interior):
+        left = edge_cells[e, 0]
+        right = edge_cells[e, 1]
+        if prim[left, P_H] <= H_EPS and prim[right, P_H] <= H_EPS:
+            zero_edge(eflux, rate, e)
+            continue
+        if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry:
+            if reconstructed_edge(
+                e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, 0.0, eflux, rate
+            ):
+                continue
+        plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, 0.0, 0.0, eflux, rate)
+
+
+@template(parallel=False, inline=True)
+def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, second, eflux, rate):
+    """One interior edge of the wave-propagation scheme: f(q_R) - f(q_L) - dx S split in waves.
 
     The source dx S folded in is the gravity and bed-bump potential drop between the two
     centroids times the mean thickness (see :mod:`unsgran.numerics.riemann`), so a lake at
     rest (g_n h + g z + g_n b constant) produces no wave. Where both cells are at rest and
     the remaining normal force is within the static basal friction of the strip between
     the centroids, the friction takes the value that balances it and the edge produces no
-    wave (DESIGN.md 2.3).
+    wave (DESIGN.md 2.3). At second order, edges between two wet cells use the reconstructed
+    states (:func:`reconstructed_edge`); dry or drying edges stay first order.
     """
-    for e in prange(n_interior):
-        left = edge_cells[e, 0]
-        right = edge_cells[e, 1]
-        hl = prim[left, P_H]
-        hr = prim[right, P_H]
-        if hl <= H_EPS and hr <= H_EPS:
-            zero_edge(eflux, rate, e)
-            continue
-        length = egeo[e, E_LEN]
-        nl1 = egeo[e, E_NL1]
-        nl2 = egeo[e, E_NL2]
-        nr1 = egeo[e, E_NR1]
-        nr2 = egeo[e, E_NR2]
-        unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
-        unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
-        pl = prim[left, P_P]
-        pr = prim[right, P_P]
-        kgl = prim[left, P_KG]
-        kgr = prim[right, P_KG]
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    if hl <= H_EPS and hr <= H_EPS:
+        zero_edge(eflux, rate, e)
+        return
+    # A dry neighbour whose bed the wet side cannot reach acts as a wall (emerged bed).
+    if hr <= h_dry or hl <= h_dry:
         rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+        length = egeo[e, E_LEN]
+        if hr <= h_dry:
+            unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
+            if blocked(hl, unl, left, right, cgeo):
+                sig = driving_stress(prim, cgeo, left)
+                wall_edge(eflux, rate, e, hl, unl, utl, prim[left, P_P], prim[left, P_KG], sig, length,
+                          egeo[e, E_NL1], egeo[e, E_NL2], rate_scale, 0)  # fmt: skip
+                return
+        if hl <= h_dry:
+            unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
+            if blocked(hr, -unr, right, left, cgeo):
+                sig = driving_stress(prim, cgeo, right)
+                wall_edge(eflux, rate, e, hr, -unr, -utr, prim[right, P_P], prim[right, P_KG], sig, length,
+                          egeo[e, E_NR1], egeo[e, E_NR2], rate_scale, 1)  # fmt: skip
+                return
+    gn_mean = 0.5 * (cgeo[left, C_GN] + cgeo[right, C_GN])
+    dphi = cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B])
+    at_rest = (
+        prim[left, P_U1] == 0.0
+        and prim[left, P_U2] == 0.0
+        and prim[right, P_U1] == 0.0
+        and prim[right, P_U2] == 0.0
+    )
+    if at_rest:  # net normal force on the strip between the centroids vs static friction
+        z1 = 0.5 * (prim[right, P_KG] * hr * hr - prim[left, P_KG] * hl * hl) + 0.5 * (hl + hr) * dphi
+        if abs(z1) <= 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]:
+            zero_edge(eflux, rate, e)
+            return
+    if second and hl > h_dry and hr > h_dry:
+        if reconstructed_edge(
+            e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, 1.0, eflux, rate
+        ):
+            return
+    plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate)
 
-        # A dry neighbour whose bed the wet side cannot reach acts as a wall (emerged bed).
-        if hr <= h_dry and blocked(hl, unl, left, right, cgeo):
-            sig = driving_stress(prim, cgeo, left)
-            wall_edge(eflux, rate, e, hl, unl, utl, pl, kgl, sig, length, nl1, nl2, rate_scale, 0)
-            continue
-        if hl <= h_dry and blocked(hr, -unr, right, left, cgeo):
-            sig = driving_stress(prim, cgeo, right)
-            wall_edge(eflux, rate, e, hr, -unr, -utr, pr, kgr, sig, length, nr1, nr2, rate_scale, 1)
-            continue
 
-        gn_mean = 0.5 * (cgeo[left, C_GN] + cgeo[right, C_GN])
-        dphi = cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B])
-        at_rest = (
-            prim[left, P_U1] == 0.0
-            and prim[left, P_U2] == 0.0
-            and prim[right, P_U1] == 0.0
-            and prim[right, P_U2] == 0.0
-        )
-        if at_rest:  # net normal force on the strip between the centroids vs static friction
-            z1 = 0.5 * (kgr * hr * hr - kgl * hl * hl) + 0.5 * (hl + hr) * dphi
-            if abs(z1) <= 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]:
-                zero_edge(eflux, rate, e)
-                continue
-        am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-            hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn_mean
-        )
-        store_edge(
-            eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
-            nl1, nl2, nr1, nr2,
-        )  # fmt: skip
-        finish_edge(
-            eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
-            unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
-        )  # fmt: skip
+@template(parallel=False, inline=True)
+def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate):
+    """First-order edge between the two centroid states, with the source dphi folded in."""
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    length = egeo[e, E_LEN]
+    nl1 = egeo[e, E_NL1]
+    nl2 = egeo[e, E_NL2]
+    nr1 = egeo[e, E_NR1]
+    nr2 = egeo[e, E_NR2]
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
+    unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
+    pl = prim[left, P_P]
+    am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
+        hl, unl, utl, pl, prim[left, P_KG], hr, unr, utr, prim[right, P_P], prim[right, P_KG], dphi, gn_mean
+    )
+    store_edge(
+        eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
+        nl1, nl2, nr1, nr2,
+    )  # fmt: skip
+    rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+    finish_edge(
+        eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
+        unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def reconstruct(c, k, e, prim, cgeo, egeo, grad, rgeo, fold, n1, n2):
+    """Edge-midpoint state of cell c across its local edge k (edge e), in the edge frame.
+
+    Returns ``(h_e, un_e, ut_e, p_e, s)`` with s the source of the half cell from the
+    centroid to the edge, (h_c + h_e)/2 (Phi_e - Phi_c), along the outward normal. The
+    free-surface head eta = h + Phi/kg is extrapolated (``fold`` = 1, wave propagation; so
+    a lake at rest, eta constant, gives equal states on both sides), or h itself (fold =
+    0, fractional step). A negative h_e returns -1 (the caller falls back to first order).
+    """
+    d1 = rgeo[c, k, R_D1]
+    d2 = rgeo[c, k, R_D2]
+    h = prim[c, P_H]
+    kg = prim[c, P_KG]
+    gn = cgeo[c, C_GN]
+    phi_c = fold * (cgeo[c, C_PHI] + gn * cgeo[c, C_B])
+    phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
+    eta_e = h + phi_c / kg + grad[c, G_ETA, 0] * d1 + grad[c, G_ETA, 1] * d2
+    h_e = eta_e - phi_e / kg
+    if h_e < 0.0:
+        return -1.0, 0.0, 0.0, 0.0, 0.0
+    u1 = prim[c, P_U1] + grad[c, G_U1, 0] * d1 + grad[c, G_U1, 1] * d2
+    u2 = prim[c, P_U2] + grad[c, G_U2, 0] * d1 + grad[c, G_U2, 1] * d2
+    p = prim[c, P_P] + grad[c, G_P, 0] * d1 + grad[c, G_P, 1] * d2
+    un, ut = to_edge(u1, u2, n1, n2)
+    return h_e, un, ut, p, 0.5 * (h + h_e) * (phi_e - phi_c)
+
+
+@template(parallel=False, inline=True)
+def reconstructed_edge(
+    e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, fold, eflux, rate
+):
+    """Second-order edge between the reconstructed midpoint states; False if either side's
+    reconstruction is not admissible (negative thickness), for a first-order fallback.
+
+    Per edge the fluctuations are F - f(q_c) + s_c on each side (outward normals), with F
+    the Riemann flux between the two midpoint states at the same point (no potential drop
+    between them) and s_c the half-cell source: a lake at rest gives zero on every edge.
+    """
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    nl1 = egeo[e, E_NL1]
+    nl2 = egeo[e, E_NL2]
+    nr1 = egeo[e, E_NR1]
+    nr2 = egeo[e, E_NR2]
+    hle, unle, utle, ple, sl = reconstruct(
+        left, edge_local[e, 0], e, prim, cgeo, egeo, grad, rgeo, fold, nl1, nl2
+    )
+    hre, unre, utre, pre, sr = reconstruct(
+        right, edge_local[e, 1], e, prim, cgeo, egeo, grad, rgeo, fold, nr1, nr2
+    )
+    if hle < 0.0 or hre < 0.0:
+        return False
+    kgl = prim[left, P_KG]
+    kgr = prim[right, P_KG]
+    am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
+        hle, unle, utle, ple, kgl, hre, unre, utre, pre, kgr, 0.0, 0.0
+    )
+    fe0, fe1, fe2, fe3 = physical_flux(hle, unle, utle, ple, kgl)
+    flux_n = fe1 + am_n
+    flux_t = fe2 + am_t
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
+    unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
+    fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, prim[left, P_P], kgl)
+    fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, prim[right, P_P], kgr)
+    length = egeo[e, E_LEN]
+    store_edge(
+        eflux, e, length, fe0 + am_h, fe3 + am_p, flux_n - fl1 + sl, flux_t - fl2,
+        fr1 - flux_n - sr, fr2 - flux_t, nl1, nl2, nr1, nr2,
+    )  # fmt: skip
+    rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+    finish_edge(
+        eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
+        unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
+    )  # fmt: skip
+    return True
 
 
 @template(parallel=True)
-def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, eflux, rate):
-    """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux."""
-    for e in prange(n_interior):
-        left = edge_cells[e, 0]
-        right = edge_cells[e, 1]
-        hl = prim[left, P_H]
-        hr = prim[right, P_H]
-        if hl <= H_EPS and hr <= H_EPS:
-            zero_edge(eflux, rate, e)
+def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, grad):
+    """Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell.
+
+    Neighbour velocities are carried into the cell's frame through the shared edge frame.
+    The limiter keeps every edge-midpoint value within the range of the cell and its
+    neighbours (no new extrema); dry cells get zero gradients.
+    """
+    for c in prange(prim.shape[0]):
+        for v in range(4):
+            grad[c, v, 0] = 0.0
+            grad[c, v, 1] = 0.0
+        if prim[c, P_H] <= h_dry:
             continue
-        length = egeo[e, E_LEN]
-        nl1 = egeo[e, E_NL1]
-        nl2 = egeo[e, E_NL2]
-        nr1 = egeo[e, E_NR1]
-        nr2 = egeo[e, E_NR2]
-        unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
-        unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
-        pl = prim[left, P_P]
-        pr = prim[right, P_P]
-        kgl = prim[left, P_KG]
-        kgr = prim[right, P_KG]
-        am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-            hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, 0.0, 0.0
-        )
-        store_edge(
-            eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
-            nl1, nl2, nr1, nr2,
-        )  # fmt: skip
-        scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
-        finish_edge(
-            eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
-            unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * scale, scale,
-        )  # fmt: skip
+        own0 = head(prim, cgeo, c, fold)
+        own1 = prim[c, P_U1]
+        own2 = prim[c, P_U2]
+        own3 = prim[c, P_P]
+        lo0 = hi0 = own0
+        lo1 = hi1 = own1
+        lo2 = hi2 = own2
+        lo3 = hi3 = own3
+        g00 = g01 = g10 = g11 = g20 = g21 = g30 = g31 = 0.0
+        for k in range(3):
+            e = cell_edges[c, k]
+            side = cell_edge_side[c, k]
+            o = edge_cells[e, 1 - side]
+            if o < 0:
+                continue  # mirror ghost with the cell's own values: no difference
+            v0 = head(prim, cgeo, o, fold)
+            if side == 0:
+                un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
+                v1, v2 = from_edge(un, ut, egeo[e, E_NL1], egeo[e, E_NL2])
+            else:
+                un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
+                v1, v2 = from_edge(un, ut, egeo[e, E_NR1], egeo[e, E_NR2])
+            v3 = prim[o, P_P]
+            w1 = rgeo[c, k, R_C1]
+            w2 = rgeo[c, k, R_C2]
+            g00 += w1 * (v0 - own0)
+            g01 += w2 * (v0 - own0)
+            g10 += w1 * (v1 - own1)
+            g11 += w2 * (v1 - own1)
+            g20 += w1 * (v2 - own2)
+            g21 += w2 * (v2 - own2)
+            g30 += w1 * (v3 - own3)
+            g31 += w2 * (v3 - own3)
+            lo0 = min(lo0, v0)
+            hi0 = max(hi0, v0)
+            lo1 = min(lo1, v1)
+            hi1 = max(hi1, v1)
+            lo2 = min(lo2, v2)
+            hi2 = max(hi2, v2)
+            lo3 = min(lo3, v3)
+            hi3 = max(hi3, v3)
+        a0 = barth_jespersen(c, rgeo, g00, g01, own0, lo0, hi0)
+        a1 = barth_jespersen(c, rgeo, g10, g11, own1, lo1, hi1)
+        a2 = barth_jespersen(c, rgeo, g20, g21, own2, lo2, hi2)
+        a3 = barth_jespersen(c, rgeo, g30, g31, own3, lo3, hi3)
+        grad[c, G_ETA, 0] = a0 * g00
+        grad[c, G_ETA, 1] = a0 * g01
+        grad[c, G_U1, 0] = a1 * g10
+        grad[c, G_U1, 1] = a1 * g11
+        grad[c, G_U2, 0] = a2 * g20
+        grad[c, G_U2, 1] = a2 * g21
+        grad[c, G_P, 0] = a3 * g30
+        grad[c, G_P, 1] = a3 * g31
+
+
+@njit(cache=True, inline="always")
+def head(prim, cgeo, c, fold):
+    """The reconstructed thickness variable: eta = h + Phi / kg (fold = 1) or h (fold = 0)."""
+    return prim[c, P_H] + fold * (cgeo[c, C_PHI] + cgeo[c, C_GN] * cgeo[c, C_B]) / prim[c, P_KG]
+
+
+@njit(cache=True, inline="always")
+def barth_jespersen(c, rgeo, g1, g2, own, lo, hi):
+    """Largest factor in [0, 1] keeping own + factor * g.d_k within [lo, hi] at every edge k."""
+    alpha = 1.0
+    for k in range(3):
+        delta = g1 * rgeo[c, k, R_D1] + g2 * rgeo[c, k, R_D2]
+        if delta > 1e-300:
+            alpha = min(alpha, (hi - own) / delta)
+        elif delta < -1e-300:
+            alpha = min(alpha, (lo - own) / delta)
+    return max(alpha, 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -510,8 +700,27 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
     lam = pore_ratio(h, hp, gn, pore)
     k = earth_pressure(div, epress)
     prim[c, P_LAM] = lam
+    prim[c, P_DIV] = div
     prim[c, P_KG] = ((1.0 - lam) * k + lam) * gn
     prim[c, P_TAUS] = basal_stress(h, 0.0, (1.0 - lam) * h * gn, rheo)
+
+
+@template(parallel=True)
+def average_states(q, q2, prim2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new):
+    """Heun's final stage: q_new = (q + q2) / 2, with primitives (divergence from stage 2)."""
+    for c in prange(q.shape[0]):
+        h = 0.5 * (q[c, H] + q2[c, H])
+        m1 = 0.5 * (q[c, HU] + q2[c, HU])
+        m2 = 0.5 * (q[c, HV] + q2[c, HV])
+        hp = 0.5 * (q[c, HP] + q2[c, HP])
+        if h <= h_dry:
+            m1 = 0.0
+            m2 = 0.0
+        q_new[c, H] = h
+        q_new[c, HU] = m1
+        q_new[c, HV] = m2
+        q_new[c, HP] = hp
+        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, prim2[c, P_DIV], cgeo[c, C_GN], rheo, epress, pore)
 
 
 @template(parallel=True)

@@ -6,11 +6,12 @@ State ``q`` (n_cell, 4), conserved, in each cell's own frame:
     HV  h*u2, momentum along t2 [m^2/s]
     HP  h*p, the transported pore variable (h*p_b [Pa m] or h*lambda [m]; 0 when dry)
 
-Primitive/derived cell values ``prim`` (n_cell, 7), recomputed after every step:
+Primitive/derived cell values ``prim`` (n_cell, 8), recomputed after every step:
     H, U1, U2 [m/s], P (the specific pore variable), KG [m/s^2] the pressure coefficient
     ((1-lambda) k + lambda) g_n, so that the wave speed is sqrt(KG h), TAU_S [m^2/s^2]
-    the static friction capacity per unit area (yield stress / density) and LAM the pore
-    pressure ratio lambda = p_b / (rho g_n h).
+    the static friction capacity per unit area (yield stress / density), LAM the pore
+    pressure ratio lambda = p_b / (rho g_n h) and DIV the velocity divergence [1/s] that
+    chose the earth-pressure coefficient.
 
 Physics coefficients ``phys`` (float64 array, 0 switches a term off):
     PH_DRAG  3 v_f mu / rho [m^2/s]: basal pore-fluid drag  -PH_DRAG u / h
@@ -26,8 +27,8 @@ Static edge geometry ``egeo`` (n_edge, 6): see the E_* names.
 H, HU, HV, HP = 0, 1, 2, 3
 N_STATE = 4
 
-P_H, P_U1, P_U2, P_P, P_KG, P_TAUS, P_LAM = 0, 1, 2, 3, 4, 5, 6
-N_PRIM = 7
+P_H, P_U1, P_U2, P_P, P_KG, P_TAUS, P_LAM, P_DIV = 0, 1, 2, 3, 4, 5, 6, 7
+N_PRIM = 8
 
 PH_DRAG, PH_VISC, PH_INT, PH_SOURCE = 0, 1, 2, 3
 N_PHYS = 4
@@ -56,8 +57,22 @@ N_CGEO = 13
     E_NR1,  # the same normal in the right cell's frame
     E_NR2,
     E_DIST,  # distance between the two centroids along the normal [m]
-) = range(6)
-N_EGEO = 6
+    E_PHI,  # g z of the edge midpoint [m^2/s^2] (second order)
+    E_B,  # bed offset at the edge midpoint [m] (second order)
+) = range(8)
+N_EGEO = 8
+
+# Second-order reconstruction geometry ``rgeo`` (n_cell, 3, 4), per local edge k of a cell:
+#   R_C1, R_C2  least-squares weights: grad f = sum_k (R_C1, R_C2)_k (f_k - f_c), f_k the
+#               value across local edge k (the cell's own value across a boundary edge)
+#   R_D1, R_D2  offset of the edge midpoint from the centroid, in the cell frame [m]
+R_C1, R_C2, R_D1, R_D2 = 0, 1, 2, 3
+N_RGEO = 4
+# Limited gradients ``grad`` (n_cell, 4, 2) of the reconstructed variables, cell frame:
+#   G_ETA  the free-surface head h + Phi / kg (Phi = g z + g_n b) [m] (h itself for the
+#          fractional-step scheme), G_U1, G_U2 velocity, G_P the pore variable
+G_ETA, G_U1, G_U2, G_P = 0, 1, 2, 3
+N_GRAD = 4
 
 # Per-edge results of the edge pass ``eflux`` (n_edge, 9):
 (

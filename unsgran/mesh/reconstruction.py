@@ -1,0 +1,46 @@
+"""Geometry of the second-order reconstruction: least-squares weights and edge offsets."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from unsgran.mesh.geometry import frame_components
+from unsgran.mesh.mesh import Mesh
+
+
+def reconstruction_geometry(mesh: Mesh) -> np.ndarray:
+    """(n_cell, 3, 4): least-squares gradient weights and centroid -> edge-midpoint offsets.
+
+    For local edge k of cell c the "neighbour point" is the centroid across the edge,
+    projected on the cell's tangent plane; across a boundary edge it is the centroid's
+    mirror image (and the neighbour value the cell's own), which makes the gradient normal
+    to a boundary zero. The weights W_k solve the 2 x 2 normal equations once, so that the
+    gradient of any field is ``sum_k W_k (f_k - f_c)`` — exact for linear fields on flat
+    patches.
+    """
+    topo = mesh.topology
+    n = mesh.n_cell
+    c = mesh.cell_centroid
+    out = np.zeros((n, 3, 4))
+    offsets = np.zeros((n, 3, 2))
+    for k in range(3):
+        e = topo.cell_edges[:, k]
+        side = topo.cell_edge_side[:, k]
+        other = topo.edge_cells[e, 1 - side]
+        mid = mesh.edge_midpoint[e]
+        to_mid = frame_components(mid - c, mesh.cell_t1, mesh.cell_t2)
+        out[:, k, 2:] = to_mid
+        inside = other >= 0
+        d = np.empty((n, 2))
+        d[inside] = frame_components(c[other[inside]] - c[inside], mesh.cell_t1[inside], mesh.cell_t2[inside])
+        # mirror of the centroid across the boundary edge: twice its offset along the normal
+        nu = np.where(side[:, None] == 0, mesh.edge_nu_left[e], -mesh.edge_nu_right[e])
+        along = np.einsum("ij,ij->i", to_mid, nu)
+        d[~inside] = 2.0 * along[~inside, None] * nu[~inside]
+        offsets[:, k] = d
+    m = np.einsum("cki,ckj->cij", offsets, offsets)
+    det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] ** 2
+    inv = np.stack([np.stack([m[:, 1, 1], -m[:, 0, 1]], -1), np.stack([-m[:, 0, 1], m[:, 0, 0]], -1)], -2)
+    inv /= det[:, None, None]
+    out[:, :, :2] = np.einsum("cij,ckj->cki", inv, offsets)
+    return np.ascontiguousarray(out)
