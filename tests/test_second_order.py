@@ -10,7 +10,7 @@ import pytest
 import unsgran.exact as ex
 from unsgran.geometry import rectangle, strip, structured_rectangle
 from unsgran.mesh import RawMesh, build_mesh
-from unsgran.numerics.layout import H, P_U1, P_U2
+from unsgran.numerics.layout import P_U1, P_U2, H
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 
