@@ -229,7 +229,7 @@ class Simulation:
     def _cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
         m = self.model
         return self.kernels.cell_pass(
-            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, dt,
+            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, self.rate, dt,
             self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
             q_new, prim_new, h_max, speed_max,
         )  # fmt: skip
@@ -238,11 +238,12 @@ class Simulation:
         """Drain overdrawn cells and advance the cells whose fluxes changed again."""
         k, m = self.kernels, self.model
         n = k.drain_outflows(
-            q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.eflux, dt, q_new, self._touched
+            q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.eflux, dt, q_new,
+            self._touched,
         )  # fmt: skip
         return k.recompute_cells(
             self._touched[:n], q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side,
-            self.eflux, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            self.eflux, self.rate, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
             m.pore_params, self.phys, q_new, prim_new,
         )  # fmt: skip
 

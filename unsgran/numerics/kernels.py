@@ -51,6 +51,8 @@ from unsgran.numerics.layout import (
     E_NR2,
     E_PHI,
     F_DIV,
+    F_HELD,
+    F_HELDR,
     F_MASS,
     F_ML1,
     F_ML2,
@@ -199,6 +201,11 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local
         z1 = 0.5 * (prim[right, P_KG] * hr * hr - prim[left, P_KG] * hl * hl) + 0.5 * (hl + hr) * dphi
         if abs(z1) <= 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]:
             zero_edge(eflux, rate, e)
+            # the friction spent here, shared by the two cells' static capacities, is not
+            # available to them again in the cell pass
+            share = egeo[e, E_LEN] * abs(z1) / (prim[left, P_TAUS] + prim[right, P_TAUS] + 1e-300)
+            eflux[e, F_HELD] = share * prim[left, P_TAUS]
+            eflux[e, F_HELDR] = share * prim[right, P_TAUS]
             return
     if second and hl > h_dry and hr > h_dry:
         if reconstructed_edge(
@@ -274,7 +281,8 @@ def reconstructed_edge(
 
     Per edge the fluctuations are F - f(q_c) + s_c on each side (outward normals), with F
     the Riemann flux between the two midpoint states at the same point (no potential drop
-    between them) and s_c the half-cell source: a lake at rest gives zero on every edge.
+    between them) and s_c the source of the half cell between centroid and edge midpoint:
+    a lake at rest gives zero on every edge.
     """
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
@@ -415,6 +423,8 @@ def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, n
     eflux[e, F_ML2] = length * ml2
     eflux[e, F_MR1] = length * mr1
     eflux[e, F_MR2] = length * mr2
+    eflux[e, F_HELD] = 0.0
+    eflux[e, F_HELDR] = 0.0
 
 
 @njit(cache=True, inline="always")
@@ -537,7 +547,7 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
 
 @template(parallel=True)
 def cell_pass(
-    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore, phys,
+    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore, phys,
     q_new, prim_new, h_max, speed_max,
 ):  # fmt: skip
     """Advance every cell (see :func:`update_cell`); returns the number of bad cells.
@@ -554,7 +564,7 @@ def cell_pass(
         if speed > speed_max[c]:
             speed_max[c] = speed
         bad += update_cell(
-            c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+            c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore,
             phys, q_new, prim_new,
         )  # fmt: skip
     return bad
@@ -562,14 +572,14 @@ def cell_pass(
 
 @template(parallel=False)
 def recompute_cells(
-    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore,
+    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore,
     phys, q_new, prim_new,
 ):  # fmt: skip
     """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
     bad = 0
     for i in range(len(cells)):
         bad += update_cell(
-            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress,
+            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress,
             pore, phys, q_new, prim_new,
         )  # fmt: skip
     return bad
@@ -577,7 +587,7 @@ def recompute_cells(
 
 @template(parallel=False, inline=True)
 def update_cell(
-    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, dt, h_dry, rheo, epress, pore, phys,
+    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore, phys,
     q_new, prim_new,
 ):  # fmt: skip
     """Gather the edges into cell c, apply the cell sources and basal friction.
@@ -633,6 +643,9 @@ def update_cell(
     centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
     sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
     tau = basal_stress(h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
+    held = held_friction(c, cell_edges, cell_edge_side, eflux)
+    if held > 0.0:  # static friction already spent on resting edges is not spent twice
+        tau = max(0.0, tau - held / cgeo[c, C_AREA])
     m_abs = math.sqrt(m1 * m1 + m2 * m2)
     if m_abs > 0.0:
         keep = max(0.0, 1.0 - dt * tau / m_abs)
@@ -641,7 +654,15 @@ def update_cell(
     if h <= h_dry:
         m1 = 0.0
         m2 = 0.0
-    elif phys[PH_DRAG] > 0.0:  # -3 v_f mu u / (rho h), integrated exactly over the step
+    else:
+        # No material outruns the fastest wave at its edges: a bound that physical states
+        # never reach, but that keeps round-off residues in nearly dry cells in check.
+        cap = cgeo[c, C_INRAD] * max(rate[cell_edges[c, 0]], rate[cell_edges[c, 1]], rate[cell_edges[c, 2]])
+        m_abs = math.sqrt(m1 * m1 + m2 * m2)
+        if cap > 0.0 and m_abs > cap * h:
+            m1 *= cap * h / m_abs
+            m2 *= cap * h / m_abs
+    if h > h_dry and phys[PH_DRAG] > 0.0:  # -3 v_f mu u / (rho h), integrated exactly over the step
         decay = math.exp(-dt * phys[PH_DRAG] / (h * h))
         m1 *= decay
         m2 *= decay
@@ -653,6 +674,16 @@ def update_cell(
     if h >= 0.0 and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
         return 0
     return 1
+
+
+@njit(cache=True, inline="always")
+def held_friction(c, cell_edges, cell_edge_side, eflux):
+    """Static friction [m^4/s^2] that the resting edges of cell c spent (its share)."""
+    held = 0.0
+    for k in range(3):
+        e = cell_edges[c, k]
+        held += eflux[e, F_HELD] if cell_edge_side[c, k] == 0 else eflux[e, F_HELDR]
+    return held
 
 
 @njit(cache=True, inline="always")

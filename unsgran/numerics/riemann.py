@@ -84,7 +84,10 @@ def hll_normal(hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn)
         return z0, z1, 0.0, 0.0
     dh = hr - hl
     if dphi != 0.0 and gn > 0.0:
-        dh += dphi / gn
+        # the jump the potential supports at rest, but never more than the layer holds: a
+        # thin layer on a steep slope (h << dz) must not be moved by the bed's height alone
+        lim = max(hl, hr)
+        dh += min(max(dphi / gn, -lim), lim)
     dm = hr * unr - hl * unl
     w = s1 / (s3 - s1)
     am_h = w * (s3 * dh - z0)
