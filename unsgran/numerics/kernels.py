@@ -498,7 +498,7 @@ def wall_edge(eflux, rate, e, h, un, ut, p, kg, sig, length, n1, n2, rate_scale,
     rate[e] = smax * rate_scale
 
 
-@template(parallel=True)
+@template(parallel=False)  # few edges: a parallel section would cost more than it saves
 def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
     """Reflective (wall) boundary edges."""
     for e in prange(start, stop):
@@ -516,7 +516,7 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
         )  # fmt: skip
 
 
-@template(parallel=True)
+@template(parallel=False)  # few edges: a parallel section would cost more than it saves
 def open_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
     """Open (free outflow) boundary edges: the outside repeats the inside state, so the
     cell's own flux leaves; where the flow points inwards nothing may enter (a wall)."""

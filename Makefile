@@ -1,0 +1,80 @@
+# unsgran — the README's commands. Every target sets up .venv itself when needed
+# (needs only python3 >= 3.11 with its venv module, and PyPI).
+#
+#   make demo [ARGS="--quick"]   the paper's test problems -> paper-out/
+#   make test                    every test, the slow validation runs too (what CI runs)
+#   make test-fast               skip the tests marked slow
+#   make lint                    ruff check + ruff format --check
+#   make bench [ARGS=...]        triangle-updates/s (benchmarks/throughput.py --help)
+#   make clean                   outputs and caches; make distclean also removes .venv
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+ARGS   ?=
+PYTEST_ARGS ?=
+
+.DEFAULT_GOAL := help
+.PHONY: help venv demo test test-fast lint format bench clean distclean
+
+help:
+	@echo "make demo [ARGS=--quick] | test | test-fast | lint | bench [ARGS=...] | clean | distclean"
+
+venv: $(STAMP)
+
+# (Re)install when pyproject.toml is newer than the stamp, or the venv is missing/broken.
+$(STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null 2>&1 || { \
+	  echo "error: '$(PYTHON)' not found; install Python >= 3.11 or run make PYTHON=/path/to/python3.11" >&2; \
+	  exit 1; }
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || { \
+	  echo "error: unsgran needs Python >= 3.11, but $(PYTHON) is $$($(PYTHON) -V 2>/dev/null);" \
+	       "run make PYTHON=/path/to/python3.11 (or newer)" >&2; \
+	  exit 1; }
+	@if [ ! -x $(BIN)/python ] || ! $(BIN)/python -m pip --version >/dev/null 2>&1; then \
+	  rm -rf $(VENV); \
+	  if ! $(PYTHON) -c 'import ensurepip, venv' >/dev/null 2>&1; then \
+	    echo "error: $(PYTHON) cannot create virtual environments: its venv/ensurepip module" \
+	         "is missing. On Debian/Ubuntu install it with" >&2; \
+	    echo "    sudo apt-get install python3-venv   (or python3.X-venv for your version)" >&2; \
+	    echo "then run make again." >&2; \
+	    exit 1; \
+	  fi; \
+	  echo "$(PYTHON) -m venv $(VENV)"; \
+	  $(PYTHON) -m venv $(VENV) || { \
+	    rm -rf $(VENV); \
+	    echo "error: '$(PYTHON) -m venv $(VENV)' failed (see above). If it says ensurepip is" \
+	         "not available, install python3-venv (Debian/Ubuntu: sudo apt-get install" \
+	         "python3-venv) and run make again." >&2; \
+	    exit 1; }; \
+	fi
+	$(BIN)/python -m pip install -e '.[test]'
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/unsgran paper --out paper-out $(ARGS)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow" $(PYTEST_ARGS)
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/throughput.py $(ARGS)
+
+clean:
+	rm -rf paper-out out build .pytest_cache .ruff_cache .hypothesis .cache
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV) *.egg-info

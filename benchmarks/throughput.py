@@ -1,0 +1,559 @@
+"""Throughput of the first-order scheme in triangle-updates per second.
+
+One triangle-update is one cell advanced by one time step, so a mesh of n triangles
+stepped N times in t seconds does n * N / t updates per second. Every cell counts,
+wet or dry, so the cases are set up with (nearly) every cell wet and moving:
+
+- ``sh``: dry Savage-Hutter material with Coulomb friction (phi_bed = 20 deg,
+  phi_int = 30 deg, hydrostatic earth pressure) on a 30 deg slope, released as a
+  0.1 m thick layer over all but a 2 cm margin of the 1 m x 1 m plane; since
+  tan 30 > tan 20 it accelerates down the slope everywhere.
+- ``water``: a frictionless dam break on a flat plane, 1 m deep for x < 0.5 m and
+  0.1 m beyond (wet everywhere), with 2 % ripples (5 cm wavelength) on the depths so
+  that every cell moves from the first step: water exactly at rest takes a shortcut in
+  the wave-propagation edge pass.
+
+Both run on gmsh-meshed unstructured 1 m x 1 m rectangles with walls all round. Per
+case the simulation is built (kernels compiled or loaded from the cache), stepped a few
+times to warm up, then timed in blocks of N steps with ``time.perf_counter``; the table
+gives the median, min and max over the blocks, and how much CPU other processes took
+meanwhile (the numbers are only meaningful on an otherwise idle machine). Meshes are
+cached as .msh files (gmsh takes ~15 s for 200k triangles).
+
+    python benchmarks/throughput.py                         # both cases, 50k and 200k
+    python benchmarks/throughput.py --threads 1,2 --sizes 50000 --profile
+    python benchmarks/throughput.py --scheme fractional-step --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from unsgran.geometry import rectangle
+from unsgran.io.meshfile import read_mesh, write_mesh
+from unsgran.mesh import Mesh, RawMesh, build_mesh
+from unsgran.numerics import layout as L
+from unsgran.physics.model import Model, SavageHutter
+from unsgran.solver import SCHEMES, Numerics, Simulation
+
+TARGET = 10e6  # triangle-updates/s for dry SH with friction on a 2-core machine
+
+# gmsh's Frontal-Delaunay gives about MESH_K / size**2 triangles on a unit square
+# (calibrated: size 0.0068 -> 50,202 triangles, 0.0034 -> 200,314).
+MESH_K = 2.3213
+
+CASES = {
+    "sh": "dry Savage-Hutter, Coulomb phi_bed=20, 30 deg slope",
+    "water": "frictionless dam break 1 m / 0.1 m with 2 % ripples, flat",
+}
+CASE_SLOPE = {"sh": 30.0, "water": 0.0}
+RENUMBER = ("none", "hilbert")
+QUIET = 0.2  # a block counts as quiet when other processes used less than this many CPUs
+
+
+@dataclass
+class Result:
+    case: str
+    scheme: str
+    threads: int
+    renumber: str
+    n_cell: int
+    n_edge: int
+    steps_per_block: int
+    blocks: int
+    median: float  # triangle-updates / s
+    min: float
+    max: float
+    ms_per_step: float  # at the median
+    setup_s: float  # Simulation() incl. kernel compile / cache load
+    warmup_s: float
+    sim_time: float  # simulated time at the end [s]
+    wet_fraction: float  # of cells at the end (h > h_dry)
+    moving_fraction: float  # of cells at the end (speed > 0)
+    other_cpus: float | None  # CPUs' worth of time other processes used while timing
+    steal: float | None  # fraction of CPU time the hypervisor took while timing
+    quiet_median: float | None  # median over the blocks with other_cpus < QUIET (>= 3 of them)
+    per_cpu_second: float  # median of n * steps / (CPU time of this process, all threads)
+    block_rates: list[float] = field(default_factory=list)
+    block_other_cpus: list[float | None] = field(default_factory=list)
+    profile: dict[str, float] | None = None
+
+
+# -- meshes -----------------------------------------------------------------------------
+
+
+def mesh_for(n_target: int, slope_deg: float, cache: Path, renumber: str) -> Mesh:
+    """An unstructured 1 m x 1 m rectangle of about n_target triangles (cached as .msh)."""
+    size = round(math.sqrt(MESH_K / n_target), 6)
+    cache.mkdir(parents=True, exist_ok=True)
+    path = cache / f"rectangle_size{size:.6f}_slope{slope_deg:g}.msh"
+    if path.is_file():
+        raw = read_mesh(path)
+    else:
+        t0 = time.perf_counter()
+        raw = rectangle(1.0, 1.0, size, slope_deg=slope_deg)
+        print(
+            f"  meshed {len(raw.triangles)} triangles (size {size} m, slope {slope_deg:g} deg) "
+            f"in {time.perf_counter() - t0:.1f} s -> {path}",
+            flush=True,
+        )
+        write_mesh(raw, path)
+    if renumber == "hilbert":
+        raw = hilbert_renumbered(raw)
+    return build_mesh(raw)
+
+
+def hilbert_key(x: np.ndarray, y: np.ndarray, bits: int = 16) -> np.ndarray:
+    """Index along the Hilbert curve of points in the unit square."""
+    n = 1 << bits
+    xi = np.clip((x * (n - 1)).astype(np.int64), 0, n - 1)
+    yi = np.clip((y * (n - 1)).astype(np.int64), 0, n - 1)
+    d = np.zeros_like(xi)
+    s = n >> 1
+    while s > 0:
+        rx = (xi & s) > 0
+        ry = (yi & s) > 0
+        d += s * s * ((3 * rx.astype(np.int64)) ^ ry.astype(np.int64))
+        mirror = ~ry & rx
+        xi = np.where(mirror, s - 1 - xi, xi)
+        yi = np.where(mirror, s - 1 - yi, yi)
+        xi, yi = np.where(~ry, yi, xi), np.where(~ry, xi, yi)
+        s >>= 1
+    return d
+
+
+def hilbert_renumbered(raw: RawMesh) -> RawMesh:
+    """The same mesh with nodes and triangles numbered along a Hilbert curve (a what-if:
+    gmsh's numbering puts neighbouring cells thousands of indices apart)."""
+    lo = raw.nodes[:, :2].min(axis=0)
+    span = float((raw.nodes[:, :2].max(axis=0) - lo).max())
+    xy = (raw.nodes[:, :2] - lo) / span
+    node_order = np.argsort(hilbert_key(xy[:, 0], xy[:, 1]), kind="stable")
+    new_index = np.empty(len(node_order), dtype=np.int64)
+    new_index[node_order] = np.arange(len(node_order))
+    centre = xy[raw.triangles].mean(axis=1)
+    cell_order = np.argsort(hilbert_key(centre[:, 0], centre[:, 1]), kind="stable")
+    return RawMesh(
+        nodes=raw.nodes[node_order],
+        triangles=new_index[raw.triangles][cell_order],
+        boundary_edges=new_index[raw.boundary_edges],
+        boundary_tags=raw.boundary_tags,
+        boundary_names=raw.boundary_names,
+        node_data={k: v[node_order] for k, v in raw.node_data.items()},
+        source=f"{raw.source} (Hilbert order)",
+    )
+
+
+def initial_thickness(case: str, mesh: Mesh) -> np.ndarray:
+    x = mesh.cell_centroid[:, 0]
+    y = mesh.cell_centroid[:, 1]
+    if case == "sh":
+        inside = (x > 0.02) & (x < 0.98) & (y > 0.02) & (y < 0.98)
+        return np.where(inside, 0.1, 0.0)
+    # 2 % ripples: water exactly at rest (equal depths, zero velocity) takes a shortcut in
+    # the wave-propagation edge pass, so without them most cells far from the dam would
+    # cost almost nothing until the waves reach them.
+    ripple = 1.0 + 0.02 * np.cos(2 * np.pi * x / 0.05) * np.cos(2 * np.pi * y / 0.05)
+    return np.where(x < 0.5, 1.0, 0.1) * ripple
+
+
+def model_for(case: str) -> Model:
+    if case == "sh":
+        return Model(SavageHutter(phi_bed_deg=20.0, phi_int_deg=30.0, earth_pressure="hydrostatic"))
+    return Model(SavageHutter(phi_bed_deg=0.0, phi_int_deg=0.0, earth_pressure="hydrostatic"))
+
+
+# -- machine load -----------------------------------------------------------------------
+
+
+class LoadMeter:
+    """CPU time other processes (and the hypervisor) took between start() and stop()."""
+
+    def _sample(self) -> tuple[float, float, float, float] | None:
+        try:
+            with open("/proc/stat") as fh:
+                v = [int(t) for t in fh.readline().split()[1:9]]
+        except (OSError, ValueError):
+            return None
+        busy = v[0] + v[1] + v[2] + v[5] + v[6]  # user nice system irq softirq (not idle/iowait)
+        own = os.times()
+        return busy, v[7], sum(v), own.user + own.system
+
+    def start(self) -> None:
+        self._t0 = time.perf_counter()
+        self._s0 = self._sample()
+
+    def stop(self) -> tuple[float | None, float | None]:
+        wall = time.perf_counter() - self._t0
+        s1 = self._sample()
+        if self._s0 is None or s1 is None or wall <= 0:
+            return None, None
+        hz = os.sysconf("SC_CLK_TCK")
+        busy, steal, total, own = (b - a for a, b in zip(self._s0, s1, strict=True))
+        others = max(0.0, busy / hz - own) / wall
+        return others, (steal / total if total else 0.0)
+
+
+def wait_quiet(max_wait: float, window: float = 0.3) -> None:
+    """Sleep until other processes use less than QUIET CPUs over ``window`` s (at most max_wait s)."""
+    deadline = time.perf_counter() + max_wait
+    meter = LoadMeter()
+    while time.perf_counter() < deadline:
+        meter.start()
+        time.sleep(window)
+        others, _ = meter.stop()
+        if others is None or others < QUIET:
+            return
+
+
+# -- timing -----------------------------------------------------------------------------
+
+
+def run_steps(sim: Simulation, n: int) -> None:
+    for _ in range(n):
+        if sim.step(np.inf) == 0.0:
+            raise RuntimeError("the flow came to rest during the benchmark: nothing to time")
+
+
+def bench_case(
+    case: str,
+    mesh: Mesh,
+    scheme: str,
+    threads: int,
+    renumber: str,
+    steps: int | None,
+    repeats: int,
+    warmup: int,
+    block_seconds: float,
+    profile: bool,
+    quiet_wait: float = 0.0,
+) -> Result:
+    numba.set_num_threads(threads)
+    t0 = time.perf_counter()
+    sim = Simulation(mesh, model_for(case), Numerics(scheme=scheme, riemann="hllc"), boundaries={})
+    sim.set_state(initial_thickness(case, mesh))
+    setup = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    run_steps(sim, 2)  # anything left lazy happens here
+    t1 = time.perf_counter()
+    run_steps(sim, max(warmup - 2, 1))
+    t2 = time.perf_counter()
+    per_step = (t2 - t1) / max(warmup - 2, 1)
+    if steps is None:  # blocks of about block_seconds each
+        steps = max(5, math.ceil(block_seconds / per_step))
+
+    n = mesh.n_cell
+    rates, block_others, cpu_rates = [], [], []
+    busy, steal_sum, wall = 0.0, 0.0, 0.0
+    for _ in range(repeats):
+        if quiet_wait > 0:
+            wait_quiet(quiet_wait)
+        meter = LoadMeter()
+        meter.start()
+        b0, c0 = time.perf_counter(), time.process_time()
+        run_steps(sim, steps)
+        dt = time.perf_counter() - b0
+        cpu_rates.append(n * steps / max(time.process_time() - c0, 1e-9))
+        others, steal = meter.stop()
+        rates.append(n * steps / dt)
+        block_others.append(others)
+        if others is not None:
+            busy, steal_sum, wall = busy + others * dt, steal_sum + steal * dt, wall + dt
+    quiet = [r for r, o in zip(rates, block_others, strict=True) if o is not None and o < QUIET]
+
+    h = sim.q[:, L.H]
+    speed = np.hypot(sim.prim[:, L.P_U1], sim.prim[:, L.P_U2])
+    median = statistics.median(rates)
+    return Result(
+        case=case,
+        scheme=scheme,
+        threads=numba.get_num_threads(),
+        renumber=renumber,
+        n_cell=n,
+        n_edge=mesh.topology.n_edge,
+        steps_per_block=steps,
+        blocks=repeats,
+        median=median,
+        min=min(rates),
+        max=max(rates),
+        ms_per_step=1e3 * n / median,
+        setup_s=setup,
+        warmup_s=t2 - t0,
+        sim_time=sim.time,
+        wet_fraction=float(np.mean(h > sim.numerics.h_dry)),
+        moving_fraction=float(np.mean(speed > 0.0)),
+        other_cpus=busy / wall if wall else None,
+        steal=steal_sum / wall if wall else None,
+        quiet_median=statistics.median(quiet) if len(quiet) >= 3 else None,
+        per_cpu_second=statistics.median(cpu_rates),
+        block_rates=rates,
+        block_other_cpus=block_others,
+        profile=phase_profile(sim, max(steps, 10)) if profile else None,
+    )
+
+
+class _TimedKernels:
+    """Stands in for a Simulation's kernel module and times every kernel call by name."""
+
+    def __init__(self, module, times: dict[str, float]):
+        self._module = module
+        self._times = times
+
+    def __getattr__(self, name):
+        return _timed(getattr(self._module, name), name, self._times)
+
+
+def _timed(fn, name: str, times: dict[str, float]):
+    if not callable(fn):
+        return fn
+
+    def call(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            times[name] += time.perf_counter() - t0
+
+    return call
+
+
+def phase_profile(sim: Simulation, steps: int) -> dict[str, float]:
+    """Mean wall time [ms] per step of each kernel Simulation.step calls, of the whole
+    step, and of the rest (Python and numpy: rate.max(), the outflow sum, bookkeeping);
+    plus the size of the arrays a step works on."""
+    kernels, edge_kernel = sim.kernels, sim._edge_kernel
+    per_kernel: dict[str, list[float]] = defaultdict(list)
+    totals = []
+    try:
+        for _ in range(steps):
+            times: dict[str, float] = defaultdict(float)
+            sim.kernels = _TimedKernels(kernels, times)
+            sim._edge_kernel = _timed(edge_kernel, "edge_interior", times)
+            t0 = time.perf_counter()
+            run_steps(sim, 1)
+            totals.append(time.perf_counter() - t0)
+            for name, t in times.items():
+                per_kernel[name].append(t)
+    finally:
+        sim.kernels, sim._edge_kernel = kernels, edge_kernel
+    out = {name: 1e3 * sum(v) / steps for name, v in per_kernel.items()}
+    out["step"] = 1e3 * sum(totals) / steps
+    out["python_rest"] = out["step"] - sum(v for k, v in out.items() if k != "step")
+    out["working_set_bytes"] = float(sum(v.nbytes for v in vars(sim).values() if isinstance(v, np.ndarray)))
+    return out
+
+
+@numba.njit(parallel=True, cache=False)
+def _triad(a, b, c, s):
+    for i in numba.prange(a.shape[0]):
+        a[i] = b[i] + s * c[i]
+
+
+def stream_bandwidth(n: int = 20_000_000) -> float:
+    """STREAM-triad bandwidth [GB/s] with the current thread count (3 arrays of n doubles,
+    counting 24 bytes per element, i.e. without the write-allocate)."""
+    a = np.zeros(n)
+    b = np.ones(n)
+    c = np.ones(n)
+    _triad(a, b, c, 3.0)
+    best = math.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        _triad(a, b, c, 3.0)
+        best = min(best, time.perf_counter() - t0)
+    return 24 * n / best / 1e9
+
+
+# -- reporting --------------------------------------------------------------------------
+
+
+def fmt_rate(r: float) -> str:
+    return f"{r / 1e6:7.2f} M"
+
+
+def print_table(results: list[Result]) -> None:
+    head = (
+        f"{'case':6} {'scheme':17} {'order':7} {'thr':>3} {'cells':>7} {'steps':>5}x{'blk':<3}"
+        f" {'median':>9} {'min':>9} {'max':>9} {'ms/step':>7} {'wet':>4} {'moving':>6}"
+        f" {'others':>6} {'steal':>5} {'quiet':>9} {'per-CPU-s':>9}"
+    )
+    print()
+    print(
+        "triangle-updates per second (M = 10^6); others = CPUs' worth of time other processes took"
+        f" meanwhile; quiet = median of the blocks with others < {QUIET};\nper-CPU-s = updates per"
+        " second of this process's CPU time (all threads; spin-waits count, descheduled time not)"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in results:
+        others = "?" if r.other_cpus is None else f"{r.other_cpus:.2f}"
+        steal = "?" if r.steal is None else f"{r.steal:.0%}"
+        quiet = "-" if r.quiet_median is None else fmt_rate(r.quiet_median)
+        print(
+            f"{r.case:6} {r.scheme:17} {r.renumber:7} {r.threads:3d} {r.n_cell:7d}"
+            f" {r.steps_per_block:5d}x{r.blocks:<3d} {fmt_rate(r.median)} {fmt_rate(r.min)}"
+            f" {fmt_rate(r.max)} {r.ms_per_step:7.2f} {r.wet_fraction:4.0%} {r.moving_fraction:6.0%}"
+            f" {others:>6} {steal:>5} {quiet:>9} {fmt_rate(r.per_cpu_second)}"
+        )
+    sh = [r for r in results if r.case == "sh"]
+    if sh:
+        best = max(r.median for r in sh)
+        verdict = "meets" if best >= TARGET else f"is {best / TARGET:.0%} of"
+        print(f"\nbest dry-SH median {best / 1e6:.2f} M/s {verdict} the target {TARGET / 1e6:g} M/s")
+    if any(r.other_cpus is not None and r.other_cpus > 0.25 for r in results):
+        print("warning: other processes were busy while timing; these numbers understate the code")
+    for r in results:
+        if not r.profile:
+            continue
+        p = dict(r.profile)
+        ws = p.pop("working_set_bytes")
+        step = p.pop("step")
+        rest = p.pop("python_rest")
+        print(
+            f"\nprofile {r.case} {r.scheme} {r.renumber} {r.threads} thr, {r.n_cell} cells"
+            f" (working set {ws / 1e6:.1f} MB = {ws / r.n_cell:.0f} B/cell): ms per step"
+        )
+        for name, t in sorted(p.items(), key=lambda kv: -kv[1]):
+            print(f"  {name:16} {t:8.3f}  {t / step:4.0%}")
+        print(f"  {'python/numpy':16} {rest:8.3f}  {rest / step:4.0%}")
+        print(
+            f"  {'step':16} {step:8.3f}  -> {ws / (step / 1e3) / 1e9:.1f} GB/s if each array is touched once"
+        )
+        if "edge_interior" in p:
+            print(f"  interior edges: {r.n_edge / p['edge_interior'] / 1e3:.2f} M edges/s", end="")
+        if "cell_pass" in p:
+            print(f"; cell pass: {r.n_cell / p['cell_pass'] / 1e3:.2f} M cells/s", end="")
+        print()
+
+
+def machine() -> dict[str, object]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "cpu": cpu,
+        "nproc": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "numba_max_threads": numba.config.NUMBA_NUM_THREADS,
+    }
+
+
+def int_list(text: str) -> list[int]:
+    return [int(float(t)) for t in text.split(",") if t.strip()]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    ap.add_argument("--sizes", type=int_list, default=[50_000, 200_000], help="target triangle counts")
+    ap.add_argument("--threads", type=int_list, default=None, help="Numba thread counts (default: Numba's)")
+    ap.add_argument("--scheme", default="wave-propagation", help=f"comma-separated, from {sorted(SCHEMES)}")
+    ap.add_argument("--cases", default="sh,water", help=f"comma-separated, from {list(CASES)}")
+    ap.add_argument(
+        "--renumber",
+        default="none",
+        help=f"comma-separated, from {list(RENUMBER)}: renumber nodes and cells before build_mesh "
+        "(hilbert: a what-if for cache locality)",
+    )
+    ap.add_argument("--steps", type=int, default=None, help="steps per timed block (default: auto)")
+    ap.add_argument("--block-seconds", type=float, default=0.5, help="target length of a block (auto)")
+    ap.add_argument("--repeats", type=int, default=7, help="timed blocks per case (>= 5)")
+    ap.add_argument("--warmup", type=int, default=10, help="untimed steps first")
+    ap.add_argument(
+        "--quiet-wait",
+        type=float,
+        default=0.0,
+        help="before each block wait up to this many s for other processes to go quiet",
+    )
+    ap.add_argument("--profile", action="store_true", help="time each kernel, and the memory bandwidth")
+    ap.add_argument("--mesh-cache", type=Path, default=Path(tempfile.gettempdir()) / "unsgran-bench-meshes")
+    ap.add_argument("--json", type=Path, default=None, help="write all results here")
+    args = ap.parse_args(argv)
+
+    def names(text: str, allowed) -> list[str]:
+        chosen = [t.strip() for t in text.split(",") if t.strip()]
+        if bad := [t for t in chosen if t not in allowed]:
+            ap.error(f"unknown {bad}; choose from {sorted(allowed)}")
+        return chosen
+
+    cases = names(args.cases, CASES)
+    schemes = names(args.scheme, SCHEMES)
+    orders = names(args.renumber, RENUMBER)
+    if args.repeats < 5:
+        ap.error("--repeats must be at least 5")
+    max_threads = numba.config.NUMBA_NUM_THREADS
+    threads = args.threads or [numba.get_num_threads()]
+    if bad := [t for t in threads if not 1 <= t <= max_threads]:
+        ap.error(f"--threads {bad}: Numba allows 1..{max_threads} here (NUMBA_NUM_THREADS)")
+
+    info = machine()
+    print(
+        f"{info['cpu']}, {info['nproc']} CPUs; Python {info['python']}, numpy {info['numpy']}, "
+        f"numba {info['numba']} (up to {max_threads} threads)",
+        flush=True,
+    )
+    results: list[Result] = []
+    for n_target in args.sizes:
+        for case in cases:
+            for order in orders:
+                mesh = mesh_for(n_target, CASE_SLOPE[case], args.mesh_cache, order)
+                for scheme in schemes:
+                    for t in threads:
+                        r = bench_case(
+                            case, mesh, scheme, t, order, args.steps, args.repeats, args.warmup,
+                            args.block_seconds, args.profile, args.quiet_wait,
+                        )  # fmt: skip
+                        print(
+                            f"  {case:5} {scheme:17} {order:7} {r.threads} thr {r.n_cell:7d} cells:"
+                            f" median {r.median / 1e6:.2f} M/s (min {r.min / 1e6:.2f},"
+                            f" max {r.max / 1e6:.2f}; setup {r.setup_s:.1f} s)",
+                            flush=True,
+                        )
+                        results.append(r)
+    bandwidth = {}
+    if args.profile:
+        for t in threads:
+            numba.set_num_threads(t)
+            bandwidth[t] = stream_bandwidth()
+    layer = numba.threading_layer()
+    print_table(results)
+    if bandwidth:
+        print("\nSTREAM triad: " + ", ".join(f"{bw:.1f} GB/s with {t} thr" for t, bw in bandwidth.items()))
+    print(f"numba threading layer: {layer}")
+    if args.json:
+        payload = {
+            "machine": info | {"threading_layer": layer},
+            "target_sh": TARGET,
+            "stream_triad_gb_s": bandwidth,
+            "results": [asdict(r) for r in results],
+        }
+        args.json.write_text(json.dumps(payload, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
