@@ -156,7 +156,9 @@ def test_stop_offset_is_physical_not_numerical(scheme):
         sim.set_state(np.maximum(H0 * (1.0 - ((s - S_CENTRE) / A0) ** 2), 0.0))
         s0 = centre_of_mass(mesh, sim.q[:, H], s)
         rec = sim.run(np.arange(0.1, T_END + 1e-9, 0.1), stop_at_rest=True)
-        assert rec.times[-1] < 10.0
+        print(n, "at rest at", rec.times[-1], "s")
+        assert rec.times[-1] < T_END
         offsets.append(centre_of_mass(mesh, rec.h[-1], x) - point_mass_stop(PROFILE, s0, PHI_BED))
+    print("offsets", offsets)
     assert np.ptp(offsets) < 0.01, offsets
     assert np.abs(offsets).max() < 3 * DX, offsets

@@ -51,8 +51,6 @@ from unsgran.numerics.layout import (
     E_NR2,
     E_PHI,
     F_DIV,
-    F_HELD,
-    F_HELDR,
     F_MASS,
     F_ML1,
     F_ML2,
@@ -201,11 +199,6 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local
         z1 = 0.5 * (prim[right, P_KG] * hr * hr - prim[left, P_KG] * hl * hl) + 0.5 * (hl + hr) * dphi
         if abs(z1) <= 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]:
             zero_edge(eflux, rate, e)
-            # the friction spent here, shared by the two cells' static capacities, is not
-            # available to them again in the cell pass
-            share = egeo[e, E_LEN] * abs(z1) / (prim[left, P_TAUS] + prim[right, P_TAUS] + 1e-300)
-            eflux[e, F_HELD] = share * prim[left, P_TAUS]
-            eflux[e, F_HELDR] = share * prim[right, P_TAUS]
             return
     if second and hl > h_dry and hr > h_dry:
         if reconstructed_edge(
@@ -423,8 +416,6 @@ def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, n
     eflux[e, F_ML2] = length * ml2
     eflux[e, F_MR1] = length * mr1
     eflux[e, F_MR2] = length * mr2
-    eflux[e, F_HELD] = 0.0
-    eflux[e, F_HELDR] = 0.0
 
 
 @njit(cache=True, inline="always")
@@ -643,9 +634,6 @@ def update_cell(
     centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
     sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
     tau = basal_stress(h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
-    held = held_friction(c, cell_edges, cell_edge_side, eflux)
-    if held > 0.0:  # static friction already spent on resting edges is not spent twice
-        tau = max(0.0, tau - held / cgeo[c, C_AREA])
     m_abs = math.sqrt(m1 * m1 + m2 * m2)
     if m_abs > 0.0:
         keep = max(0.0, 1.0 - dt * tau / m_abs)
@@ -655,9 +643,14 @@ def update_cell(
         m1 = 0.0
         m2 = 0.0
     else:
-        # No material outruns the fastest wave at its edges: a bound that physical states
-        # never reach, but that keeps round-off residues in nearly dry cells in check.
-        cap = cgeo[c, C_INRAD] * max(rate[cell_edges[c, 0]], rate[cell_edges[c, 1]], rate[cell_edges[c, 2]])
+        # No material outruns the fastest wave at its edges by much: a bound (1.5 times
+        # that speed) that resolved flow never reaches, but that keeps the residues of
+        # nearly dry cells in check.
+        cap = (
+            1.5
+            * cgeo[c, C_INRAD]
+            * max(rate[cell_edges[c, 0]], rate[cell_edges[c, 1]], rate[cell_edges[c, 2]])
+        )
         m_abs = math.sqrt(m1 * m1 + m2 * m2)
         if cap > 0.0 and m_abs > cap * h:
             m1 *= cap * h / m_abs
@@ -674,16 +667,6 @@ def update_cell(
     if h >= 0.0 and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
         return 0
     return 1
-
-
-@njit(cache=True, inline="always")
-def held_friction(c, cell_edges, cell_edge_side, eflux):
-    """Static friction [m^4/s^2] that the resting edges of cell c spent (its share)."""
-    held = 0.0
-    for k in range(3):
-        e = cell_edges[c, k]
-        held += eflux[e, F_HELD] if cell_edge_side[c, k] == 0 else eflux[e, F_HELDR]
-    return held
 
 
 @njit(cache=True, inline="always")

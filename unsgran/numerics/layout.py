@@ -74,7 +74,7 @@ N_RGEO = 4
 G_ETA, G_U1, G_U2, G_P = 0, 1, 2, 3
 N_GRAD = 4
 
-# Per-edge results of the edge pass ``eflux`` (n_edge, 11):
+# Per-edge results of the edge pass ``eflux`` (n_edge, 9):
 (
     F_MASS,  # volume flux left -> right times edge length [m^3/s]
     F_PORE,  # flux of h*p left -> right times edge length
@@ -85,7 +85,5 @@ N_GRAD = 4
     F_DIV,  # mean normal velocity at the edge times length [m^2/s] (div u, grad u)
     F_UT,  # mean tangential velocity at the edge times length [m^2/s] (grad u)
     F_SIG,  # mean g_n h (1 - lambda) at the edge times length [m^3/s^2] (its gradient)
-    F_HELD,  # static friction a resting edge spent, the left cell's share, times length [m^3/s^2]
-    F_HELDR,  # the right cell's share
-) = range(11)
-N_EFLUX = 11
+) = range(9)
+N_EFLUX = 9
