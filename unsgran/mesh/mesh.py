@@ -8,6 +8,7 @@ import numpy as np
 
 from unsgran.errors import MeshError
 from unsgran.mesh import geometry as geo
+from unsgran.mesh.ordering import hilbert_renumbered
 from unsgran.mesh.raw import RawMesh
 from unsgran.mesh.topology import Topology, build_topology, check_indices, check_nodes
 
@@ -74,8 +75,14 @@ class Mesh:
         )
 
 
-def build_mesh(raw: RawMesh) -> Mesh:
+def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
     """Validate a :class:`RawMesh` and compute everything the solver needs.
+
+    With ``reorder`` nodes and cells are renumbered along a space-filling curve for memory
+    locality (:mod:`unsgran.mesh.ordering`, about twice the throughput on large gmsh
+    meshes); results then follow that order. Off by default for now: the positivity
+    safeguard drains cells in index order, so results are valid but not identical
+    between numberings, and the reference runs were made in file order.
 
     Raises :class:`MeshError` naming the offending cells, nodes or edges for:
     out-of-range or repeated node indices, unused or duplicate nodes, degenerate
@@ -109,6 +116,11 @@ def build_mesh(raw: RawMesh) -> Mesh:
             "unsgran models flow over terrain seen "
             "from above — model cliffs and obstacles as holes (wall boundaries) or bed bumps"
         )
+    if reorder:  # after validation, so that errors name the file's own cell and node ids
+        raw = hilbert_renumbered(raw, nodes, tri)
+        nodes, tri = raw.nodes, raw.triangles
+        topo = build_topology(tri, len(nodes), src)
+        area, centroid, normal, t1, t2 = geo.cell_frames(nodes, tri, src)
 
     length, midpoint, nu_l, nu_r, d_l, d_r = geo.edge_geometry(
         nodes, topo.edge_nodes, topo.edge_cells, centroid, normal, t1, t2
