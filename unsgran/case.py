@@ -167,10 +167,10 @@ SCHEMA: dict[str, dict[str, Key]] = {
             (list,), None, "times [s] of the 3-D images (default: 4 spread over the run)", _times
         ),
         "animation": Key((str,), "mp4", "animation of the rendered flow", _one_of("mp4", "gif", "none")),
+        "exaggeration": Key(NUM, 1.0, "vertical exaggeration of the 3-D pictures", _positive),
         "checkpoint_interval": Key(
-            NUM, 60.0, "wall-clock seconds between checkpoints (result.nc + checkpoint.npz), at outputs",
-            _non_negative,
-        ),  # fmt: skip
+            NUM, 60.0, "wall-clock seconds between checkpoints (result.nc, checkpoint.npz)", _non_negative
+        ),
     },
 }
 

@@ -1,4 +1,4 @@
-"""Command line: ``unsgran run | check | mesh | paper``."""
+"""Command line: ``unsgran run | check | mesh | export | render | paper``."""
 
 from __future__ import annotations
 
@@ -6,17 +6,24 @@ import argparse
 import sys
 from pathlib import Path
 
-from unsgran.errors import UnsgranError
+from unsgran.errors import RunInterrupted, UnsgranError
 
 
 def _run(args: argparse.Namespace) -> int:
     from unsgran.runner import run
 
-    out = args.out if args.out is not None else Path("out") / Path(args.case).stem
-    ds = run(args.case, out_dir=out, progress=None if not args.quiet else False)
+    if args.case is None and args.resume is None:
+        raise UnsgranError("give a case file, or --resume DIR to continue an unfinished run")
+    if args.resume is not None and args.out is not None and args.out != args.resume:
+        raise UnsgranError(f"--resume {args.resume} writes into {args.resume}; leave out --out {args.out}")
+    out = args.resume or (args.out if args.out is not None else Path("out") / Path(args.case).stem)
+    ds = run(
+        args.case, out_dir=out, progress=None if not args.quiet else False, resume=args.resume is not None
+    )
     a = ds.attrs
     print(
-        f"{args.case}: {a['steps']} steps to t = {a['end_time_s']:.4g} s in {a['solver_wall_time_s']:.2f} s "
+        f"{args.case or a['case_file']}: {a['steps']} steps to t = {a['end_time_s']:.4g} s "
+        f"in {a['solver_wall_time_s']:.2f} s "
         f"(time loop), relative volume error {a['relative_volume_error']:.2e}, "
         f"{'at rest' if a['at_rest'] else 'still moving'}; wrote {out / 'result.nc'}"
     )
@@ -35,8 +42,14 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="unsgran", description="Shallow granular flows on triangle meshes")
     sub = ap.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a case file and write DIR/result.nc")
-    r.add_argument("case", type=Path, help="case TOML file")
+    r.add_argument("case", type=Path, nargs="?", help="case TOML file (optional with --resume)")
     r.add_argument("--out", type=Path, help="output folder (default out/<case name>)")
+    r.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="continue the unfinished run in DIR from DIR/checkpoint.npz (bit-identical result)",
+    )
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_run)
     c = sub.add_parser("check", help="validate a case (files, keys, mesh) without running it")
@@ -45,6 +58,11 @@ def parser() -> argparse.ArgumentParser:
     from unsgran.geometry.cli import register_cli
 
     register_cli(sub)
+    from unsgran.io.export_cli import register_cli as register_export
+    from unsgran.viz.cli import register_cli as register_render
+
+    register_export(sub)
+    register_render(sub)
     try:
         from unsgran.paper.cli import register_cli as register_paper
     except ImportError:  # pragma: no cover - the paper package is optional during development
@@ -58,6 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except RunInterrupted as err:  # SIGINT / SIGTERM: outputs so far and a checkpoint were saved
+        print(f"unsgran {args.command}: {err}", file=sys.stderr)
+        return err.exit_code
     except UnsgranError as err:
         print(f"unsgran {args.command}: error: {err}", file=sys.stderr)
         return 2

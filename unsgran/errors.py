@@ -14,4 +14,32 @@ class CaseError(UnsgranError):
 
 
 class NumericalError(UnsgranError):
-    """The run produced NaN, Inf or negative thickness and could not recover."""
+    """The run produced NaN, Inf or negative thickness and could not recover.
+
+    ``dt`` [s] is the time step that failed, when the raiser knows it (the runner then
+    retries with fractions of it); ``cells`` the ids of the offending cells.
+    """
+
+    def __init__(self, message: str, dt: float | None = None, cells: tuple[int, ...] = ()):
+        super().__init__(message)
+        self.dt = dt
+        self.cells = tuple(cells)
+
+
+class CheckpointError(UnsgranError):
+    """A checkpoint is missing, unreadable, or belongs to another case or mesh."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped a run after a whole step; its outputs so far were saved.
+
+    A ``KeyboardInterrupt`` (not an :class:`UnsgranError`) on purpose: like Ctrl-C it must
+    not be swallowed by ``except Exception`` in code that runs many cases. ``exit_code``
+    is the shell convention 128 + signal number (130 for SIGINT, 143 for SIGTERM), which
+    ``unsgran run`` exits with.
+    """
+
+    def __init__(self, message: str, signum: int):
+        super().__init__(message)
+        self.signum = signum
+        self.exit_code = 128 + signum

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import math
 
 import numpy as np
 
@@ -37,14 +38,23 @@ def _sub_barycentric(level: int = 4) -> np.ndarray:
 
 
 SUB_POINTS = _sub_barycentric()
+#: Longest release formula accepted [characters] (longer ones are rasters in disguise).
+MAX_FORMULA_LENGTH = 10_000
 
 
 def compile_expression(expr: str, names: set[str], where: str):
     """Check a formula uses only arithmetic, comparisons, ``FUNCTIONS`` and ``names``."""
+    if len(expr) > MAX_FORMULA_LENGTH:
+        raise CaseError(
+            f"{where}: the formula has {len(expr)} characters, at most {MAX_FORMULA_LENGTH}; "
+            "use a release raster for complicated shapes"
+        )
     try:
         tree = ast.parse(expr, mode="eval")
     except SyntaxError as err:
         raise CaseError(f"{where}: cannot parse {expr!r}: {err.msg}") from None
+    except (RecursionError, MemoryError):
+        raise CaseError(f"{where}: the formula is nested too deeply to parse; simplify it") from None
     known = set(FUNCTIONS) | set(CONSTANTS) | names
     for node in ast.walk(tree):
         if not isinstance(node, _ALLOWED_NODES):
@@ -56,7 +66,17 @@ def compile_expression(expr: str, names: set[str], where: str):
             )
         if isinstance(node, ast.Call) and not (isinstance(node.func, ast.Name) and node.func.id in FUNCTIONS):
             raise CaseError(f"{where}: only the functions {sorted(FUNCTIONS)} may be called")
-    return compile(tree, where, "eval")
+        if isinstance(node, ast.Constant):
+            if isinstance(node.value, bool) or not isinstance(node.value, int | float):
+                raise CaseError(
+                    f"{where}: {node.value!r} in {expr!r} is not a number; formulas compute numbers"
+                )
+            # Integer literals become floats: Python would otherwise evaluate 10**10**10 exactly.
+            node.value = float(node.value) if abs(node.value) < 1e308 else math.inf
+    try:
+        return compile(tree, where, "eval")
+    except (RecursionError, MemoryError):
+        raise CaseError(f"{where}: the formula is nested too deeply to compile; simplify it") from None
 
 
 def thickness_from_expression(mesh: Mesh, expr: str, where: str = "[release] expression") -> np.ndarray:
@@ -72,8 +92,14 @@ def thickness_from_expression(mesh: Mesh, expr: str, where: str = "[release] exp
     tri = mesh.triangles
     env = {name: SUB_POINTS @ values[tri].T for name, values in fields.items()}  # (n_sub, n_cell)
     with np.errstate(all="ignore"):
-        value = eval(code, {"__builtins__": {}}, {**FUNCTIONS, **CONSTANTS, **env})  # noqa: S307
-    value = np.broadcast_to(np.asarray(value, dtype=float), (len(SUB_POINTS), len(tri)))
+        try:
+            value = eval(code, {"__builtins__": {}}, {**FUNCTIONS, **CONSTANTS, **env})  # noqa: S307
+            value = np.broadcast_to(np.asarray(value, dtype=float), (len(SUB_POINTS), len(tri)))
+        except Exception as err:  # the formula is the user's: any failure is an input error
+            hint = (
+                "; use where(condition, a, b) instead of if/else, and/or" if "truth value" in str(err) else ""
+            )
+            raise CaseError(f"{where}: cannot evaluate {expr!r}: {type(err).__name__}: {err}{hint}") from None
     if not np.isfinite(value).all():
         raise CaseError(f"{where}: {expr!r} gives NaN or infinite values on the mesh")
     return np.maximum(value, 0.0).mean(axis=0)

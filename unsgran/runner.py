@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -9,10 +10,14 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from unsgran import geometry
+from unsgran import geometry, supervise
 from unsgran.case import Case
-from unsgran.errors import CaseError
+from unsgran.errors import CaseError, CheckpointError, NumericalError, RunInterrupted
+from unsgran.geometry.terrain import build_case_terrain_mesh
 from unsgran.initial import thickness_from_expression, to_bed_normal
+from unsgran.io import checkpoint
+from unsgran.io.checkpoint import CHECKPOINT_NAME
+from unsgran.io.export import write_outputs
 from unsgran.io.meshfile import read_mesh, write_mesh
 from unsgran.io.ugrid import build_dataset, write_result
 from unsgran.mesh import Mesh, RawMesh, build_mesh
@@ -20,6 +25,9 @@ from unsgran.numerics.layout import C_GN
 from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
 from unsgran.solver import Numerics, Record, Simulation
 from unsgran.terrain import read_raster
+from unsgran.terrain.dem import case_crs_wkt, case_dem, terrain_attrs
+from unsgran.terrain.release import case_polygon_release
+from unsgran.validate import check_boundaries, check_input_files
 
 MESH_BUILDERS = {"flume": geometry.flume, "plane": geometry.plane, "rectangle": geometry.rectangle}
 
@@ -42,13 +50,16 @@ def load_raw_mesh(case: Case) -> RawMesh:
     if not path.exists() and "build" in spec:
         build = dict(spec["build"])
         kind = build.pop("kind", None)
+        if kind == "dem":  # real terrain from [terrain] dem and polygons (also writes MESH.msh.prj)
+            build_case_terrain_mesh(case, build, path)
+            return read_mesh(path)
         if kind not in MESH_BUILDERS:
             raise CaseError(
-                f"{case.source}: [mesh] build.kind = {kind!r}; choose from {sorted(MESH_BUILDERS)}"
+                f"{case.source}: [mesh] build.kind = {kind!r}; choose from {sorted([*MESH_BUILDERS, 'dem'])}"
             )
         try:
             raw = MESH_BUILDERS[kind](**build)
-        except TypeError as err:
+        except (TypeError, ValueError) as err:
             raise CaseError(f"{case.source}: [mesh] build: {err}") from None
         path.parent.mkdir(parents=True, exist_ok=True)
         write_mesh(raw, path)
@@ -57,10 +68,10 @@ def load_raw_mesh(case: Case) -> RawMesh:
 
 def apply_dem(case: Case, raw: RawMesh) -> RawMesh:
     """Replace node z by the DEM sampled (bilinearly) at the nodes, if a DEM is given."""
-    dem = case["terrain"].get("dem")
-    if dem is None:
+    case_crs_wkt(case, raw.source)  # check the CRS options before anything runs
+    raster = case_dem(case)  # in a projected CRS (reprojected on request)
+    if raster is None:
         return raw
-    raster = read_raster(case.path(dem))
     z = raster.sample(raw.nodes[:, 0], raw.nodes[:, 1], "mesh node")
     nodes = np.column_stack([raw.nodes[:, 0], raw.nodes[:, 1], z])
     return RawMesh(
@@ -79,6 +90,8 @@ def initial_thickness(case: Case, mesh: Mesh) -> np.ndarray:
     rel = case["release"]
     if "expression" in rel:
         h = thickness_from_expression(mesh, rel["expression"], f"{case.source}: [release] expression")
+    elif "polygon" in rel:
+        h = case_polygon_release(case, mesh)
     else:
         raster = read_raster(case.path(rel["raster"]))
         c = mesh.cell_centroid
@@ -130,7 +143,9 @@ def prepare(case: Case | str | Path) -> Prepared:
     """Load everything a case names and set up its simulation (kernels compiled)."""
     if not isinstance(case, Case):
         case = Case.load(case)
+    check_input_files(case)
     mesh = build_mesh(apply_dem(case, load_raw_mesh(case)))
+    check_boundaries(case, mesh)
     sim = Simulation(mesh, model_of(case), numerics_of(case), case["boundaries"])
     h0 = initial_thickness(case, mesh)
     ratio = case["material"].get("pore_pressure_ratio")
@@ -160,6 +175,7 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         "relative_volume_error": budget / p.initial_volume if p.initial_volume > 0 else 0.0,
         "drain_events": sim.drain_events,
         "at_rest": int(sim.at_rest()),
+        **terrain_attrs(p.case),
     }
     bed = mesh.nodes[:, 2] + mesh.node_bed_offset * _node_normal_z(mesh)
     return build_dataset(
@@ -176,6 +192,7 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         attrs=attrs,
         extra_time_vars={"outflow_volume": (outflow, "m3", "cumulative volume left through open boundaries")},
         extra_face_vars=_pore_fields(p, rec),
+        crs_wkt=case_crs_wkt(p.case, mesh.source),
     )
 
 
@@ -202,28 +219,140 @@ def _node_normal_z(mesh: Mesh) -> np.ndarray:
     return node_normals(mesh.n_node, mesh.triangles, mesh.cell_normal, mesh.cell_area)[:, 2]
 
 
+log = logging.getLogger("unsgran")
+#: Periodic checkpoints are at least this many times their own write time apart.
+CHECKPOINT_SPACING = 9.0
+
+
 def run(
-    case: Case | str | Path,
+    case: Case | str | Path | None,
     out_dir: str | Path | None = None,
     progress: bool | None = None,
     write: bool = True,
+    resume: bool = False,
 ) -> xr.Dataset:
     """Run a case and return its result dataset (the content of ``result.nc``).
 
     Parameters
     ----------
-    case : a :class:`Case` or the path of a case TOML file.
+    case : a :class:`Case` or the path of a case TOML file. With ``resume`` it may be None
+        (the checkpoint holds the case); if given, it must be the case the run started with.
     out_dir : folder for ``result.nc`` (created); default ``out/<case name>``.
     progress : show a progress bar (default: when stderr is a terminal).
-    write : write ``result.nc`` (atomically: it appears complete or not at all).
+    write : write ``result.nc`` (atomically: it appears complete or not at all) and, every
+        ``[output] checkpoint_interval`` seconds, a partial ``result.nc`` plus ``checkpoint.npz``.
+    resume : continue the unfinished run in ``out_dir`` from its ``checkpoint.npz``; the
+        result is bit-identical to that of the run had it not been interrupted.
+
+    Raises
+    ------
+    RunInterrupted : SIGINT or SIGTERM stopped the run after a whole step; ``result.nc``
+        (the outputs so far) and ``checkpoint.npz`` were written first.
+    NumericalError : a fault that no smaller time step avoided; ``result.nc`` then holds
+        the outputs up to the last good one.
     """
-    p = prepare(case)
     t0 = time.perf_counter()
-    rec = p.sim.run(p.output_times, stop_at_rest=p.case["time"]["stop_at_rest"], progress=progress)
+    saved = None
+    if resume:
+        if out_dir is None:
+            raise CheckpointError("resume needs the output folder of the unfinished run (--resume DIR)")
+        where = Path(out_dir) / CHECKPOINT_NAME
+        saved = checkpoint.load(where)
+        case = saved.case(case, str(where))
+    p = prepare(case)
+    folder = Path(out_dir) if out_dir is not None else Path("out") / p.case.name
+    sim, rec, start = p.sim, Record(), 0
+    if saved is not None:
+        checkpoint.restore(saved, sim, str(folder / CHECKPOINT_NAME))
+        rec, start = saved.record, saved.next_output
+    guard = supervise.StepGuard(
+        sim,
+        dt_floor=supervise.DT_COLLAPSE * max(float(p.output_times[-1]), 1.0),
+        retried_steps=int(saved.counters.get("retried_steps", 0)) if saved is not None else 0,
+    )
+    if write:
+        folder.mkdir(parents=True, exist_ok=True)
+        if saved is None and (folder / CHECKPOINT_NAME).exists():
+            log.warning(
+                "unsgran: %s holds an unfinished run; starting afresh (--resume continues it)", folder
+            )
+    interval = float(p.case["output"].get("checkpoint_interval", 60.0))
+    last_checkpoint, write_cost = time.perf_counter(), 0.0
+    # Peaks as of the last output: a failing step may have folded a bad state into them.
+    good_peaks = (sim.h_max.copy(), sim.speed_max.copy())
+
+    def save_partial(next_output: int, status: str, **attrs) -> None:
+        """Checkpoint (when the state is valid) and result.nc with the outputs so far."""
+        if not write:
+            return
+        if status == "failed":
+            np.copyto(sim.h_max, good_peaks[0])
+            np.copyto(sim.speed_max, good_peaks[1])
+        else:
+            state = checkpoint.capture(sim, p.case, rec, next_output, guard.retried_steps)
+            checkpoint.save(state, folder / CHECKPOINT_NAME)
+        if rec.times:
+            ds = _dataset(p, rec, guard, t0, status, **attrs)
+            write_result(ds, folder / "result.nc")
+
+    def on_output(next_output: int) -> None:
+        nonlocal last_checkpoint, write_cost
+        np.copyto(good_peaks[0], sim.h_max)
+        np.copyto(good_peaks[1], sim.speed_max)
+        # Every `interval` seconds, but never more than ~10 % of the wall time spent writing.
+        if write and time.perf_counter() - last_checkpoint >= max(interval, CHECKPOINT_SPACING * write_cost):
+            started = time.perf_counter()
+            save_partial(next_output, "incomplete")
+            last_checkpoint = time.perf_counter()
+            write_cost = last_checkpoint - started
+
+    with supervise.graceful_signals() as flag:
+        try:
+            supervise.advance(
+                sim, p.output_times, rec, start, guard, flag,
+                stop_at_rest=p.case["time"]["stop_at_rest"], on_output=on_output, progress=progress,
+            )  # fmt: skip
+        except supervise.Interrupted as stop:
+            save_partial(stop.next_output, "interrupted")
+            raise RunInterrupted(
+                _interrupted_message(stop.signum, sim, rec, folder, write), stop.signum
+            ) from None
+        except NumericalError as err:
+            save_partial(0, "failed", failure=str(err))
+            kept = f" Wrote {folder / 'result.nc'} with the {len(rec.times)} outputs up to t = "
+            raise NumericalError(
+                f"{err}{kept}{rec.times[-1]:.6g} s." if write and rec.times else str(err)
+            ) from None
+        ds = _dataset(p, rec, guard, t0, "complete")
+        if write:
+            write_result(ds, folder / "result.nc")
+            (folder / CHECKPOINT_NAME).unlink(missing_ok=True)
+    if write:  # after the signal handlers are gone: Ctrl-C stops an export at once
+        write_outputs(p.case, ds, folder)  # [output] rasters / vtu / render
+    return ds
+
+
+def _dataset(
+    p: Prepared, rec: Record, guard: supervise.StepGuard, t0: float, status: str, **attrs
+) -> xr.Dataset:
+    """The result dataset with the run's status: complete, incomplete, interrupted or failed."""
     ds = result_dataset(p, rec)
     ds.attrs["total_wall_time_s"] = time.perf_counter() - t0
-    if write:
-        folder = Path(out_dir) if out_dir is not None else Path("out") / p.case.name
-        folder.mkdir(parents=True, exist_ok=True)
-        write_result(ds, folder / "result.nc")
+    ds.attrs["run_status"] = status
+    ds.attrs["retried_steps"] = guard.retried_steps
+    ds.attrs.update(attrs)
     return ds
+
+
+def _interrupted_message(signum: int, sim: Simulation, rec: Record, folder: Path, write: bool) -> str:
+    import signal
+
+    name = signal.Signals(signum).name
+    head = f"stopped by {name} at t = {sim.time:.6g} s after step {sim.steps}"
+    if not write or not rec.times:
+        return f"{head}; nothing written"
+    return (
+        f"{head}; wrote {folder / 'result.nc'} with the {len(rec.times)} outputs up to "
+        f"t = {rec.times[-1]:.6g} s and {folder / CHECKPOINT_NAME}; "
+        f"continue with: unsgran run --resume {folder}"
+    )

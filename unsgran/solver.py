@@ -253,12 +253,17 @@ class Simulation:
         bad = self._cell(dt, q, prim, q_new, prim_new, h_max, speed_max)
         if bad:
             if not np.isfinite(q_new).all() or self._drain(dt, q, prim, q_new, prim_new):
-                raise NumericalError(self._diagnose(dt, q, q_new))
+                bad_cells = np.flatnonzero(~np.isfinite(q_new).all(axis=1) | (q_new[:, L.H] < 0))
+                raise NumericalError(
+                    self._diagnose(dt, q, q_new), dt=dt, cells=tuple(bad_cells[:10].tolist())
+                )
             self.drain_events += 1
 
     def step(self, dt_limit: float) -> float:
         """Advance by one CFL-limited step no longer than ``dt_limit`` [s]; returns dt.
 
+        If it raises (:class:`NumericalError`), q, prim, time, steps and the outflow are
+        left as they were (stage 1 of order 2 may have counted a drain event).
         Order 1: one forward-Euler stage. Order 2: Heun's SSP-RK2, the average of the state
         and two stages (a convex combination, so it keeps h >= 0 and a state at rest
         exactly). Where no edge carries a wave (everything dry or held at rest) the step
@@ -267,8 +272,8 @@ class Simulation:
         self._edges(self.prim)
         rmax = float(self.rate.max()) if len(self.rate) else 0.0
         dt = min(self.numerics.cfl / rmax, dt_limit) if rmax > 0.0 else dt_limit
-        outflow = float(self.eflux[self.n_wall_end :, L.F_MASS].sum())
         self._stage(dt, self.q, self.prim, self._q_new, self._prim_new, self.h_max, self.speed_max)
+        outflow = float(self.eflux[self.n_wall_end :, L.F_MASS].sum())  # after any draining
         if self.numerics.order == 2:
             self._edges(self._prim_new)
             outflow = 0.5 * (outflow + float(self.eflux[self.n_wall_end :, L.F_MASS].sum()))
@@ -351,7 +356,7 @@ class Simulation:
                     if bar is not None:
                         bar.update(self.time - bar.n)
                 self.wall_time = time.perf_counter() - start
-                self._record(rec)
+                self.record(rec)
                 if on_output is not None:
                     on_output(self)
                 if stop_at_rest and self.steps > 0 and self.at_rest():
@@ -362,7 +367,8 @@ class Simulation:
                 bar.close()
         return rec
 
-    def _record(self, rec: Record) -> None:
+    def record(self, rec: Record) -> None:
+        """Append the current state to ``rec`` (peaks folded in first)."""
         self.update_peaks()
         rec.times.append(self.time)
         rec.h.append(self.q[:, L.H].copy())

@@ -664,7 +664,7 @@ def update_cell(
     q_new[c, HV] = m2
     q_new[c, HP] = hp
     set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore)
-    if h >= 0.0 and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
+    if h >= 0.0 and math.isfinite(h) and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
         return 0
     return 1
 

@@ -113,7 +113,9 @@ def hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn):
     fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, pr, kgr)
     am_h, am_n, ap_h, ap_n = hll_normal(hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn)
     mass = fl0 + am_h
-    if s2 >= 0.0:  # the contact is right of the edge: the edge sees the left values
+    # Upwind the contact-carried values by the direction the mass actually crosses: with a
+    # source folded in, the mass flux and the homogeneous contact speed can disagree.
+    if mass > 0.0 or (mass == 0.0 and s2 >= 0.0):
         f_t = mass * (utl if hl > H_EPS else utr)
         f_p = mass * (pl if hl > H_EPS else pr)
     else:

@@ -1,0 +1,198 @@
+"""Checkpoints: everything needed to continue an unfinished run bit for bit.
+
+``unsgran run`` writes ``DIR/checkpoint.npz`` next to ``DIR/result.nc`` every
+``[output] checkpoint_interval`` seconds of wall clock and when SIGINT/SIGTERM stops it;
+``unsgran run --resume DIR`` continues from it, and the finished run removes it.
+
+A checkpoint holds the state the time loop carries and nothing else (the loop of
+:func:`unsgran.supervise.advance` keeps no other state), so restoring it needs no kernel
+call and the continued run takes exactly the steps the uninterrupted one would:
+
+- the arrays ``q``, ``prim`` (saved, not recomputed, so the next step sees the same bits),
+  ``h_max``, ``speed_max``;
+- the counters ``time`` [s], ``steps``, ``outflow_volume`` [m^3], ``drain_events``,
+  ``wall_time`` [s], ``retried_steps``, and ``next_output`` (index of the first output time
+  not yet recorded);
+- the :class:`unsgran.solver.Record` so far (every field, whatever the solver records);
+- the resolved case (TOML), the case file and its folder, and a digest of the mesh, so that
+  a checkpoint is never applied to another case or another mesh.
+
+The file is a plain ``.npz`` (no pickles) written atomically, so a crash while writing
+leaves the previous checkpoint intact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import tomllib
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from unsgran.case import Case
+from unsgran.errors import CaseError, CheckpointError
+from unsgran.io.atomic import atomic_path
+from unsgran.mesh import Mesh
+from unsgran.solver import Record, Simulation
+
+CHECKPOINT_NAME = "checkpoint.npz"
+FORMAT = "unsgran-checkpoint-1"
+ARRAYS = ("q", "prim", "h_max", "speed_max")
+COUNTERS = {  # name -> type
+    "time": float,
+    "steps": int,
+    "outflow_volume": float,
+    "drain_events": int,
+    "wall_time": float,
+    "retried_steps": int,
+    "next_output": int,
+}
+#: Sections that may differ between the checkpoint's case and the case given to resume:
+#: they change what is written, not what is computed.
+RESUME_MAY_CHANGE = ("output",)
+
+
+@dataclass
+class Checkpoint:
+    """The saved state of an unfinished run (see the module docstring)."""
+
+    case_toml: str
+    case_source: str
+    base_dir: str
+    mesh_digest: str
+    arrays: dict[str, np.ndarray]
+    counters: dict[str, float | int]
+    record: Record
+
+    @property
+    def time(self) -> float:
+        return float(self.counters["time"])
+
+    @property
+    def next_output(self) -> int:
+        return int(self.counters["next_output"])
+
+    def case(self, given: Case | str | Path | None = None, where: str = "") -> Case:
+        """The case to resume: the checkpoint's own, or ``given`` after checking it is the same."""
+        try:
+            saved = Case.from_dict(
+                tomllib.loads(self.case_toml), base_dir=self.base_dir, source=self.case_source
+            )
+        except (CaseError, tomllib.TOMLDecodeError) as err:
+            raise CheckpointError(f"{where}: the case stored in the checkpoint is unusable: {err}") from None
+        if given is None:
+            return saved
+        case = given if isinstance(given, Case) else Case.load(given)
+        differ = [
+            f"[{name}] {key}"
+            for name in saved.sections
+            if name not in RESUME_MAY_CHANGE
+            for key in sorted(set(saved[name]) | set(case.sections.get(name, {})))
+            if saved[name].get(key) != case.sections.get(name, {}).get(key)
+        ]
+        if differ:
+            raise CheckpointError(
+                f"{where} was written for a different case than {case.source}: {', '.join(differ[:8])} "
+                "differ. Resume with the case the run started with (or leave the case out: the "
+                "checkpoint holds it), or start afresh without --resume."
+            )
+        return case
+
+
+def mesh_digest(mesh: Mesh) -> str:
+    """SHA-256 of the mesh nodes, triangles and bed offset (what the solver computes on)."""
+    h = hashlib.sha256()
+    for a in (mesh.nodes, mesh.triangles, mesh.node_bed_offset):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def capture(sim: Simulation, case: Case, rec: Record, next_output: int, retried_steps: int) -> Checkpoint:
+    """A checkpoint of ``sim`` now (arrays copied), with the outputs recorded so far."""
+    counters = {name: getattr(sim, name) for name in COUNTERS if hasattr(sim, name)}
+    counters.update(next_output=next_output, retried_steps=retried_steps)
+    return Checkpoint(
+        case_toml=case.to_toml(),
+        case_source=str(case.source),
+        base_dir=str(Path(case.base_dir).resolve()),
+        mesh_digest=mesh_digest(sim.mesh),
+        arrays={name: getattr(sim, name).copy() for name in ARRAYS},
+        counters=counters,
+        record=rec,
+    )
+
+
+def save(ckpt: Checkpoint, path: str | Path) -> Path:
+    """Write ``ckpt`` to ``path`` atomically (``.npz``, uncompressed: it is rewritten often)."""
+    path = Path(path)
+    payload: dict[str, np.ndarray] = {
+        "format": np.array(FORMAT),
+        "case_toml": np.array(ckpt.case_toml),
+        "case_source": np.array(ckpt.case_source),
+        "base_dir": np.array(ckpt.base_dir),
+        "mesh_digest": np.array(ckpt.mesh_digest),
+    }
+    payload.update({f"array.{k}": v for k, v in ckpt.arrays.items()})
+    payload.update({f"counter.{k}": np.array(v) for k, v in ckpt.counters.items()})
+    for f in dataclasses.fields(Record):
+        payload[f"record.{f.name}"] = np.asarray(getattr(ckpt.record, f.name), dtype=np.float64)
+    with atomic_path(path) as temporary, open(temporary, "wb") as stream:
+        np.savez(stream, **payload)
+    return path
+
+
+def load(path: str | Path) -> Checkpoint:
+    """Read a checkpoint; :class:`CheckpointError` if it is missing, corrupt or foreign."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(
+            f"no checkpoint {path}: the run in {path.parent} finished (see its result.nc) or never "
+            "wrote one; start it afresh without --resume"
+        )
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if "format" not in data or str(data["format"]) != FORMAT:
+                raise CheckpointError(f"{path} is not an unsgran checkpoint of format {FORMAT}")
+            record = Record(
+                **{f.name: _as_list(data[f"record.{f.name}"]) for f in dataclasses.fields(Record)}
+            )
+            return Checkpoint(
+                case_toml=str(data["case_toml"]),
+                case_source=str(data["case_source"]),
+                base_dir=str(data["base_dir"]),
+                mesh_digest=str(data["mesh_digest"]),
+                arrays={k: data[f"array.{k}"] for k in ARRAYS},
+                counters={k: t(data[f"counter.{k}"]) for k, t in COUNTERS.items() if f"counter.{k}" in data},
+                record=record,
+            )
+    except CheckpointError:
+        raise
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as err:
+        raise CheckpointError(
+            f"cannot read checkpoint {path} ({type(err).__name__}: {err}); it is damaged — start afresh"
+        ) from None
+
+
+def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> None:
+    """Put the saved state into ``sim`` (prepared from the same case); checks the mesh."""
+    if ckpt.mesh_digest != mesh_digest(sim.mesh):
+        raise CheckpointError(
+            f"{where} was written for another mesh than {sim.mesh.source} (file or [terrain] changed "
+            "since); resume with the original mesh, or start afresh without --resume"
+        )
+    for name, saved in ckpt.arrays.items():
+        target = getattr(sim, name)
+        if saved.shape != target.shape:
+            raise CheckpointError(f"{where}: {name} has shape {saved.shape}, the simulation {target.shape}")
+        np.copyto(target, saved)
+    for name, value in ckpt.counters.items():
+        if name not in ("next_output", "retried_steps"):
+            setattr(sim, name, value)
+
+
+def _as_list(values: np.ndarray) -> list:
+    """A record field back as the list the solver builds: floats, or one array per output."""
+    return [float(v) for v in values] if values.ndim == 1 else list(values)

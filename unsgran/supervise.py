@@ -1,0 +1,269 @@
+"""Keep a long run safe: the time loop of ``unsgran run`` with its guards.
+
+What it adds to :meth:`unsgran.solver.Simulation.run` (whose loop it follows exactly, so
+both give bit-identical results):
+
+- *Retry*: a step that raises :class:`NumericalError` (a cell went negative or non-finite
+  even after the positivity safeguard) is taken again from the unchanged pre-step state
+  with 1/2, 1/4, 1/8 and 1/16 of the failed step; the run goes on if one succeeds (and
+  says so), and stops with the solver's diagnosis if none does.
+- *Watchdogs* after every step: a non-finite state that slipped through the step's own
+  checks, and a time step collapsing towards zero (a blow-up that has not produced an
+  Inf yet), stop the run with a diagnosis naming the cells.
+- *Signals*: SIGINT / SIGTERM only set a flag; the loop finishes the step in progress and
+  then raises :class:`Interrupted`, so the caller saves a consistent state. A second
+  signal stops at once (``KeyboardInterrupt``).
+- An ``on_output(next_index)`` callback after every recorded output (checkpoints).
+
+Restarting from a checkpoint needs only the state arrays, the counters, the record and
+the index of the next output: the loop keeps no other state.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from unsgran.errors import NumericalError
+from unsgran.numerics import layout as L
+from unsgran.solver import Record, Simulation
+
+log = logging.getLogger("unsgran")
+
+#: Fractions of the failed step tried, in turn, before giving up.
+RETRY_FACTORS = (0.5, 0.25, 0.125, 0.0625)
+#: A CFL step below this fraction of max(end time, 1 s) means the solution is blowing up.
+DT_COLLAPSE = 1e-12
+#: Retries reported one by one; later ones are only counted (result attribute retried_steps).
+RETRIES_LOGGED = 5
+
+
+class Interrupted(Exception):
+    """The loop stopped on a signal after a whole step; ``next_output`` is not recorded yet."""
+
+    def __init__(self, signum: int, next_output: int):
+        super().__init__(f"signal {signum}")
+        self.signum = signum
+        self.next_output = next_output
+
+
+@dataclass
+class StopFlag:
+    """Set by the signal handler: the number of the first signal received, or None."""
+
+    signum: int | None = None
+
+
+@contextlib.contextmanager
+def graceful_signals(signums: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[StopFlag]:
+    """Turn the first SIGINT / SIGTERM into a flag the loop checks between steps.
+
+    A second signal raises ``KeyboardInterrupt`` at once (atomic writes in progress then
+    leave no partial file). Outside the main thread signals cannot be caught: the flag
+    stays unset and the default behaviour applies. The previous handlers come back on exit.
+    """
+    flag = StopFlag()
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+
+    def handler(signum, frame):
+        if flag.signum is not None:
+            raise KeyboardInterrupt
+        flag.signum = signum
+
+    previous = {s: signal.signal(s, handler) for s in signums}
+    try:
+        yield flag
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h if h is not None else signal.SIG_DFL)
+
+
+@dataclass
+class StepGuard:
+    """``sim.step`` with retries and watchdogs.
+
+    sim : the simulation (its ``step`` leaves the state untouched when it raises).
+    dt_floor : smallest acceptable CFL step [s] (see :data:`DT_COLLAPSE`).
+    retried_steps : steps that needed a retry so far (restored from checkpoints).
+    """
+
+    sim: Simulation
+    dt_floor: float
+    retried_steps: int = 0
+
+    def step(self, dt_limit: float) -> float:
+        """One step no longer than ``dt_limit`` [s]; returns its dt [s]."""
+        sim = self.sim
+        saved = (sim.time, sim.steps, sim.outflow_volume, sim.drain_events)
+        try:
+            dt = sim.step(dt_limit)
+        except NumericalError as err:
+            dt = self._retry(err, dt_limit, saved)
+        if not math.isfinite(float(sim.q.sum())):
+            raise NumericalError(diagnose_state(sim, "non-finite values after the step", dt))
+        if dt < dt_limit and dt < self.dt_floor:
+            raise NumericalError(diagnose_collapse(sim, dt))
+        return dt
+
+    def _retry(self, err: NumericalError, dt_limit: float, saved: tuple) -> float:
+        sim = self.sim
+        if not _state_is_valid(sim):  # nothing good to start again from
+            raise err
+        dt_failed = getattr(err, "dt", None) or _cfl_step(sim, dt_limit)
+        for factor in RETRY_FACTORS:
+            _restore_counters(sim, saved)
+            try:
+                dt = sim.step(factor * dt_failed)
+            except NumericalError:
+                continue
+            self.retried_steps += 1
+            if self.retried_steps <= RETRIES_LOGGED:
+                more = " (further retries are only counted)" if self.retried_steps == RETRIES_LOGGED else ""
+                log.warning(
+                    "unsgran: step %d at t = %.6g s failed with dt = %.3g s (%s); retried with dt = %.3g s "
+                    "(%g of it): recovered%s",
+                    saved[1] + 1, saved[0], dt_failed, _first_clause(err), dt, factor, more,
+                )  # fmt: skip
+            return dt
+        _restore_counters(sim, saved)
+        raise NumericalError(
+            f"{err} Retrying the step with dt down to {RETRY_FACTORS[-1] * dt_failed:.3g} s "
+            f"({RETRY_FACTORS[-1]:g} of the failed {dt_failed:.3g} s) did not help either: a smaller time "
+            "step does not avoid this fault."
+        ) from None
+
+
+def advance(
+    sim: Simulation,
+    outputs: np.ndarray,
+    rec: Record,
+    start: int,
+    guard: StepGuard,
+    flag: StopFlag,
+    stop_at_rest: bool = False,
+    on_output: Callable[[int], None] | None = None,
+    progress: bool | None = None,
+) -> int:
+    """Advance from output ``start`` on, recording at every output time (hit exactly).
+
+    The same loop as :meth:`Simulation.run`, continued from any point: ``rec`` holds the
+    outputs before ``start`` and ``sim.wall_time`` the time already spent. Calls
+    ``on_output(i + 1)`` after recording output ``i`` unless the run ends there. Returns
+    the number of outputs recorded in all; raises :class:`Interrupted` (after a whole
+    step) when ``flag`` is set.
+    """
+    outputs = np.asarray(outputs, dtype=float)
+    bar = _progress_bar(float(outputs[-1]) if len(outputs) else 0.0, sim.time, progress)
+    spent = sim.wall_time
+    started = time.perf_counter()
+    try:
+        for i in range(start, len(outputs)):
+            t_out = outputs[i]
+            while sim.time < t_out:
+                if flag.signum is not None:
+                    raise Interrupted(flag.signum, i)
+                guard.step(t_out - sim.time)
+                if t_out - sim.time <= 1e-12 * max(1.0, t_out):
+                    sim.time = float(t_out)
+                if bar is not None:
+                    bar.update(sim.time - bar.n)
+            sim.wall_time = spent + time.perf_counter() - started
+            # Simulation's own recording, so both loops record exactly the same things.
+            sim.record(rec)
+            if stop_at_rest and sim.steps > 0 and sim.at_rest():
+                return i + 1
+            if on_output is not None and i + 1 < len(outputs):
+                on_output(i + 1)
+        return len(outputs)
+    finally:
+        sim.wall_time = spent + time.perf_counter() - started
+        if bar is not None:
+            bar.close()
+
+
+# -- diagnoses ------------------------------------------------------------------------------
+
+
+def diagnose_state(sim: Simulation, what: str, dt: float) -> str:
+    """Message naming the cells whose current state is non-finite or negative."""
+    q = sim.q
+    bad = np.flatnonzero(~np.isfinite(q).all(axis=1) | ~(q[:, L.H] >= 0))
+    if bad.size == 0:  # finite values whose sum overflows: name the largest
+        bad = np.array([int(np.argmax(np.abs(q).max(axis=1)))])
+        what = "values so large that their sum overflows"
+    return (
+        f"numerical fault at t = {sim.time:.6g} s, step {sim.steps}, dt = {dt:.3g} s: {what} in "
+        f"{bad.size} cells ({bad[:10].tolist()}); {_describe_cell(sim, int(bad[0]))}. "
+        "Try a smaller [numerics] cfl, a larger h_dry, or check the mesh around that cell."
+    )
+
+
+def diagnose_collapse(sim: Simulation, dt: float) -> str:
+    """Message for a CFL step collapsing towards zero: the edge with the fastest wave."""
+    e = int(np.argmax(sim.rate))
+    cells = [int(c) for c in sim.edge_cells[e] if c >= 0]
+    where = "; ".join(_describe_cell(sim, c) for c in cells)
+    return (
+        f"numerical fault at t = {sim.time:.6g} s, step {sim.steps}: the CFL time step collapsed to "
+        f"dt = {dt:.3g} s — the solution is blowing up. Fastest wave at the edge between cells "
+        f"{cells}: {where}. Try a smaller [numerics] cfl or check the mesh there (slivers, spikes "
+        "in the DEM)."
+    )
+
+
+def _describe_cell(sim: Simulation, c: int) -> str:
+    topo = sim.mesh.topology
+    nbrs = sorted({int(x) for x in topo.edge_cells[topo.cell_edges[c]].ravel() if x >= 0 and x != c})
+    xyz = sim.mesh.cell_centroid[c].round(5).tolist()
+    return (
+        f"cell {c} at {xyz} has state (h, hu, hv, hp) = {sim.q[c].tolist()}, "
+        f"neighbours {nbrs}: {[sim.q[n].tolist() for n in nbrs]}"
+    )
+
+
+def _first_clause(err: Exception) -> str:
+    text = str(err)
+    return text.split(":", 2)[1].strip() if text.count(":") >= 2 else text[:120]
+
+
+# -- helpers --------------------------------------------------------------------------------
+
+
+def _state_is_valid(sim: Simulation) -> bool:
+    return bool(np.isfinite(sim.q).all() and (sim.q[:, L.H] >= 0).all())
+
+
+def _cfl_step(sim: Simulation, dt_limit: float) -> float:
+    """The step the solver took (from its last edge rates) when the error does not say."""
+    rmax = float(sim.rate.max()) if len(sim.rate) else 0.0
+    return min(sim.numerics.cfl / rmax, dt_limit) if rmax > 0.0 else dt_limit
+
+
+def _restore_counters(sim: Simulation, saved: tuple) -> None:
+    sim.time, sim.steps, sim.outflow_volume, sim.drain_events = saved
+
+
+def _progress_bar(total: float, initial: float, progress: bool | None):
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress or total <= 0 or not math.isfinite(total):
+        return None
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        unit="s",
+        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]",
+    )
