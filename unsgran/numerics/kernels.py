@@ -614,8 +614,8 @@ def update_cell(
     hp = q[c, HP] + k_dt * dp
     m1 = q[c, HU] + k_dt * dm1
     m2 = q[c, HV] + k_dt * dm2
-    if h < 0.0 and h > -1e-12 * (q[c, H] + abs(k_dt * dh)):
-        h = 0.0  # round-off of a cell drained exactly empty
+    if h < 0.0 and h > -1e-12 * (q[c, H] + abs(k_dt * dh)) - 1e-290:
+        h = 0.0  # round-off of a cell drained exactly empty (or of a denormal residue)
     if phys[PH_SOURCE] != 0.0:
         s1, s2 = gravity_source(h, c, cgeo)
         m1 += dt * phys[PH_SOURCE] * s1
