@@ -264,9 +264,7 @@ def test_energy_line_stop_on_slope_and_runout():
     # released part-way down, from between two samples
     x0 = 1.2345
     z0 = 10.0 - np.tan(np.radians(35.0)) * x0
-    assert energy_line_stop(x, z, x0, 30.0) == pytest.approx(
-        x0 + energy_line_runout(z0, 30.0), rel=1e-12
-    )
+    assert energy_line_stop(x, z, x0, 30.0) == pytest.approx(x0 + energy_line_runout(z0, 30.0), rel=1e-12)
 
 
 def test_energy_line_stop_on_a_curved_bed():

@@ -160,9 +160,7 @@ def test_chute_nodes_lie_on_the_bed_curve(request, fixture, problem, half_width)
 
 
 @pytest.mark.parametrize("fixture, problem, half_width", CHUTES)
-def test_chute_cell_normals_have_the_profile_inclination(
-    request, fixture, problem, half_width
-) -> None:
+def test_chute_cell_normals_have_the_profile_inclination(request, fixture, problem, half_width) -> None:
     raw, profile = request.getfixturevalue(fixture), PROFILES[problem]
     s = arclength_of(profile, raw.nodes[:, 0])[raw.triangles]
     n = triangle_normals(raw.nodes, raw.triangles)
@@ -364,10 +362,7 @@ def run_cli(*argv: str) -> int:
 
 def test_cli_writes_the_mesh_and_reports_it(tmp_path, capsys) -> None:
     out = tmp_path / "rect.msh"
-    assert (
-        run_cli("mesh", "rectangle", "--lx", "1", "--ly", "0.5", "--size", "0.1", "-o", str(out))
-        == 0
-    )
+    assert run_cli("mesh", "rectangle", "--lx", "1", "--ly", "0.5", "--size", "0.1", "-o", str(out)) == 0
     printed = capsys.readouterr().out
     raw = read_mesh(out)
     assert f"{len(raw.nodes)} nodes, {len(raw.triangles)} triangles" in printed

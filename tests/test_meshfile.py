@@ -111,13 +111,9 @@ def test_write_rejects_what_it_cannot_write(tmp_path) -> None:
     with pytest.raises(MeshError, match="does not exist"):
         write_mesh(raw, tmp_path / "no" / "mesh.msh")
     with pytest.raises(MeshError, match="bed_offset"):
-        write_mesh(
-            dataclasses.replace(raw, node_data={"bed_offset": np.zeros(3)}), tmp_path / "a.msh"
-        )
+        write_mesh(dataclasses.replace(raw, node_data={"bed_offset": np.zeros(3)}), tmp_path / "a.msh")
     with pytest.raises(MeshError, match="domain"):
-        write_mesh(
-            dataclasses.replace(raw, boundary_names=("domain", "b", "c", "d")), tmp_path / "a.msh"
-        )
+        write_mesh(dataclasses.replace(raw, boundary_names=("domain", "b", "c", "d")), tmp_path / "a.msh")
 
 
 # --- reading other files ---------------------------------------------------------------
@@ -144,14 +140,10 @@ def test_two_dimensional_nodes_get_z_zero(tmp_path) -> None:
 
 def test_formats_without_groups_give_empty_boundaries_and_keep_node_data(tmp_path) -> None:
     # An unused and a duplicated node: read as they are, validation happens elsewhere.
-    points = np.vstack(
-        [np.column_stack([TRIANGLE, np.zeros(4)]), [[5.0, 5.0, 0.0], [1.0, 0.0, 0.0]]]
-    )
+    points = np.vstack([np.column_stack([TRIANGLE, np.zeros(4)]), [[5.0, 5.0, 0.0], [1.0, 0.0, 0.0]]])
     point_data = {"bed_offset": np.arange(6.0), "velocity": np.zeros((6, 3))}
     path = tmp_path / "mesh.vtu"
-    mesh = meshio.Mesh(
-        points, [("line", [[0, 1]]), ("triangle", TWO_TRIANGLES)], point_data=point_data
-    )
+    mesh = meshio.Mesh(points, [("line", [[0, 1]]), ("triangle", TWO_TRIANGLES)], point_data=point_data)
     meshio.write(path, mesh)
     raw = read_mesh(path)
     assert raw.nodes.shape == (6, 3)

@@ -111,7 +111,9 @@ def test_turning_the_edge_mirrors_the_fluctuations(name, with_source, left, righ
     )
     back = solve(name, *turned, -dphi)
     expected = np.array([out[4], -out[5], out[6], out[7], out[0], -out[1], out[2], out[3], out[8]])
-    assert np.abs(back - expected).max() <= 1e-13 * wave_scale(out, left, right)
+    # round-off relative to the largest entry (with a source the momentum fluctuations can
+    # exceed the wave-speed scale by far)
+    assert np.abs(back - expected).max() <= 1e-13 * max(wave_scale(out, left, right), np.abs(out[:8]).max())
 
 
 @pytest.mark.parametrize("name", SOLVERS)
@@ -149,11 +151,16 @@ def test_wave_speeds_are_ordered(left, right):
         assert s1 == s2 == s3 == 0.0
 
 
-@pytest.mark.parametrize(("name", "with_source"), SOLVER_SOURCE)
+@pytest.mark.parametrize(("name", "with_source"), [p for p in SOLVER_SOURCE if "dphi" not in p.id])
 @PROPERTY
 @given(left=states(), right=states(), drop=st.floats(-5.0, 5.0))
 def test_half_cell_updates_keep_the_pore_variable_non_negative(name, with_source, left, right, drop):
-    """(h p)_L - (2 dt/dx) A-_p >= 0 and the same on the right, dt = dx / (2 s_max)."""
+    """(h p)_L - (2 dt/dx) A-_p >= 0 and the same on the right, dt = dx / (2 s_max).
+
+    Only for the homogeneous solvers: with a potential drop folded in, one interface alone
+    is not positive for h (tests/test_verification_riemann.py), nor then for h p, which
+    moves with the mass; the scheme keeps both non-negative by draining, which scales the
+    pore flux with the mass flux (tests/test_properties_scheme.py)."""
     dphi = drop if with_source else 0.0
     out = solve(name, left, right, dphi)
     if out[8] == 0.0:

@@ -144,8 +144,10 @@ def test_volume_is_conserved_and_thickness_stays_non_negative(scheme, riemann, r
 
 def test_budget_closes_when_an_outflow_cell_is_drained():
     """Found by the property test above: a thin layer leaving through an open boundary,
-    whose last cell the positivity safeguard drains (step 25). The drained outflow is
-    counted at its undrained value, so volume + outflow drifts by 2e-7 of the volume."""
+    whose last cell the positivity safeguard drained (the drained outflow was counted at
+    its undrained value: volume + outflow drifted by 2e-7). Kept as a regression case; the
+    drained-outflow path itself is exercised by
+    tests/test_verification_riemann.py::test_thin_random_layers_on_a_steep_slope_stay_non_negative."""
     mesh = build_mesh(strip(1.0, 0.4, 4, n_across=3, pattern="diagonal", z=lambda x, y: -0.5 * y * y))
     sim = simulation(mesh, "wave-propagation", "hll", {"east": "open"})
     flow = {"centre": (0.5, 0.0), "height": 0.0078125, "width": 0.25, "drift": (1.0, 0.0), "swirl": 0.0}
@@ -153,7 +155,6 @@ def test_budget_closes_when_an_outflow_cell_is_drained():
     v0 = sim.volume()
     for _ in range(30):
         sim.step(1.0)
-    assert sim.drain_events > 0  # the safeguard did act
     assert abs(sim.volume() + sim.outflow_volume - v0) <= 1e-12 * v0
 
 

@@ -89,12 +89,8 @@ def test_round_trip_with_default_xarray_decoding(result_file):
         np.testing.assert_array_equal(ds["time"].values, inputs["times"])
         np.testing.assert_array_equal(ds["h"].values, inputs["h"])
         for k, axis in enumerate("xyz"):
-            np.testing.assert_array_equal(
-                ds[f"velocity_{axis}"].values, inputs["velocity"][:, :, k]
-            )
-        np.testing.assert_allclose(
-            ds["speed"].values, np.linalg.norm(inputs["velocity"], axis=2), rtol=1e-15
-        )
+            np.testing.assert_array_equal(ds[f"velocity_{axis}"].values, inputs["velocity"][:, :, k])
+        np.testing.assert_allclose(ds["speed"].values, np.linalg.norm(inputs["velocity"], axis=2), rtol=1e-15)
         np.testing.assert_array_equal(ds["h_max"].values, inputs["h_max"])
         np.testing.assert_array_equal(ds["speed_max"].values, inputs["speed_max"])
         np.testing.assert_array_equal(ds["volume"].values, inputs["volume"])
@@ -160,9 +156,7 @@ def test_every_variable_carries_mesh_location_units_and_long_name(result_file):
     path, _ = result_file
     ds = read_result(path)
     names = spatial_variables(ds)
-    assert {"h", "velocity_x", "velocity_y", "velocity_z", "speed", "h_max", "speed_max"} <= set(
-        names
-    )
+    assert {"h", "velocity_x", "velocity_y", "velocity_z", "speed", "h_max", "speed_max"} <= set(names)
     assert {"bed_elevation", "pore_pressure_ratio"} <= set(names)
     for name in names:
         attrs = ds[name].attrs
@@ -228,9 +222,7 @@ def test_vtk_netcdf_ugrid_reader_sees_cells_and_h(result_file):
     assert {"h", "speed", "velocity_x", "h_max", "pore_pressure_ratio"} <= cell_arrays
     point_arrays = {reader.GetPointArrayName(i) for i in range(reader.GetNumberOfPointArrays())}
     assert "bed_elevation" in point_arrays
-    time_steps = reader.GetOutputInformation(0).Get(
-        vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS()
-    )
+    time_steps = reader.GetOutputInformation(0).Get(vtk.vtkStreamingDemandDrivenPipeline.TIME_STEPS())
     np.testing.assert_array_equal(time_steps, inputs["times"])
 
     reader.UpdateTimeStep(inputs["times"][-1])

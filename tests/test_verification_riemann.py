@@ -108,21 +108,23 @@ def test_half_cell_updates_stay_non_negative(name):
 
 def test_thin_random_layers_on_a_steep_slope_stay_non_negative():
     """Wave propagation on a 45-degree strip with random thin layers (down to 0.1 mm, a
-    third of the cells dry, 5 cm cells: bed steps far larger than the layers): h >= 0
-    always and volume conserved to 1e-12 — by draining where the folded gravity would
-    move more than a thin layer holds."""
+    third of the cells dry, 5 cm cells: bed steps far larger than the layers, open at the
+    downslope end): h >= 0 always and volume + outflow conserved to 1e-12 — by draining
+    where the folded gravity would move more than a thin layer holds."""
     slope = 1.0
     mesh = build_mesh(strip(4.0, 0.05, 80, n_across=1, jitter=0.2, seed=4, z=lambda x, y: -slope * x))
     rng = np.random.default_rng(6)
     h0 = rng.uniform(1e-4, 0.01, mesh.n_cell) * (rng.uniform(size=mesh.n_cell) > 0.33)
     vel = rng.uniform(-1.0, 1.0, (mesh.n_cell, 2))
-    sim = Simulation(mesh, Model(SavageHutter(20.0, 20.0)), Numerics(), boundaries={})
+    sim = Simulation(mesh, Model(SavageHutter(20.0, 20.0)), Numerics(), boundaries={"east": "open"})
     sim.set_state(h0, vel)
     v0 = sim.volume()
     for _ in range(300):
         sim.step(np.inf)
         assert (sim.q[:, 0] >= 0).all()
-    assert abs(sim.volume() - v0) <= 1e-12 * v0
+    assert sim.drain_events > 0  # the safeguard acted, also on cells draining out of the domain
+    assert sim.outflow_volume > 0
+    assert abs(sim.volume() + sim.outflow_volume - v0) <= 1e-12 * v0
 
 
 @pytest.mark.parametrize("scheme", ["wave-propagation", "fractional-step"])

@@ -58,7 +58,7 @@ def register_cli(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPar
             "'unsgran mesh rectangle --lx 1 --ly 0.5 --size 0.02 --slope 30 -o rect.msh'."
         ),
     )
-    parser.add_argument("kind", choices=tuple(BUILDERS), help="what to mesh")
+    parser.add_argument("kind", nargs="?", choices=tuple(BUILDERS), help="what to mesh (omit it with --dem)")
     parser.add_argument("--problem", choices=PROBLEMS, help="paper problem (default I)")
     parser.add_argument("--obelisk", choices=("hole", "bump"), help="plane: problem IV obstacle")
     parser.add_argument(
@@ -69,13 +69,87 @@ def register_cli(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPar
     parser.add_argument("--slope", type=float, help="rectangle: inclination [degrees]")
     parser.add_argument("-o", "--output", type=Path, required=True, help="output .msh file")
     parser.add_argument("-v", "--verbose", action="store_true", help="show gmsh's log")
+    _add_terrain_options(parser)
     parser.set_defaults(func=run_mesh)
     return parser
+
+
+# Options of the DEM mode: (flag, argparse keywords). ``dest`` names are the flag's.
+TERRAIN_OPTIONS = {
+    "--dem": dict(type=Path, help="DEM raster (GeoTIFF, ESRI ASCII): mesh real terrain"),
+    "--outline": dict(type=Path, help="domain outline polygon (GeoJSON, shapefile, GeoPackage)"),
+    "--release": dict(type=Path, help="release area polygon(s): mesh finer in and around it"),
+    "--obstacle": dict(type=Path, action="append", help="obstacle polygons, cut out as holes (repeatable)"),
+    "--open": dict(type=Path, help="lines/polygons marking the open stretches of the outline"),
+    "--refine-release": dict(type=float, help="edge length inside the release area [m]"),
+    "--refine-distance": dict(type=float, help="distance over which sizes grow back [m] (default 4 x size)"),
+    "--steep-angle": dict(type=float, help="with --steep-size: refine where steeper than this [deg]"),
+    "--steep-size": dict(type=float, help="edge length on terrain steeper than --steep-angle [m]"),
+    "--max-turn": dict(type=float, help="refine curved terrain: max change of bed normal per edge [deg]"),
+    "--crs": dict(help="CRS of a DEM whose file has none, e.g. EPSG:32632"),
+    "--reproject": dict(
+        nargs="?", const=True, default=False,
+        help="warp a geographic DEM to its UTM zone (or to the CRS given, e.g. EPSG:32616)",
+    ),
+}  # fmt: skip
+
+
+def _add_terrain_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group(
+        "real terrain",
+        "unsgran mesh --dem DEM --outline POLY [--release POLY] [--obstacle POLY ...] --size S "
+        "[--refine-release S2] -o MESH.msh: sizes are plan-view edge lengths [m]; writes MESH.msh and "
+        "its CRS as MESH.msh.prj. Boundary groups: 'outline' (or 'open'/'wall' with --open), 'obstacle'.",
+    )
+    for flag, kwargs in TERRAIN_OPTIONS.items():
+        group.add_argument(flag, **kwargs)
+
+
+def _terrain_given(args: argparse.Namespace) -> list[str]:
+    given = []
+    for flag in TERRAIN_OPTIONS:
+        value = getattr(args, flag[2:].replace("-", "_"), None)
+        if value not in (None, False):
+            given.append(flag)
+    return given
+
+
+def _build_terrain(args: argparse.Namespace):
+    from unsgran.geometry.terrain import SizeSpec, terrain_mesh_from_files
+
+    _reject_options(args, "--dem", "problem", "obelisk", "lx", "ly", "slope")
+    missing = [flag for flag, value in (("--outline", args.outline), ("--size", args.size)) if value is None]
+    if missing:
+        raise ValueError(f"mesh --dem needs {', '.join(missing)}")
+    if args.refine_release is not None and args.release is None:
+        raise ValueError("--refine-release needs --release")
+    spec = SizeSpec(
+        size=args.size, refine_release=args.refine_release, refine_distance=args.refine_distance,
+        steep_angle_deg=args.steep_angle, steep_size=args.steep_size, max_turn_deg=args.max_turn,
+    )  # fmt: skip
+    return terrain_mesh_from_files(
+        args.dem, args.outline, spec, release=args.release, obstacles=args.obstacle or (),
+        open_boundary=args.open, crs=args.crs, reproject=args.reproject, verbose=args.verbose,
+    )  # fmt: skip
 
 
 def run_mesh(args: argparse.Namespace) -> int:
     """Build, write and summarise the mesh; 0 on success, 1 with a message on bad input."""
     try:
+        if args.dem is not None:
+            if args.kind is not None:
+                raise ValueError(f"give either a kind ({args.kind}) or --dem, not both")
+            from unsgran.geometry.terrain import write_terrain_mesh
+
+            terrain = _build_terrain(args)
+            path = write_terrain_mesh(terrain, args.output)
+            print(_summary(terrain.raw, path))
+            print(f"  quality: {terrain.summary()}; CRS written to {path}.prj")
+            return 0
+        if args.kind is None:
+            raise ValueError("give what to mesh (flume, plane, rectangle) or --dem DEM --outline POLY")
+        if given := [flag for flag in _terrain_given(args) if flag != "--dem"]:
+            raise ValueError(f"{', '.join(given)} need --dem")
         raw = BUILDERS[args.kind](args)
         path = write_mesh(raw, args.output)
     except (UnsgranError, ValueError) as exc:
@@ -99,4 +173,5 @@ def _reject_options(args: argparse.Namespace, kind: str, *names: str) -> None:
     """Options that do not apply to ``kind`` are errors, not silently ignored."""
     given = [f"--{name}" for name in names if getattr(args, name) is not None]
     if given:
-        raise ValueError(f"{', '.join(given)} does not apply to 'mesh {kind}'")
+        what = kind if kind.startswith("--") else f"'mesh {kind}'"
+        raise ValueError(f"{', '.join(given)} does not apply to {what}")

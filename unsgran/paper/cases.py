@@ -117,7 +117,7 @@ PROBLEMS: dict[str, Problem] = {
         Problem(
             "I", "I", "dry wedge, 290 cm³, rectangular flume, 31.4°", "flume", "I", None,
             f"where({_WEDGE_SUPPORT}, {_WEDGE}, 0.0)", 290.0,
-            output_interval=0.01, slices=(0.0, 0.2, 0.4, 0.53, 0.8, 1.0, 1.5, 2.0),
+            slices=(0.0, 0.2, 0.4, 0.53, 0.8, 1.0, 1.5, 2.0),
         ),
         Problem(
             "II", "II", "dry wedge ×5, 1500 cm³, rectangular flume, 40° (travelling shock)", "flume",

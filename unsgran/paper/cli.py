@@ -63,7 +63,7 @@ def register_cli(subparsers) -> None:
 def handler(args: argparse.Namespace) -> int:
     """Run (or reuse) everything, then write the report; 0 if no run failed."""
     from unsgran.paper.report import write_report
-    from unsgran.paper.runner import load_outcomes, plan, run_all
+    from unsgran.paper.runner import load_outcomes, plan, remeasure, run_all
 
     unknown = sorted(set(args.problems) - set(cases.PROBLEMS))
     bad_schemes = sorted(set(args.schemes) - set(cases.SCHEMES))
@@ -77,11 +77,14 @@ def handler(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     if args.report_only:
         outcomes = load_outcomes(out)
+        for outcome in outcomes:
+            remeasure(outcome, out)
     else:
         specs = plan(out, args.problems, args.schemes, args.quick, studies=not args.no_studies)
         progress = False if args.quiet else None
         outcomes = run_all(specs, out, args.jobs, args.threads, args.reuse, progress)
-    path = write_report(out, outcomes, args.quick, args.schemes, time.perf_counter() - start)
+    run_wall = time.perf_counter() - start
+    path = write_report(out, outcomes, args.quick, args.schemes, None if args.report_only else run_wall)
     failed = [o for o in outcomes if o.status == "failed"]
     skipped = [o for o in outcomes if o.status == "skipped"]
     print(

@@ -25,11 +25,16 @@ class Snapshot:
     time: float
     h: np.ndarray
 
+    stopped: bool = False
+
     @property
     def label(self) -> str:
-        if abs(self.time - self.wanted) <= 1e-6:
-            return f"t = {self.time:.2f} s"
-        return f"t = {self.wanted:.2f} s (at rest since {self.time:.2f} s)"
+        """'t = 0.55 s', 't = 0.55 s (wanted 0.53 s)' or 't = 2.00 s (at rest since 1.80 s)'."""
+        if self.stopped:
+            return f"t = {self.wanted:.2f} s (at rest since {self.time:.2f} s)"
+        if abs(self.time - self.wanted) > 1e-6:
+            return f"t = {self.time:.2f} s (wanted {self.wanted:.2f} s)"
+        return f"t = {self.time:.2f} s"
 
 
 class ChuteResult:
@@ -57,8 +62,9 @@ class ChuteResult:
     def snapshot(self, t: float) -> Snapshot:
         """The output nearest to ``t`` [s]; after the last output (the run stopped at rest)
         the last one, whose state stays frozen."""
-        k = int(np.argmin(np.abs(self.times - t))) if t <= self.times[-1] else len(self.times) - 1
-        return Snapshot(t, float(self.times[k]), self.ds["h"].isel(time=k).values)
+        stopped = t > self.times[-1] + 1e-9
+        k = len(self.times) - 1 if stopped else int(np.argmin(np.abs(self.times - t)))
+        return Snapshot(t, float(self.times[k]), self.ds["h"].isel(time=k).values, stopped)
 
     def node_values(self, face_values: np.ndarray) -> np.ndarray:
         """Area-weighted average of face values at the nodes."""

@@ -73,9 +73,11 @@ def isopach_figure(
     s0, s1 = _s_window(runs, slices)
     half = float(np.abs(runs[0].coords.face_y).max() + 0.5 * runs[0].coords.cell_size)
     aspect = (s1 - s0) / (2 * half)
-    panel_w = 6.0
-    panel_h = max(0.55, min(2.4, panel_w / aspect)) + 0.25
-    fig = Figure(figsize=(panel_w * len(columns) + 1.0, panel_h * len(slices) + 0.8), layout="constrained")
+    panel_h = max(0.55, min(2.4, 6.0 / aspect))
+    panel_w = min(6.0, panel_h * aspect)
+    fig = Figure(
+        figsize=(panel_w * len(columns) + 1.0, (panel_h + 0.3) * len(slices) + 0.8), layout="constrained"
+    )
     axes = fig.subplots(len(slices), len(columns), squeeze=False, sharex=True, sharey=True)
     for j, (label, run) in enumerate(columns):
         tri = Triangulation(run.coords.node_s, run.node_y, run.faces)

@@ -12,18 +12,23 @@ import math
 import os
 import platform
 from collections.abc import Sequence
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from unsgran import __version__
 from unsgran.paper import cases, figures
 from unsgran.paper.fields import ChuteResult
 from unsgran.paper.metrics import EDGE_THICKNESS, RunMetrics
 from unsgran.paper.runner import RunOutcome
 from unsgran.paper.statements import statements_for
 
+try:
+    UNSGRAN_VERSION = version("unsgran")
+except PackageNotFoundError:  # a source tree that is not installed
+    UNSGRAN_VERSION = "(not installed)"
+
 RUN_COLUMNS = (
     "run", "faces", "runout s [m]", "front stops [s]", "time to rest [s]", "creep [m/s]",
-    "max deposit [mm]", "V0 [cm³]", "volume error", "wall [s]", "steps",
+    "max deposit [mm]", "V0 [cm³]", "volume error", "solver [s]", "run [s]", "CPU [s]", "steps",
 )  # fmt: skip
 
 
@@ -34,12 +39,13 @@ def fmt(value: float | None, spec: str = ".3f") -> str:
     return format(value, spec)
 
 
-def run_row(label: str, m: RunMetrics, wall: float) -> list[str]:
+def run_row(label: str, m: RunMetrics, outcome: RunOutcome) -> list[str]:
     rest = fmt(m.time_to_rest_s, ".2f") if m.at_rest else f"not by {m.end_time_s:.2f}"
     return [
         label, f"{m.n_faces:,}", fmt(m.runout_m), fmt(m.front_stop_time_s, ".2f"), rest,
         fmt(m.creep_speed_m_s, ".3f"), fmt(m.max_deposit_mm, ".1f"), fmt(m.initial_volume_cm3, ".1f"),
-        fmt(m.relative_volume_error, ".1e"), fmt(wall, ".1f"), f"{m.steps:,}",
+        fmt(m.relative_volume_error, ".1e"), fmt(m.solver_wall_time_s, ".1f"),
+        fmt(outcome.wall_time_s, ".1f"), fmt(outcome.cpu_time_s or None, ".0f"), f"{m.steps:,}",
     ]  # fmt: skip
 
 
@@ -61,6 +67,7 @@ class Results:
                 data = json.loads((out / o.metrics).read_text())
                 data.pop("case_toml", None)
                 data.pop("run_wall_time_s", None)
+                data.pop("run_cpu_time_s", None)
                 self.metrics[o.folder] = RunMetrics.from_dict(data)
 
     def get(self, folder: str) -> RunMetrics | None:
@@ -97,7 +104,7 @@ def problem_section(res: Results, key: str, schemes: Sequence[str]) -> str:
     ]
     if not done:
         return "\n".join(lines)
-    rows = [run_row(cases.SCHEME_LABELS[s], res.get(f), res.outcome(f).wall_time_s) for s, f in done]
+    rows = [run_row(cases.SCHEME_LABELS[s], res.get(f), res.outcome(f)) for s, f in done]
     lines += [table(RUN_COLUMNS, rows), ""]
     lines += [_figures(res, key, done), statements_for(key, {s: res.get(f) for s, f in done}), ""]
     return "\n".join(lines)
@@ -120,7 +127,7 @@ def _figures(res: Results, key: str, done: Sequence[tuple[str, str]]) -> str:
             obelisk=p.obelisk is not None,
         )
         parts.append(_figure_link(path, res.out, f"Problem {key}: 1-mm isopachs, schemes side by side"))
-        per_panel = 5 if len(p.slices) > 10 else 1
+        per_panel = 5 if len(p.slices) > 10 else 2
         path = figures.slice_figure(
             columns, p.slices, fig_dir / f"{name}_slices.png", f"Problem {key}", per_panel
         )
@@ -142,7 +149,7 @@ def _figures(res: Results, key: str, done: Sequence[tuple[str, str]]) -> str:
 
 def obelisk_section(res: Results, schemes: Sequence[str]) -> str:
     """Problem IV with the obelisk as a hole (wall) and as a bed bump."""
-    rows, columns = [], []
+    rows = []
     for key in ("IV", "IV-bump"):
         for s in schemes:
             m = res.get(f"{key}/{s}")
@@ -200,8 +207,8 @@ def studies_section(res: Results, quick: bool, schemes: Sequence[str]) -> str:
             "creep [m/s]",
         )
         rows = [
-            [m.scheme, fmt(1e3 * m.cell_size_m, ".2f"), f"{m.n_faces:,}", fmt(m.runout_m), fmt(m.front_stop_time_s, ".2f"),
-             fmt(m.time_to_rest_s, ".2f"), fmt(m.creep_speed_m_s)]
+            [m.scheme, fmt(1e3 * m.cell_size_m, ".2f"), f"{m.n_faces:,}", fmt(m.runout_m),
+             fmt(m.front_stop_time_s, ".2f"), fmt(m.time_to_rest_s, ".2f"), fmt(m.creep_speed_m_s)]
             for m in ms
         ]  # fmt: skip
         lines += [table(header, rows), ""]
@@ -216,7 +223,8 @@ def studies_section(res: Results, quick: bool, schemes: Sequence[str]) -> str:
         lines += [
             f"Orientation check ({o.scheme}): structured-diagonal flume ({m.n_faces:,} faces, cell "
             f"{1e3 * m.cell_size_m:.2f} mm) runout {m.runout_m:.4f} m, tail {m.tail_final_m:.4f} m; "
-            f"unstructured ({ref.n_faces:,} faces) runout {ref.runout_m:.4f} m, tail {ref.tail_final_m:.4f} m: "
+            f"unstructured ({ref.n_faces:,} faces) runout {ref.runout_m:.4f} m, "
+            f"tail {ref.tail_final_m:.4f} m: "
             f"runout difference {abs(m.runout_m - ref.runout_m) * 1e3:.1f} mm = {cells:.1f} cells "
             f"({'within' if cells <= 2 else 'NOT within'} two cells).",
             "",
@@ -228,14 +236,15 @@ def summary_section(res: Results, wall: float | None, quick: bool) -> str:
     lines = [
         "# Vollmöller (2004) test problems reproduced with unsgran",
         "",
-        f"unsgran {__version__}, {'QUICK (coarse meshes)' if quick else 'full (paper resolution)'} mode, "
+        f"unsgran {UNSGRAN_VERSION}, {'QUICK (coarse meshes)' if quick else 'full (paper resolution)'} mode, "
         f"{platform.machine()} with {os.cpu_count()} cores"
-        + (f", total wall time {wall:.0f} s." if wall is not None else "."),
+        + (f"; the runs took {wall:.0f} s of wall time." if wall is not None else "."),
         "",
-        f"Edge of the mass: the {EDGE_THICKNESS * 1e3:g}-mm isopach. Front/tail: largest/smallest arclength s "
-        "(the paper's x) of a face with h ≥ 1 mm. Time to rest: every face has speed exactly 0. Front stops: "
-        "from then on the front stays within one cell of its final position. Creep: largest speed in the "
-        "mass at the last output. Volume error: (final + outflow − initial) / initial.",
+        f"Edge of the mass: the {EDGE_THICKNESS * 1e3:g}-mm isopach. Front/tail: largest/smallest "
+        "arclength s (the paper's x) of a face with h ≥ 1 mm. Time to rest: every face has speed exactly 0. "
+        "Front stops: from then on the front stays within one cell of its final position. "
+        "Creep: largest speed in the mass at the last output. "
+        "Volume error: (final + outflow − initial) / initial.",
         "",
     ]
     bad = [o for o in res.outcomes if o.status in ("skipped", "failed")]

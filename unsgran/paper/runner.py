@@ -24,6 +24,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+import xarray as xr
+
 from unsgran.case import Case
 from unsgran.errors import CaseError, UnsgranError
 from unsgran.paper import cases
@@ -64,6 +66,7 @@ class RunOutcome:
     status: str
     message: str = ""
     wall_time_s: float = 0.0
+    cpu_time_s: float = 0.0
     metrics: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -106,7 +109,7 @@ def prepare_mesh(spec: RunSpec) -> None:
     """Build the run's mesh file if it is missing (raises CaseError for a bad case)."""
     from unsgran.geometry import map_to_chute, profile_for, structured_rectangle
     from unsgran.io.meshfile import write_mesh
-    from unsgran.run import load_raw_mesh
+    from unsgran.runner import load_raw_mesh
 
     case = Case.from_dict(spec.case, source=spec.label)
     path = case.path(case["mesh"]["file"])
@@ -122,7 +125,7 @@ def prepare_mesh(spec: RunSpec) -> None:
 
 def execute(spec: RunSpec, out: Path, progress: bool | None, reuse: bool, threads: int | None) -> RunOutcome:
     """Do one run (in this process): case, mesh, solver, result.nc, metrics.json."""
-    from unsgran.run import run
+    from unsgran.runner import run
 
     if threads:
         import numba
@@ -130,7 +133,7 @@ def execute(spec: RunSpec, out: Path, progress: bool | None, reuse: bool, thread
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     folder = out / spec.folder
     outcome = RunOutcome(spec.group, spec.problem, spec.scheme, spec.folder, spec.label, "ok")
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     try:
         case = Case.from_dict(spec.case, source=f"paper {spec.label}")
     except CaseError as err:
@@ -143,6 +146,7 @@ def execute(spec: RunSpec, out: Path, progress: bool | None, reuse: bool, thread
         if stored.get("case_toml") == toml:
             outcome.status, outcome.metrics = "reused", str(metrics_path.relative_to(out))
             outcome.wall_time_s = stored.get("run_wall_time_s", 0.0)
+            outcome.cpu_time_s = stored.get("run_cpu_time_s", 0.0)
             return outcome
     try:
         prepare_mesh(spec)
@@ -157,10 +161,27 @@ def execute(spec: RunSpec, out: Path, progress: bool | None, reuse: bool, thread
         outcome.extra["traceback"] = traceback.format_exc(limit=6)
         return outcome
     outcome.wall_time_s = time.perf_counter() - start
-    data = metrics.to_dict() | {"case_toml": toml, "run_wall_time_s": outcome.wall_time_s}
+    outcome.cpu_time_s = time.process_time() - cpu_start
+    data = metrics.to_dict() | {
+        "case_toml": toml,
+        "run_wall_time_s": outcome.wall_time_s,
+        "run_cpu_time_s": outcome.cpu_time_s,
+    }
     metrics_path.write_text(json.dumps(data, indent=1))
     outcome.metrics = str(metrics_path.relative_to(out))
     return outcome
+
+
+def remeasure(outcome: RunOutcome, out: Path) -> None:
+    """Recompute an earlier run's metrics.json from its result.nc (after a metrics change)."""
+    if outcome.status not in ("ok", "reused") or not outcome.metrics:
+        return
+    path = out / outcome.metrics
+    stored = json.loads(path.read_text())
+    with xr.open_dataset(out / outcome.folder / "result.nc", engine="netcdf4", decode_timedelta=False) as ds:
+        metrics = compute_metrics(ds, outcome.problem, outcome.scheme, shock=outcome.problem == "II")
+    keep = {k: stored[k] for k in ("case_toml", "run_wall_time_s", "run_cpu_time_s") if k in stored}
+    path.write_text(json.dumps(metrics.to_dict() | keep, indent=1))
 
 
 def _init_worker(threads: int) -> None:
@@ -183,7 +204,11 @@ def describe(outcome: RunOutcome, out: Path) -> str:
         if m.get("at_rest")
         else f"still moving at {m['end_time_s']:.2f} s"
     )
-    what = "reused" if outcome.status == "reused" else f"done in {outcome.wall_time_s:.1f} s"
+    what = (
+        "reused"
+        if outcome.status == "reused"
+        else (f"done in {outcome.wall_time_s:.1f} s ({outcome.cpu_time_s:.0f} s CPU)")
+    )
     return (
         f"{what}: {m['n_faces']:,} faces, {m['steps']:,} steps, {state}, runout s = {m['runout_m']:.3f} m, "
         f"volume error {m['relative_volume_error']:.1e}"

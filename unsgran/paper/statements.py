@@ -62,7 +62,8 @@ def _runouts(ms: Mapping[str, RunMetrics]) -> str:
     ok = cells <= 3
     return (
         f"- Paper (conclusions): almost no difference between the schemes' total propagation distances. "
-        f"Here: runout WP {wp.runout_m:.3f} m, FS {fs.runout_m:.3f} m, {cells:.1f} cells apart — {verdict(ok)}."
+        f"Here: runout WP {wp.runout_m:.3f} m, FS {fs.runout_m:.3f} m, {cells:.1f} cells apart — "
+        f"{verdict(ok)}."
     )
 
 
@@ -73,11 +74,13 @@ def problem_I(ms: Mapping[str, RunMetrics]) -> list[str]:
         rest_ok = wp.at_rest and 1.5 <= wp.time_to_rest_s <= 2.0
         still = moving_at(wp, 1.5)
         front_ok = 1.5 <= wp.front_stop_time_s <= 2.0
+        ok = True if rest_ok else (None if front_ok else False)
+        b15, b20 = at(wp, wp.bulk_speed_m_s, 1.5), at(wp, wp.bulk_speed_m_s, 2.0)
         lines.append(
             "- Paper: WP — after 1.5 s still a slight downflowing motion; the material comes to rest "
             f"between 1.5 and 2.0 s. Here: WP {_rest(wp)}; moving at 1.5 s: {still}; bulk speed at 1.5 s "
-            f"{at(wp, wp.bulk_speed_m_s, 1.5):.3f} m/s, at 2.0 s {at(wp, wp.bulk_speed_m_s, 2.0):.3f} m/s; the "
-            f"front stops at {wp.front_stop_time_s:.2f} s — {verdict(True if rest_ok else (None if front_ok else False))}."
+            f"{b15:.3f} m/s, at 2.0 s {b20:.3f} m/s; the front stops at {wp.front_stop_time_s:.2f} s — "
+            f"{verdict(ok)}."
         )
     if FS in ms:
         fs = ms[FS]
@@ -109,16 +112,17 @@ def problem_II(ms: Mapping[str, RunMetrics]) -> list[str]:
         ok = abs(f - t_form) <= 0.1 and abs(g - t_gone) <= 0.1
         near = abs(f - t_form) <= 0.2 and abs(g - t_gone) <= 0.25
         lines.append(
-            f"- Paper: {scheme} shock forms after ~{t_form} s and disappears after ~{t_gone} s. Here: forms at "
-            f"{f:.3f} s, disappears at {g:.3f} s (lifetime {g - f:.2f} s vs the paper's {t_gone - t_form:.2f} s) — "
+            f"- Paper: {scheme} shock forms after ~{t_form} s and disappears after ~{t_gone} s. Here: "
+            f"forms at {f:.3f} s, disappears at {g:.3f} s (lifetime {g - f:.2f} s vs the paper's "
+            f"{t_gone - t_form:.2f} s) — "
             f"{verdict(True if ok else (None if near else False))}."
         )
     if WP in ms and FS in ms and ms[WP].shock and ms[FS].shock:
         wf, ff = ms[WP].shock.formation_time, ms[FS].shock.formation_time
         if math.isfinite(wf) and math.isfinite(ff):
             lines.append(
-                f"- Paper: the shock forms earlier with WP than with FS. Here: WP {wf:.3f} s, FS {ff:.3f} s — "
-                f"{verdict(wf < ff)}."
+                f"- Paper: the shock forms earlier with WP than with FS. Here: WP {wf:.3f} s, "
+                f"FS {ff:.3f} s — {verdict(wf < ff)}."
             )
     if WP in ms and FS in ms:
         text, ok = _faster(ms, (0.4, 0.6, 0.8))

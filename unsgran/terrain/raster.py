@@ -28,6 +28,30 @@ class Raster:
     crs_wkt: str | None
     source: str
 
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, columns)."""
+        return self.values.shape  # type: ignore[return-value]
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) of the raster's outer cell edges [m]."""
+        ny, nx = self.values.shape
+        return self.x0, self.y0 - ny * self.dy, self.x0 + nx * self.dx, self.y0
+
+    def transform(self):
+        """The rasterio ``Affine`` of the grid (pixel corner -> map coordinates)."""
+        from affine import Affine
+
+        return Affine(self.dx, 0.0, self.x0, 0.0, -self.dy, self.y0)
+
+    def valid(self) -> np.ndarray:
+        """Boolean mask of the cells that hold data (finite and not the no-data value)."""
+        ok = np.isfinite(self.values)
+        if self.nodata is not None and np.isfinite(self.nodata):
+            ok &= ~np.isclose(self.values, self.nodata)
+        return ok
+
     def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
         ny, nx = self.values.shape
         return self.x0 + (np.arange(nx) + 0.5) * self.dx, self.y0 - (np.arange(ny) + 0.5) * self.dy
@@ -58,17 +82,18 @@ class Raster:
         ty = np.clip(fy - r0, 0.0, 1.0)
         v = self.values
         corners = (v[r0, c0], v[r0, c1], v[r1, c0], v[r1, c1])
-        if self.nodata is not None:
-            bad = np.zeros(np.shape(tx), dtype=bool)
-            for corner in corners:
-                bad |= np.isclose(corner, self.nodata) | ~np.isfinite(corner)
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                raise CaseError(
-                    f"{self.source}: no-data cells under the {what} at {bad.sum()} points, first "
-                    f"near ({float(np.ravel(x)[i]):.3f}, {float(np.ravel(y)[i]):.3f}); fill the gaps "
-                    "(e.g. gdal_fillnodata) or shrink the domain"
-                )
+        bad = np.zeros(np.shape(tx), dtype=bool)
+        for corner in corners:
+            bad |= ~np.isfinite(corner)
+            if self.nodata is not None and np.isfinite(self.nodata):
+                bad |= np.isclose(corner, self.nodata)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise CaseError(
+                f"{self.source}: no-data cells under the {what} at {bad.sum()} points, first "
+                f"near ({float(np.ravel(x)[i]):.3f}, {float(np.ravel(y)[i]):.3f}); fill the gaps "
+                "(e.g. gdal_fillnodata) or shrink the domain"
+            )
         top = corners[0] * (1 - tx) + corners[1] * tx
         bottom = corners[2] * (1 - tx) + corners[3] * tx
         return top * (1 - ty) + bottom * ty
@@ -85,7 +110,13 @@ def read_raster(path: str | Path) -> Raster:
         import rasterio
     except ImportError:
         raise CaseError(f"{path}: reading GeoTIFF needs rasterio (pip install rasterio)") from None
-    with rasterio.open(path) as src:
+    try:
+        src = rasterio.open(path)
+    except rasterio.errors.RasterioIOError as err:
+        raise CaseError(
+            f"{path}: not a raster GDAL can read ({err}); use a GeoTIFF or an ESRI ASCII grid"
+        ) from None
+    with src:
         t = src.transform
         if t.b != 0 or t.d != 0 or t.e >= 0:
             raise CaseError(f"{path}: only north-up rasters without rotation are supported")

@@ -1,0 +1,191 @@
+"""`unsgran paper`: the paper's cases, the metrics, and a quick run of everything."""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import dblquad, quad
+
+from unsgran.case import Case
+from unsgran.cli import main
+from unsgran.errors import CaseError
+from unsgran.paper import cases
+from unsgran.paper.figures import isopach_levels
+from unsgran.paper.metrics import edge_positions, front_stop_time, shock_candidates
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def saturated_model_available() -> bool:
+    try:
+        Case.from_dict(cases.case_dict("V", "wave-propagation", "/nonexistent"))
+    except CaseError:
+        return False
+    return True
+
+
+# --- cases -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("key", list(cases.PROBLEMS))
+def test_example_files_are_the_generated_cases(key):
+    path = cases.example_path(ROOT, key)
+    assert path.read_text() == cases.example_toml(key), f"regenerate {path} with cases.example_toml"
+    data = tomllib.loads(path.read_text())
+    assert "size" not in data["mesh"]["build"]  # the builders' default: the paper's resolution
+    assert data["time"]["stop_at_rest"] is True
+    assert data["boundaries"]["upslope"] == data["boundaries"]["downslope"] == "open"
+
+
+@pytest.mark.parametrize("key", [k for k in cases.PROBLEMS if k != "V"])
+def test_dry_cases_resolve_with_table_1(key):
+    case = Case.from_dict(cases.case_dict(key, "fractional-step", "/nonexistent", quick=True))
+    mat = case["material"]
+    assert (mat["phi_bed"], mat["phi_int"], mat["density"]) == (29.0, 40.0, 1600.0)
+    assert mat["earth_pressure"] == "savage-hutter"
+
+
+def test_wedge_volume_formula():
+    def h(s):
+        return 0.879897 * np.sin(np.pi * (s - 0.58)) - 0.3 * np.sin(2 * np.pi * (s - 0.58))
+
+    area, _ = quad(h, 0.58, 0.635)
+    assert cases.exact_volume_cm3("I") == pytest.approx(1e6 * 0.2 * area, rel=1e-12)
+    assert cases.exact_volume_cm3("II") == pytest.approx(5e6 * 0.2 * area, rel=1e-12)
+    assert cases.exact_volume_cm3("I") == pytest.approx(269.57, abs=0.01)  # the paper says 290
+
+
+@pytest.mark.parametrize("key, h0", [("III", 0.0265), ("IV", 0.07)])
+def test_cap_volume_formula(key, h0):
+    def h(y, s):
+        return max(0.0, h0 * (1 - (s - 0.5) ** 2 / 0.01 - y**2 / 0.0049))
+
+    volume, _ = dblquad(h, 0.4, 0.6, -0.07, 0.07, epsabs=1e-12)
+    assert cases.exact_volume_cm3(key) == pytest.approx(1e6 * volume, rel=1e-6)
+
+
+def test_quick_meshes_are_coarser_and_land_in_the_mesh_folder(tmp_path):
+    d = cases.case_dict("IV", "wave-propagation", tmp_path / "meshes", quick=True)
+    assert Path(d["mesh"]["file"]).parent == tmp_path / "meshes"
+    assert d["mesh"]["build"]["size"] > cases.PAPER_SIZE["plane"]
+    assert d["boundaries"]["obelisk"] == "wall"
+
+
+# --- metrics ---------------------------------------------------------------------------
+
+
+def test_edge_positions_use_the_one_millimetre_isopach():
+    s = np.linspace(0.0, 1.0, 11)
+    h = np.array([[0, 0, 2e-3, 5e-3, 1e-3, 9e-4, 0, 0, 0, 0, 0], np.zeros(11)])
+    front, tail = edge_positions(h, s)
+    assert front[0] == pytest.approx(0.4) and tail[0] == pytest.approx(0.2)
+    assert math.isnan(front[1]) and math.isnan(tail[1])
+
+
+def test_front_stop_time():
+    t = np.arange(6) * 0.5
+    front = np.array([0.1, 0.5, 0.9, 1.0, 1.005, 1.006])
+    assert front_stop_time(t, front, cell=0.01) == pytest.approx(1.5)
+
+
+def test_shock_candidates_find_a_compressive_jump_only():
+    h = np.array([0.0, 0.002, 0.004, 0.004, 0.02, 0.02, 0.02, 0.01, 0.0])
+    u = np.array([0.0, 0.8, 0.8, 0.8, 0.05, 0.0, 0.0, 0.0, 0.0])
+    found = shock_candidates(h, u)
+    assert found.size and set(found) <= {2, 3}
+    assert shock_candidates(h, np.zeros_like(u)).size == 0  # no speed drop: not a shock
+
+
+def test_isopach_levels_are_millimetres():
+    assert np.allclose(isopach_levels(0.0055), 1e-3 * np.arange(1, 7))
+    many = isopach_levels(0.2)
+    assert many[0] == pytest.approx(1e-3) and len(many) <= 32
+
+
+# --- the quick run of everything -------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    rc = main(["paper", "--quick", "--out", str(out), "-q"])
+    runs = json.loads((out / "runs.json").read_text())
+    return out, rc, runs
+
+
+def _metrics(out: Path, run: dict) -> dict:
+    return json.loads((out / run["metrics"]).read_text())
+
+
+@pytest.mark.slow
+def test_quick_run_writes_results_report_and_figures(quick_run):
+    out, rc, runs = quick_run
+    assert rc == 0, [r for r in runs if r["status"] == "failed"]
+    report = (out / "report.md").read_text()
+    for key in cases.PROBLEMS:
+        assert f"## Problem {key}:" in report
+    for run in runs:
+        if run["status"] == "ok":
+            assert (out / run["folder"] / "result.nc").is_file()
+    for name in ("I_isopachs", "I_slices", "I_front_tail", "II_shock", "IV_hole_vs_bump", "I_grid"):
+        assert (out / "figures" / f"{name}.png").stat().st_size > 10_000
+    for link in (line for line in report.splitlines() if line.startswith("![")):
+        assert (out / link.split("](")[1].rstrip(")")).is_file()
+    assert "Orientation check" in report
+
+
+@pytest.mark.slow
+def test_quick_run_numbers_are_finite_and_volume_is_conserved(quick_run):
+    out, _, runs = quick_run
+    done = [r for r in runs if r["status"] == "ok"]
+    assert len(done) >= 2 * (len(cases.PROBLEMS) - 1)
+    for run in done:
+        m = _metrics(out, run)
+        for key in (
+            "runout_m",
+            "max_deposit_mm",
+            "front_stop_time_s",
+            "initial_volume_cm3",
+            "solver_wall_time_s",
+        ):
+            assert math.isfinite(m[key]), (run["label"], key)
+        assert m["steps"] > 0
+        assert abs(m["relative_volume_error"]) <= 1e-10, run["label"]
+        assert 0.58 < m["runout_m"] <= 2.2
+
+
+@pytest.mark.slow
+def test_quick_run_problem_II_has_a_shock(quick_run):
+    out, _, runs = quick_run
+    for run in (r for r in runs if r["problem"] == "II" and r["group"] == "main"):
+        shock = _metrics(out, run)["shock"]
+        assert 0.2 < shock["formation_time"] < shock["disappearance_time"] < 2.0
+
+
+@pytest.mark.slow
+def test_quick_run_problem_V_runs_or_is_reported_skipped(quick_run):
+    out, _, runs = quick_run
+    v = [r for r in runs if r["problem"] == "V"]
+    assert len(v) == 2
+    if saturated_model_available():
+        assert all(r["status"] == "ok" for r in v), v
+    else:
+        assert all(r["status"] == "skipped" and "iverson-denlinger" in r["message"] for r in v)
+        assert "V wave-propagation: SKIPPED" in (out / "report.md").read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="deposits creep (cm/s) with the Savage-Hutter earth pressure and in the fractional-step "
+    "scheme; see docs/paper-reproduction.md. Remove this mark once every run comes to rest.",
+)
+def test_quick_run_every_run_comes_to_rest(quick_run):
+    out, _, runs = quick_run
+    moving = [r["label"] for r in runs if r["status"] == "ok" and not _metrics(out, r)["at_rest"]]
+    assert not moving, f"still moving at the end: {moving}"

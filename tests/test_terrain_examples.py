@@ -1,0 +1,34 @@
+"""The real-terrain examples run end to end from their case files and render (slow: CI)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import pytest
+import rasterio
+from pyproj import CRS
+
+from unsgran.case import Case
+from unsgran.runner import run
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "epsg"), [("terrain_jacksboro", 32616), ("terrain_synthetic", 32632)])
+def test_example_runs_and_renders(tmp_path, name, epsg):
+    path = EXAMPLES / f"{name}.toml"
+    data = tomllib.loads(path.read_text())
+    data["mesh"]["file"] = str(tmp_path / "mesh.msh")  # build the mesh here, not in meshes/
+    data["output"]["animation"] = "gif"
+    case = Case.from_dict(data, base_dir=EXAMPLES, source=str(path))
+    ds = run(case, out_dir=tmp_path / "out", progress=False)
+    assert abs(ds.attrs["relative_volume_error"]) < 1e-12
+    assert CRS.from_user_input((tmp_path / "mesh.msh.prj").read_text()) == CRS.from_epsg(epsg)
+    out = tmp_path / "out"
+    with rasterio.open(out / "rasters" / "peak_thickness.tif") as src:
+        assert src.crs.to_epsg() == epsg and src.read(1, masked=True).max() > 1.0
+    assert (out / "rasters" / "runout.gpkg").is_file() and (out / "paraview" / "result.pvd").is_file()
+    assert len(list((out / "render").glob("flow_t*.png"))) >= 3 and (out / "render" / "flow.gif").is_file()
+    assert len(list((out / "render" / "maps").glob("*.png"))) == 5

@@ -1,0 +1,278 @@
+"""Hazard outputs of a run: GeoTIFF rasters on the DEM grid and the runout polygon.
+
+From a ``result.nc`` (or its dataset), on the grid of the run's DEM (cropped to the mesh,
+same cells, same CRS) or, without a DEM, on a grid over the mesh:
+
+=======================  =====  ===========================================================
+file                     units  value in each raster cell (the triangle under its centre)
+=======================  =====  ===========================================================
+peak_thickness.tif       m      ``h_max``: peak flow thickness over the run (every step)
+peak_speed.tif           m/s    peak speed over the output times, where h >= threshold
+peak_pressure.tif        kPa    ρ · peak_speed², the peak dynamic pressure (ρ: the case's density)
+deposit_thickness.tif    m      ``h`` at the last output time
+arrival_time.tif         s      first output time at which h >= threshold (no data: never)
+runout.gpkg              —      the area where h_max >= threshold (layer ``runout``)
+=======================  =====  ===========================================================
+
+Thicknesses are measured along the bed normal, like ``h``. Cells outside the mesh are no
+data (-9999). Peak speed, pressure and arrival time have the resolution of the output
+interval: the peak speed is taken where the flow is at least ``threshold`` thick, not from
+``speed_max`` (every step), which also sees the thin, fast film at a spreading front.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from unsgran.errors import CaseError
+from unsgran.io.export_files import atomic_with_suffix
+from unsgran.io.export_raster import NODATA, write_geotiff
+from unsgran.terrain.raster import Raster
+
+DEFAULT_DENSITY = 1600.0  # [kg/m^3], the case default
+THRESHOLD_FRACTION = 0.01  # default threshold: this fraction of the largest initial thickness
+RASTERS = ("peak_thickness", "peak_speed", "peak_pressure", "deposit_thickness", "arrival_time")
+
+
+@dataclass(frozen=True)
+class HazardField:
+    name: str
+    values: np.ndarray  # one per face; NaN = no value
+    units: str
+    long_name: str
+
+
+def density_of(ds: xr.Dataset) -> float:
+    """Bulk density [kg/m^3] from the resolved case stored in the result (default 1600)."""
+    try:
+        return float(tomllib.loads(ds.attrs["case"])["material"]["density"])
+    except (KeyError, tomllib.TOMLDecodeError, TypeError, ValueError):
+        return DEFAULT_DENSITY
+
+
+def default_threshold(ds: xr.Dataset) -> float:
+    """1 % of the largest initial thickness [m] (the case's ``[output] threshold`` if set)."""
+    try:
+        given = tomllib.loads(ds.attrs["case"]).get("output", {}).get("threshold")
+    except (KeyError, tomllib.TOMLDecodeError, TypeError):
+        given = None
+    if given is not None:
+        return float(given)
+    h0 = float(np.max(ds["h"].isel(time=0).values, initial=0.0))
+    return THRESHOLD_FRACTION * h0 if h0 > 0 else 1e-3
+
+
+def hazard_fields(ds: xr.Dataset, threshold: float) -> list[HazardField]:
+    """The five per-face hazard fields of a result (see the module docstring)."""
+    h = ds["h"].values
+    times = ds["time"].values
+    reached = h >= threshold
+    # Not ``speed_max``: that is over every step but also over the thin film at the front,
+    # whose (desingularised) speed can be far above anything the flow itself reaches.
+    speed_max = np.where(reached, ds["speed"].values, 0.0).max(axis=0)
+    first = np.argmax(reached, axis=0)
+    arrival = np.where(reached.any(axis=0), times[first], np.nan)
+    rho = density_of(ds)
+    return [
+        HazardField("peak_thickness", ds["h_max"].values, "m", "peak flow thickness (bed-normal)"),
+        HazardField("peak_speed", speed_max, "m s-1", f"peak flow speed where h >= {threshold:g} m"),
+        HazardField(
+            "peak_pressure", 1e-3 * rho * speed_max**2, "kPa", f"peak dynamic pressure rho*v^2, rho={rho:g}"
+        ),
+        HazardField("deposit_thickness", h[-1], "m", f"flow thickness at t = {times[-1]:g} s (bed-normal)"),
+        HazardField("arrival_time", arrival, "s", f"first output time with h >= {threshold:g} m"),
+    ]
+
+
+# -- the grid -------------------------------------------------------------------------
+
+
+def export_grid(ds: xr.Dataset, dem: str | Path | None = None, cell_size: float | None = None) -> Raster:
+    """An empty raster (NaN) with the CRS of ``ds`` covering its mesh.
+
+    The grid is, in this order: the DEM given here (reprojected to the result's CRS if it
+    is geographic), the DEM grid the run recorded (``dem_grid`` attribute), or a grid of
+    ``cell_size`` (default half the median plan edge length) over the mesh. A DEM grid is
+    cropped to the mesh's bounding box plus one cell, keeping its cells exactly.
+    """
+    crs = crs_of(ds)
+    x = ds["mesh2d_node_x"].values
+    y = ds["mesh2d_node_y"].values
+    if dem is not None:
+        from unsgran.terrain.dem import load_dem
+
+        raster = load_dem(dem, None, crs if crs is not None else False, "export --dem")
+        return _crop(raster.x0, raster.y0, raster.dx, raster.dy, raster.shape[1], raster.shape[0], x, y, crs)
+    if "dem_grid" in ds.attrs:
+        from unsgran.terrain.dem import parse_grid_attribute
+
+        x0, y0, dx, dy, nx, ny = parse_grid_attribute(ds.attrs["dem_grid"])
+        return _crop(x0, y0, dx, dy, nx, ny, x, y, crs)
+    if cell_size is None:
+        faces = ds["mesh2d_face_nodes"].values
+        edges = np.hypot(x[faces] - x[np.roll(faces, 1, axis=1)], y[faces] - y[np.roll(faces, 1, axis=1)])
+        cell_size = 0.5 * float(np.median(edges))
+    nx = max(1, math.ceil((x.max() - x.min()) / cell_size))
+    ny = max(1, math.ceil((y.max() - y.min()) / cell_size))
+    return Raster(
+        np.full((ny, nx), np.nan), float(x.min()), float(y.max()), cell_size, cell_size, None, crs, "grid"
+    )
+
+
+def _crop(x0, y0, dx, dy, nx, ny, x, y, crs) -> Raster:
+    c0 = max(0, math.floor((x.min() - x0) / dx) - 1)
+    c1 = min(nx, math.ceil((x.max() - x0) / dx) + 1)
+    r0 = max(0, math.floor((y0 - y.max()) / dy) - 1)
+    r1 = min(ny, math.ceil((y0 - y.min()) / dy) + 1)
+    if c1 <= c0 or r1 <= r0:
+        raise CaseError("the DEM grid does not overlap the mesh; is the DEM in the result's CRS?")
+    return Raster(
+        np.full((r1 - r0, c1 - c0), np.nan), x0 + c0 * dx, y0 - r0 * dy, dx, dy, None, crs, "DEM grid"
+    )
+
+
+def crs_of(ds: xr.Dataset) -> str | None:
+    from unsgran.io.ugrid import CRS_VAR
+
+    return ds[CRS_VAR].attrs.get("crs_wkt") if CRS_VAR in ds else None
+
+
+def face_index(ds: xr.Dataset, grid: Raster) -> np.ndarray:
+    """(rows, cols) index of the face under each grid cell centre, -1 outside the mesh."""
+    return face_index_xy(
+        ds["mesh2d_node_x"].values, ds["mesh2d_node_y"].values, ds["mesh2d_face_nodes"].values, grid
+    )
+
+
+def face_index_xy(x: np.ndarray, y: np.ndarray, faces: np.ndarray, grid: Raster) -> np.ndarray:
+    """:func:`face_index` from node coordinates [m] and (n_face, 3) node indices."""
+    from matplotlib.tri import Triangulation
+
+    xc, yc = grid.cell_centres()
+    xx, yy = np.meshgrid(xc, yc)
+    finder = Triangulation(x, y, np.asarray(faces, dtype=np.int64)).get_trifinder()
+    return np.asarray(finder(xx, yy), dtype=np.int64)
+
+
+def on_grid(values: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Face values painted onto the grid (NaN outside the mesh)."""
+    out = np.full(index.shape, np.nan)
+    inside = index >= 0
+    out[inside] = values[index[inside]]
+    return out
+
+
+# -- writers --------------------------------------------------------------------------
+
+
+def write_hazard_rasters(
+    ds: xr.Dataset, out_dir: str | Path, grid: Raster, threshold: float, source: str = ""
+) -> list[Path]:
+    """Write the five hazard GeoTIFFs into ``out_dir``; return their paths."""
+    folder = Path(out_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    index = face_index(ds, grid)
+    paths = []
+    for field in hazard_fields(ds, threshold):
+        values = on_grid(field.values, index)
+        raster = Raster(values, grid.x0, grid.y0, grid.dx, grid.dy, NODATA, grid.crs_wkt, field.name)
+        tags = {"units": field.units, "long_name": field.long_name, "source": source or "unsgran"}
+        paths.append(write_geotiff(folder / f"{field.name}.tif", raster, tags=tags))
+    return paths
+
+
+def runout_area(ds: xr.Dataset, threshold: float):
+    """The plan-view union of the faces whose peak thickness reaches ``threshold`` (shapely)."""
+    import shapely
+
+    x = ds["mesh2d_node_x"].values
+    y = ds["mesh2d_node_y"].values
+    faces = ds["mesh2d_face_nodes"].values[ds["h_max"].values >= threshold]
+    if not len(faces):
+        return shapely.MultiPolygon()
+    triangles = shapely.polygons(np.stack([x[faces], y[faces]], axis=-1))
+    merged = shapely.coverage_union_all(triangles)
+    return merged if merged.geom_type == "MultiPolygon" else shapely.MultiPolygon([merged])
+
+
+def write_runout(ds: xr.Dataset, path: str | Path, threshold: float, source: str = "") -> Path:
+    """Write the runout area (h_max >= threshold) as a GeoPackage, layer ``runout``."""
+    import pyogrio
+    import shapely
+
+    area = runout_area(ds, threshold)
+    final = Path(path)
+    fields = ["threshold_m", "area_m2", "max_thickness_m", "max_speed_ms", "source"]
+    data = [
+        np.array([threshold]),
+        np.array([area.area]),
+        np.array([float(ds["h_max"].max())]),
+        np.array([float(np.where(ds["h"].values >= threshold, ds["speed"].values, 0.0).max())]),
+        np.array([source or "unsgran"], dtype=object),
+    ]
+    with atomic_with_suffix(final) as temporary:
+        pyogrio.raw.write(
+            temporary, geometry=np.array([shapely.to_wkb(area)], dtype=object), field_data=data,
+            fields=fields, crs=crs_of(ds), driver="GPKG", layer="runout", geometry_type="MultiPolygon",
+        )  # fmt: skip
+    return final
+
+
+def export_result(
+    result: str | Path | xr.Dataset,
+    out_dir: str | Path,
+    rasters: bool = True,
+    vtu: bool = True,
+    dem: str | Path | None = None,
+    cell_size: float | None = None,
+    threshold: float | None = None,
+) -> list[Path]:
+    """``unsgran export``: hazard rasters + runout polygon and/or the ParaView series."""
+    from unsgran.io.ugrid import read_result
+
+    if isinstance(result, xr.Dataset):
+        ds, source = result, ""
+    else:
+        path = Path(result)
+        if not path.is_file():
+            raise CaseError(f"result file {path} does not exist")
+        ds, source = read_result(path), str(path)
+    folder = Path(out_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    if rasters:
+        thr = default_threshold(ds) if threshold is None else threshold
+        grid = export_grid(ds, dem, cell_size)
+        written += write_hazard_rasters(ds, folder / "rasters", grid, thr, source)
+        written.append(write_runout(ds, folder / "rasters" / "runout.gpkg", thr, source))
+    if vtu:
+        from unsgran.io.export_vtu import write_vtu_series
+
+        written.append(write_vtu_series(ds, folder / "paraview"))
+    return written
+
+
+def write_outputs(case, ds: xr.Dataset, folder: str | Path) -> list[Path]:
+    """The ``[output]`` products of a run, next to its result.nc."""
+    out = case["output"]
+    threshold = out.get("threshold")
+    written = []
+    if out["rasters"] or out["vtu"]:
+        written += export_result(
+            ds, folder, rasters=out["rasters"], vtu=out["vtu"], cell_size=out.get("raster_cell_size"),
+            threshold=threshold,
+        )  # fmt: skip
+    if out["render"]:
+        from unsgran.viz.render import render_result
+
+        written += render_result(
+            ds, Path(folder) / "render", times=out.get("render_times"), animation=out["animation"],
+            threshold=threshold, exaggeration=out["exaggeration"],
+        )  # fmt: skip
+    return written

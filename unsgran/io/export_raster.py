@@ -1,0 +1,68 @@
+"""Raster writers: GeoTIFF (rasterio) and ESRI ASCII grids, written atomically."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from unsgran.io.atomic import atomic_path, write_text_atomic
+from unsgran.terrain.raster import Raster
+
+NODATA = -9999.0  # GIS-friendly no-data value of the hazard rasters
+
+
+def write_geotiff(
+    path: str | Path,
+    raster: Raster,
+    nodata: float | None = NODATA,
+    tags: dict[str, str] | None = None,
+    dtype: str = "float32",
+) -> Path:
+    """Write ``raster`` (NaN = no data) as a deflate-compressed, tiled GeoTIFF; return the path.
+
+    ``tags`` go into the file's GDAL metadata (e.g. units, long_name), shown by QGIS and
+    ``gdalinfo``.
+    """
+    import rasterio
+
+    final = Path(path)
+    values = np.asarray(raster.values, dtype=np.float64)
+    if nodata is not None:
+        values = np.where(np.isfinite(values), values, nodata)
+    ny, nx = values.shape
+    profile = dict(
+        driver="GTiff", width=nx, height=ny, count=1, dtype=dtype, crs=raster.crs_wkt,
+        transform=raster.transform(), nodata=nodata, compress="deflate",
+    )  # fmt: skip
+    if nx >= 256 and ny >= 256:
+        profile.update(tiled=True, blockxsize=256, blockysize=256)
+    with atomic_path(final) as temporary:
+        with rasterio.open(temporary, "w", **profile) as dst:
+            dst.write(values.astype(dtype), 1)
+            if tags:
+                dst.update_tags(**tags)
+                if "units" in tags:
+                    dst.set_band_unit(1, tags["units"])
+                if "long_name" in tags:
+                    dst.set_band_description(1, tags["long_name"])
+    return final
+
+
+def write_ascii_grid(path: str | Path, raster: Raster, nodata: float = NODATA, fmt: str = "%.3f") -> Path:
+    """Write ``raster`` as an ESRI ASCII grid (square cells) and its CRS as a .prj next to it."""
+    if abs(raster.dx - raster.dy) > 1e-9 * raster.dx:
+        raise ValueError("ESRI ASCII grids need square cells")
+    ny, nx = raster.shape
+    values = np.where(np.isfinite(raster.values), raster.values, nodata)
+    header = (
+        f"ncols {nx}\nnrows {ny}\nxllcorner {raster.x0!r}\nyllcorner {raster.y0 - ny * raster.dy!r}\n"
+        f"cellsize {raster.dx!r}\nNODATA_value {nodata!r}\n"
+    )
+    body = "\n".join(" ".join(fmt % v for v in row) for row in values)
+    final = write_text_atomic(path, header + body + "\n")
+    if raster.crs_wkt is not None:
+        from pyproj import CRS
+
+        write_text_atomic(final.with_suffix(".prj"), CRS.from_user_input(raster.crs_wkt).to_wkt("WKT1_ESRI"))
+    return final
