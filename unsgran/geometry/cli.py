@@ -50,12 +50,14 @@ def register_cli(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPar
     """Add the ``mesh`` sub-command to ``subparsers``; its handler is ``args.func``."""
     parser = subparsers.add_parser(
         "mesh",
-        help="build a mesh of the paper's chutes or a test rectangle",
+        help="build a mesh of the paper's chutes, a test rectangle, or real terrain (--dem)",
         description=(
             "Build a triangle mesh and write it as gmsh .msh. Examples: "
             "'unsgran mesh flume --problem I -o flume.msh', "
             "'unsgran mesh plane --problem II --obelisk bump -o plane.msh', "
-            "'unsgran mesh rectangle --lx 1 --ly 0.5 --size 0.02 --slope 30 -o rect.msh'."
+            "'unsgran mesh rectangle --lx 1 --ly 0.5 --size 0.02 --slope 30 -o rect.msh', "
+            "'unsgran mesh --dem dem.tif --outline outline.geojson --release release.geojson --size 40 "
+            "--refine-release 20 -o site.msh' (docs/terrain.md)."
         ),
     )
     parser.add_argument("kind", nargs="?", choices=tuple(BUILDERS), help="what to mesh (omit it with --dem)")

@@ -28,6 +28,14 @@ COLOURS = {"wave-propagation": "tab:blue", "fractional-step": "tab:red"}
 HEIGHT_FACTOR = 3.0  # thickness exaggeration of the vertical slices (as in the paper)
 
 
+def _manual_layout(fig: Figure) -> None:
+    """Fixed margins: the constrained layout costs seconds per many-panel figure."""
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=0.7 / w, right=1 - 0.2 / w, bottom=0.55 / h, top=1 - 0.8 / h, wspace=0.12, hspace=0.3
+    )
+
+
 def isopach_levels(h_max: float) -> np.ndarray:
     """Isopach levels [m]: 1, 2, 3, ... mm, or 1, k, 2k, ... mm when more than MAX_LEVELS
     lines would be needed (problem II is 20 cm thick at the start)."""
@@ -75,10 +83,9 @@ def isopach_figure(
     aspect = (s1 - s0) / (2 * half)
     panel_h = max(0.55, min(2.4, 6.0 / aspect))
     panel_w = min(6.0, panel_h * aspect)
-    fig = Figure(
-        figsize=(panel_w * len(columns) + 1.0, (panel_h + 0.3) * len(slices) + 0.8), layout="constrained"
-    )
+    fig = Figure(figsize=(panel_w * len(columns) + 1.0, (panel_h + 0.3) * len(slices) + 0.8))
     axes = fig.subplots(len(slices), len(columns), squeeze=False, sharex=True, sharey=True)
+    _manual_layout(fig)
     for j, (label, run) in enumerate(columns):
         tri = Triangulation(run.coords.node_s, run.node_y, run.faces)
         for i, t in enumerate(slices):
@@ -105,6 +112,26 @@ def isopach_figure(
     return path
 
 
+def _surface(run: ChuteResult, t: float, s0: float, s1: float):
+    """(label, bed x, bed z, top x, top z) of the centreline at time t, thickness ×HEIGHT_FACTOR."""
+    snap = run.snapshot(t)
+    s, h = run.centreline(snap.h)
+    keep = (s >= s0) & (s <= s1)
+    s, h = s[keep], h[keep]
+    x, z = run.profile.xz(s)
+    theta = run.profile.theta(s)
+    return snap.label, x, z, x + HEIGHT_FACTOR * h * np.sin(theta), z + HEIGHT_FACTOR * h * np.cos(theta)
+
+
+def slice_groups(slices: Sequence[float], per_panel: int) -> list[list[float]]:
+    """Slices per panel; with several per panel the first (t = 0) gets its own, since the
+    initial mass is much thicker than the flow (the paper's Figs. 6-7 change scale too)."""
+    if per_panel == 1 or len(slices) <= per_panel:
+        return [[t] for t in slices] if per_panel == 1 else [list(slices)]
+    rest = list(slices[1:])
+    return [[slices[0]]] + [rest[k : k + per_panel] for k in range(0, len(rest), per_panel)]
+
+
 def slice_figure(
     columns: Sequence[tuple[str, ChuteResult]],
     slices: Sequence[float],
@@ -112,34 +139,32 @@ def slice_figure(
     title: str,
     per_panel: int = 1,
 ) -> Path:
-    """Vertical x–z slices along the centreline: the bed and the bed + 3 h n."""
-    groups = [list(slices[k : k + per_panel]) for k in range(0, len(slices), per_panel)]
+    """Vertical x–z slices along the centreline: the bed and the bed + 3 h n, to scale."""
+    groups = slice_groups(slices, per_panel)
     runs = [r for _, r in columns]
     s0, s1 = _s_window(runs, slices)
-    p = runs[0].profile
-    grid = np.linspace(s0, s1, 800)
-    bx, bz = p.xz(grid)
-    aspect = (bx.max() - bx.min()) / max(bz.max() - bz.min() + 0.05, 0.05)
+    bx, bz = runs[0].profile.xz(np.linspace(s0, s1, 800))
+    curves = [[[_surface(run, t, s0, s1) for t in group] for group in groups] for run in runs]
+    z_top = [
+        max(float(c[4].max(initial=bz.max())) for run_curves in curves for c in run_curves[i])
+        for i in range(len(groups))
+    ]
+    heights = [max(top - bz.min(), 0.05) + 0.02 for top in z_top]
+    width = float(bx.max() - bx.min())
     panel_w = 6.0
-    panel_h = max(1.2, min(3.5, panel_w / aspect + 0.4))
-    fig = Figure(figsize=(panel_w * len(columns) + 1.0, panel_h * len(groups) + 0.8), layout="constrained")
-    axes = fig.subplots(len(groups), len(columns), squeeze=False, sharex=True, sharey=True)
-    for j, (label, run) in enumerate(columns):
-        for i, group in enumerate(groups):
+    rows_h = [panel_w * hgt / width + 0.35 for hgt in heights]
+    fig = Figure(figsize=(panel_w * len(columns) + 1.0, sum(rows_h) + 0.8))
+    axes = fig.subplots(len(groups), len(columns), squeeze=False, sharex=True, height_ratios=rows_h)
+    _manual_layout(fig)
+    for j, (label, _) in enumerate(columns):
+        for i, group_curves in enumerate(curves[j]):
             ax = axes[i, j]
             ax.plot(bx, bz, color="k", lw=0.8)
-            for k, t in enumerate(group):
-                snap = run.snapshot(t)
-                s, h = run.centreline(snap.h)
-                keep = (s >= s0) & (s <= s1)
-                s, h = s[keep], h[keep]
-                x, z = p.xz(s)
-                theta = p.theta(s)
-                top_x = x + HEIGHT_FACTOR * h * np.sin(theta)
-                top_z = z + HEIGHT_FACTOR * h * np.cos(theta)
+            for k, (text, x, z, top_x, top_z) in enumerate(group_curves):
                 colour = f"C{k % 10}"
                 ax.fill(np.r_[x, top_x[::-1]], np.r_[z, top_z[::-1]], color=colour, alpha=0.35, lw=0)
-                ax.plot(top_x, top_z, color=colour, lw=0.7, label=snap.label)
+                ax.plot(top_x, top_z, color=colour, lw=0.7, label=text)
+            ax.set_ylim(bz.min() - 0.01, bz.min() + heights[i])
             ax.set_aspect("equal")
             ax.legend(fontsize=6, loc="upper right", frameon=False)
             ax.tick_params(labelsize=7)

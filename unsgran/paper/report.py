@@ -154,9 +154,7 @@ def obelisk_section(res: Results, schemes: Sequence[str]) -> str:
         for s in schemes:
             m = res.get(f"{key}/{s}")
             if m is not None:
-                rows.append(
-                    run_row(f"{key} {cases.SCHEME_LABELS[s]}", m, res.outcome(f"{key}/{s}").wall_time_s)
-                )
+                rows.append(run_row(f"{key} {cases.SCHEME_LABELS[s]}", m, res.outcome(f"{key}/{s}")))
     if not rows:
         return ""
     lines = ["## Problem IV: obelisk as a hole vs as a bump", "", table(RUN_COLUMNS, rows), ""]

@@ -15,6 +15,7 @@ import numpy as np
 from unsgran.paper.metrics import RunMetrics
 
 WP, FS = "wave-propagation", "fractional-step"
+FASTER = 1.1  # "significantly higher" bulk velocity: a WP/FS ratio of at least this
 PAPER_SHOCK = {WP: (0.4, 1.05), FS: (0.55, 1.3)}  # formation, disappearance [s] (problem II)
 
 
@@ -42,16 +43,22 @@ def _rest(m: RunMetrics) -> str:
 
 
 def _faster(ms: Mapping[str, RunMetrics], times: tuple[float, ...]) -> tuple[str, bool | None]:
-    """Is the WP bulk faster than the FS bulk at the given times (and its front ahead)?"""
+    """Is the WP bulk clearly faster than the FS bulk (by ≥ 10 %) at the given times?
+
+    Agrees if it is at every time, does not agree if it is at none (the schemes' bulk
+    speeds then lie within 10 % of each other or FS is faster), partly otherwise.
+    """
     wp, fs = ms[WP], ms[FS]
     parts, faster = [], []
     for t in times:
         bw, bf = at(wp, wp.bulk_speed_m_s, t), at(fs, fs.bulk_speed_m_s, t)
         fw, ff = at(wp, wp.front_s, t), at(fs, fs.front_s, t)
+        ratio = bw / bf if bf > 0 else float("inf")
         parts.append(
-            f"t = {t:g} s: bulk speed WP {bw:.3f} / FS {bf:.3f} m/s, front WP {fw:.3f} / FS {ff:.3f} m"
+            f"t = {t:g} s: bulk speed WP {bw:.3f} / FS {bf:.3f} m/s (ratio {ratio:.2f}), "
+            f"front WP {fw:.3f} / FS {ff:.3f} m"
         )
-        faster.append(bw > bf)
+        faster.append(ratio >= FASTER)
     ok = True if all(faster) else (False if not any(faster) else None)
     return "; ".join(parts), ok
 

@@ -12,7 +12,6 @@ import functools
 from pathlib import Path
 
 import numpy as np
-from shapely.geometry import Polygon
 from shapely.geometry.base import BaseGeometry
 
 from unsgran.errors import CaseError
@@ -121,14 +120,6 @@ def read_crs_sidecar(mesh_file: str | Path) -> str | None:
         return None
     text = path.read_text().strip()
     return parse_crs(text, str(path)).to_wkt() if text else None
-
-
-def outline_polygon(domain: BaseGeometry) -> Polygon:
-    """The single polygon of a domain, or a CaseError if it fell apart."""
-    if isinstance(domain, Polygon):
-        return domain
-    parts = getattr(domain, "geoms", [])
-    raise CaseError(f"the domain has {len(parts)} separate parts (do obstacles cut it in pieces?)")
 
 
 def grid_attribute(raster: Raster) -> str:
