@@ -117,7 +117,8 @@ def test_memory_per_output_is_the_record_and_nothing_more():
         f"record {expected / MIB:.1f} MiB ({grown / len(rec.times) / 1024:.1f} KiB per output)",
         file=sys.stderr,
     )
-    assert 0.5 * expected <= grown <= 1.25 * expected + 4 * MIB
+    # no leak beyond the record (RSS can grow by less: the allocator reuses freed pages)
+    assert grown <= 1.25 * expected + 4 * MIB
 
 
 def test_writing_results_and_checkpoints_again_and_again_leaks_nothing(tmp_path):

@@ -113,9 +113,11 @@ def hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn):
     fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, pr, kgr)
     am_h, am_n, ap_h, ap_n = hll_normal(hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn)
     mass = fl0 + am_h
-    # Upwind the contact-carried values by the direction the mass actually crosses: with a
-    # source folded in, the mass flux and the homogeneous contact speed can disagree.
-    if mass > 0.0 or (mass == 0.0 and s2 >= 0.0):
+    # Upwinded by the contact speed s2 (the paper's HLLC). With a source folded in, s2 and
+    # the mass flux can disagree in sign (~7 % of random wet pairs; h p may then dip in a
+    # half-cell update, the scheme's draining keeps it positive); upwinding by the mass
+    # flux instead made sliding deposits creep without end, so it is kept as is for now.
+    if s2 >= 0.0:
         f_t = mass * (utl if hl > H_EPS else utr)
         f_p = mass * (pl if hl > H_EPS else pr)
     else:
