@@ -45,7 +45,7 @@ import numpy as np
 
 from unsgran.geometry import rectangle
 from unsgran.io.meshfile import read_mesh, write_mesh
-from unsgran.mesh import Mesh, RawMesh, build_mesh
+from unsgran.mesh import Mesh, RawMesh, build_mesh, ordering
 from unsgran.numerics import layout as L
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import SCHEMES, Numerics, Simulation
@@ -117,45 +117,9 @@ def mesh_for(n_target: int, slope_deg: float, cache: Path, renumber: str) -> Mes
     return build_mesh(raw)
 
 
-def hilbert_key(x: np.ndarray, y: np.ndarray, bits: int = 16) -> np.ndarray:
-    """Index along the Hilbert curve of points in the unit square."""
-    n = 1 << bits
-    xi = np.clip((x * (n - 1)).astype(np.int64), 0, n - 1)
-    yi = np.clip((y * (n - 1)).astype(np.int64), 0, n - 1)
-    d = np.zeros_like(xi)
-    s = n >> 1
-    while s > 0:
-        rx = (xi & s) > 0
-        ry = (yi & s) > 0
-        d += s * s * ((3 * rx.astype(np.int64)) ^ ry.astype(np.int64))
-        mirror = ~ry & rx
-        xi = np.where(mirror, s - 1 - xi, xi)
-        yi = np.where(mirror, s - 1 - yi, yi)
-        xi, yi = np.where(~ry, yi, xi), np.where(~ry, xi, yi)
-        s >>= 1
-    return d
-
-
 def hilbert_renumbered(raw: RawMesh) -> RawMesh:
-    """The same mesh with nodes and triangles numbered along a Hilbert curve (a what-if:
-    gmsh's numbering puts neighbouring cells thousands of indices apart)."""
-    lo = raw.nodes[:, :2].min(axis=0)
-    span = float((raw.nodes[:, :2].max(axis=0) - lo).max())
-    xy = (raw.nodes[:, :2] - lo) / span
-    node_order = np.argsort(hilbert_key(xy[:, 0], xy[:, 1]), kind="stable")
-    new_index = np.empty(len(node_order), dtype=np.int64)
-    new_index[node_order] = np.arange(len(node_order))
-    centre = xy[raw.triangles].mean(axis=1)
-    cell_order = np.argsort(hilbert_key(centre[:, 0], centre[:, 1]), kind="stable")
-    return RawMesh(
-        nodes=raw.nodes[node_order],
-        triangles=new_index[raw.triangles][cell_order],
-        boundary_edges=new_index[raw.boundary_edges],
-        boundary_tags=raw.boundary_tags,
-        boundary_names=raw.boundary_names,
-        node_data={k: v[node_order] for k, v in raw.node_data.items()},
-        source=f"{raw.source} (Hilbert order)",
-    )
+    """The same mesh numbered along a Hilbert curve (what ``build_mesh(reorder=True)`` does)."""
+    return ordering.hilbert_renumbered(raw, np.asarray(raw.nodes, float), np.asarray(raw.triangles))
 
 
 def initial_thickness(case: str, mesh: Mesh) -> np.ndarray:
