@@ -76,6 +76,20 @@ def test_quick_meshes_are_coarser_and_land_in_the_mesh_folder(tmp_path):
     assert d["boundaries"]["obelisk"] == "wall"
 
 
+def test_a_case_that_does_not_resolve_is_reported_skipped(tmp_path):
+    from unsgran.paper.runner import RunSpec, run_all
+
+    case = cases.case_dict("V", "wave-propagation", tmp_path / "meshes", quick=True)
+    case["material"]["model"] = "no-such-model"
+    lines = []
+    (outcome,) = run_all(
+        [RunSpec("main", "V", "wave-propagation", "V/wp", case, "V wp")], tmp_path, echo=lines.append
+    )
+    assert outcome.status == "skipped" and "no-such-model" in outcome.message
+    assert any("SKIPPED" in line for line in lines)
+    assert json.loads((tmp_path / "runs.json").read_text())[0]["status"] == "skipped"
+
+
 # --- metrics ---------------------------------------------------------------------------
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -54,7 +55,9 @@ def register_cli(subparsers) -> None:
     p.add_argument("--threads", type=int, default=None, help="Numba threads per run (default cores / jobs)")
     p.add_argument("--reuse", action="store_true", help="keep results whose case has not changed")
     p.add_argument(
-        "--report-only", action="store_true", help="no runs: redo figures and report from OUT/runs.json"
+        "--report-only",
+        action="store_true",
+        help="no runs: remeasure the results in OUT/runs.json, redo figures and report",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=handler)
@@ -70,7 +73,8 @@ def handler(args: argparse.Namespace) -> int:
     if unknown or bad_schemes or not args.problems or not args.schemes:
         print(
             f"unsgran paper: error: problems must be among {list(cases.PROBLEMS)} (got {args.problems}), "
-            f"schemes among {list(cases.SCHEMES)} (got {args.schemes})"
+            f"schemes among {list(cases.SCHEMES)} (got {args.schemes})",
+            file=sys.stderr,
         )
         return 2
     out: Path = args.out

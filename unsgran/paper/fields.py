@@ -48,7 +48,7 @@ class ChuteResult:
         self.times = self.ds["time"].values
         self.faces = self.ds["mesh2d_face_nodes"].values.astype(np.int64)
         self.node_y = self.ds["mesh2d_node_y"].values
-        self._face_area = _areas(self.coords.node_s, self.node_y, self.faces)
+        self._face_area = self.coords.face_area
 
     def close(self) -> None:
         self.ds.close()
@@ -84,9 +84,3 @@ class ChuteResult:
         h = self.ds["h"].values[:, faces]
         rows = [centreline_profile(row, np.arange(len(faces)), which, len(centres)) for row in h]
         return self.times, centres, np.array(rows)
-
-
-def _areas(s: np.ndarray, y: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Triangle areas in the (s, y) plane [m²]."""
-    a, b, c = (np.column_stack([s[faces[:, k]], y[faces[:, k]]]) for k in range(3))
-    return 0.5 * np.abs(np.cross(b - a, c - a))

@@ -65,9 +65,7 @@ class ChuteCoordinates:
         node_s = np.interp(ds["mesh2d_node_x"].values, x_of_s, grid)
         faces = ds["mesh2d_face_nodes"].values.astype(np.int64)
         face_s = node_s[faces].mean(axis=1)
-        ny = ds["mesh2d_node_y"].values
-        a, b, c = (np.column_stack([node_s[faces[:, k]], ny[faces[:, k]]]) for k in range(3))
-        area = 0.5 * np.abs(np.cross(b - a, c - a))
+        area = plane_areas(node_s, ds["mesh2d_node_y"].values, faces)
         cell_size = float(np.sqrt(4.0 / np.sqrt(3.0) * area.mean()))
         y, theta = ds["mesh2d_face_y"].values, profile.theta(face_s)
         return cls(profile, node_s, face_s, y, theta, area, cell_size)
@@ -88,6 +86,13 @@ class ChuteCoordinates:
         edges = np.arange(0.0, 2.2 + self.cell_size, self.cell_size)
         which = np.clip(np.digitize(self.face_s[faces], edges) - 1, 0, len(edges) - 2)
         return 0.5 * (edges[1:] + edges[:-1]), faces, which
+
+
+def plane_areas(s: np.ndarray, y: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Triangle areas in the (s, y) plane [m²]."""
+    ds1, dy1 = s[faces[:, 1]] - s[faces[:, 0]], y[faces[:, 1]] - y[faces[:, 0]]
+    ds2, dy2 = s[faces[:, 2]] - s[faces[:, 0]], y[faces[:, 2]] - y[faces[:, 0]]
+    return 0.5 * np.abs(ds1 * dy2 - dy1 * ds2)
 
 
 def centreline_profile(values: np.ndarray, faces: np.ndarray, which: np.ndarray, n_bins: int) -> np.ndarray:
