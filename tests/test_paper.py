@@ -193,13 +193,27 @@ def test_quick_run_problem_V_runs_or_is_reported_skipped(quick_run):
         assert "V wave-propagation: SKIPPED" in (out / "report.md").read_text()
 
 
+def _moving(out, runs, scheme):
+    return [
+        r["label"]
+        for r in runs
+        if r["status"] == "ok" and r["scheme"] == scheme and not _metrics(out, r)["at_rest"]
+    ]
+
+
+@pytest.mark.slow
+def test_quick_run_every_wave_propagation_run_comes_to_rest(quick_run):
+    out, _, runs = quick_run
+    assert not _moving(out, runs, "wave-propagation")
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="deposits creep (cm/s) with the Savage-Hutter earth pressure and in the fractional-step "
-    "scheme; see docs/paper-reproduction.md. Remove this mark once every run comes to rest.",
+    reason="the fractional-step reference is not well balanced: its homogeneous flux moves mass "
+    "between resting cells of different thickness, so deposits on the slopes creep (cm/s); see "
+    "docs/paper-reproduction.md. Remove this mark if the reference scheme ever comes to rest.",
 )
-def test_quick_run_every_run_comes_to_rest(quick_run):
+def test_quick_run_every_fractional_step_run_comes_to_rest(quick_run):
     out, _, runs = quick_run
-    moving = [r["label"] for r in runs if r["status"] == "ok" and not _metrics(out, r)["at_rest"]]
-    assert not moving, f"still moving at the end: {moving}"
+    assert not _moving(out, runs, "fractional-step")

@@ -113,6 +113,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "earth_pressure": Key(
             (str,), "hydrostatic", "earth-pressure coefficient", _one_of("hydrostatic", "savage-hutter")
         ),
+        "earth_pressure_rate": Key(
+            NUM,
+            0.0,
+            "velocity divergence [1/s] at which the savage-hutter k reaches its active or "
+            "passive limit, blending from k = 1 at no deformation (0: sharp switch)",
+            _non_negative,
+        ),
         "density": Key(NUM, None, "bulk density [kg/m^3] (default 1600)", _positive),
         # Iverson-Denlinger only:
         "fluid_fraction": Key(NUM, None, "pore-fluid volume fraction v_f [-]", _fraction),
@@ -144,6 +151,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "cfl": Key(NUM, 0.9, "Courant number on the cell inradius", _cfl),
         "h_dry": Key(NUM, 1e-6, "thickness [m] below which cells carry no momentum", _positive),
         "rest_speed": Key(NUM, 0.0, "speed [m/s] counted as at rest", _non_negative),
+        "rest_thickness": Key(
+            NUM,
+            0.0,
+            "thickness [m] below which a cell is left out of the at-rest test (a thin residue "
+            "that goes on sliding on slopes steeper than the friction angle)",
+            _non_negative,
+        ),
     },
     "time": {
         "end": Key(NUM, REQUIRED, "end time [s]", _positive),

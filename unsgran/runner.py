@@ -104,7 +104,7 @@ def model_of(case: Case) -> Model:
     mat = case["material"]
     common = dict(
         phi_bed_deg=mat["phi_bed"], phi_int_deg=mat["phi_int"], earth_pressure=mat["earth_pressure"],
-        density=mat["density"],
+        density=mat["density"], earth_pressure_rate=mat["earth_pressure_rate"],
     )  # fmt: skip
     if mat["model"] == "iverson-denlinger":
         ratio = mat["pore_pressure_ratio"]
@@ -126,7 +126,7 @@ def numerics_of(case: Case) -> Numerics:
     n = case["numerics"]
     return Numerics(
         scheme=n["scheme"], riemann=n["riemann"], order=n["order"], cfl=n["cfl"],
-        h_dry=n["h_dry"], rest_speed=n["rest_speed"],
+        h_dry=n["h_dry"], rest_speed=n["rest_speed"], rest_thickness=n["rest_thickness"],
     )  # fmt: skip
 
 
@@ -175,6 +175,7 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         "relative_volume_error": budget / p.initial_volume if p.initial_volume > 0 else 0.0,
         "drain_events": sim.drain_events,
         "at_rest": int(sim.at_rest()),
+        "moving_volume_m3": sim.moving_volume(),
         **terrain_attrs(p.case),
     }
     bed = mesh.nodes[:, 2] + mesh.node_bed_offset * _node_normal_z(mesh)

@@ -42,6 +42,9 @@ class Numerics:
     cfl : Courant number on the cell inradius, in (0, 1].
     h_dry : thickness [m] below which a cell carries no momentum.
     rest_speed : speed [m/s] at or below which a cell counts as at rest for stop_at_rest.
+    rest_thickness : thickness [m] below which a cell is left out of the at-rest test: a
+        thin residue that goes on sliding where the bed is steeper than the friction
+        angle (as Savage-Hutter material must) does not keep the run going.
     """
 
     scheme: str = "wave-propagation"
@@ -50,6 +53,7 @@ class Numerics:
     cfl: float = 0.9
     h_dry: float = 1e-6
     rest_speed: float = 0.0
+    rest_thickness: float = 0.0
 
     def edge_kernel_and_binding(self, model: Model) -> tuple[str, float, Binding]:
         """(interior edge pass, explicit source weight, seams to bind) for this scheme."""
@@ -220,8 +224,8 @@ class Simulation:
             )  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         self._edge_kernel(
-            *args, self.n_interior, self.numerics.h_dry, self.phys, self.grad, self.rgeo, self.edge_local,
-            second, self.eflux, self.rate,
+            *args, self.n_interior, self.numerics.h_dry, self.phys, self.model.earth_pressure_params,
+            self.grad, self.rgeo, self.edge_local, second, self.eflux, self.rate,
         )  # fmt: skip
         k.wall_pass(*args, self.n_interior, self.n_wall_end, self.eflux, self.rate)
         k.open_pass(*args, self.n_wall_end, len(self.rate), self.eflux, self.rate)
@@ -309,8 +313,15 @@ class Simulation:
         return float(self.q[:, L.HP] @ self.cgeo[:, L.C_AREA])
 
     def at_rest(self) -> bool:
-        speed = np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2])
+        """Every cell at least ``rest_thickness`` thick moves at most ``rest_speed``."""
+        counted = self.prim[:, L.P_H] >= self.numerics.rest_thickness
+        speed = np.hypot(self.prim[counted, L.P_U1], self.prim[counted, L.P_U2])
         return bool(speed.max(initial=0.0) <= self.numerics.rest_speed)
+
+    def moving_volume(self) -> float:
+        """Volume of the material that moves faster than ``rest_speed`` [m^3]."""
+        moving = np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2]) > self.numerics.rest_speed
+        return float(self.q[moving, L.H] @ self.cgeo[moving, L.C_AREA])
 
     def global_velocity(self) -> np.ndarray:
         """(n_cell, 3) velocity in global x, y, z [m/s]."""
@@ -341,7 +352,7 @@ class Simulation:
         """Advance to the last output time, recording at every output time (hit exactly).
 
         With ``stop_at_rest`` the run ends at the first output time at which every cell is
-        at rest (speed <= rest_speed); the record then ends there.
+        at rest (see :meth:`at_rest`); the record then ends there.
         """
         rec = Record()
         outputs = np.asarray(output_times, dtype=float)

@@ -4,7 +4,8 @@ These are plain Python functions written against a few free names — the plug-i
 
 - ``riemann``: an edge solver of :mod:`unsgran.numerics.riemann`;
 - ``basal_stress``: a rheology of :mod:`unsgran.physics.rheology`;
-- ``earth_pressure``: an earth-pressure law of :mod:`unsgran.physics.earth_pressure`;
+- ``earth_pressure``: an earth-pressure law of :mod:`unsgran.physics.earth_pressure`
+  (with ``earth_pressure_range``, the coefficients it admits at rest);
 - ``pore_ratio`` and ``pore_relax``: a pore-pressure closure of :mod:`unsgran.physics.pore`.
 
 The two schemes share one binding: they differ in the interior edge pass and in the
@@ -88,7 +89,7 @@ from unsgran.numerics.riemann import H_EPS, physical_flux
 from unsgran.physics.sources import gravity_source
 
 # Placeholders for the seams; bind.py replaces them by real Numba functions.
-riemann = basal_stress = earth_pressure = pore_ratio = pore_relax = None
+riemann = basal_stress = earth_pressure = earth_pressure_range = pore_ratio = pore_relax = None
 
 TEMPLATES: dict[str, tuple[bool, bool]] = {}  # template name -> (parallel, inline)
 
@@ -124,17 +125,21 @@ def zero_edge(eflux, rate, e):
 
 @template(parallel=True)
 def edge_pass_wp(
-    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, grad, rgeo, edge_local, second, eflux, rate
-):
+    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux,
+    rate,
+):  # fmt: skip
     """Wave-propagation edge pass over interior edges (see :func:`wp_edge`)."""
     for e in prange(n_interior):
-        wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, second, eflux, rate)
+        wp_edge(
+            e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux, rate
+        )
 
 
 @template(parallel=True)
 def edge_pass_fs(
-    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, grad, rgeo, edge_local, second, eflux, rate
-):
+    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux,
+    rate,
+):  # fmt: skip
     """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux."""
     for e in prange(n_interior):
         left = edge_cells[e, 0]
@@ -151,7 +156,9 @@ def edge_pass_fs(
 
 
 @template(parallel=False, inline=True)
-def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, second, eflux, rate):
+def wp_edge(
+    e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux, rate
+):
     """One interior edge of the wave-propagation scheme: f(q_R) - f(q_L) - dx S split in waves.
 
     The source dx S folded in is the gravity and bed-bump potential drop between the two
@@ -196,8 +203,14 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local
         and prim[right, P_U2] == 0.0
     )
     if at_rest:  # net normal force on the strip between the centroids vs static friction
-        z1 = 0.5 * (prim[right, P_KG] * hr * hr - prim[left, P_KG] * hl * hl) + 0.5 * (hl + hr) * dphi
-        if abs(z1) <= 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]:
+        k_min, k_max = earth_pressure_range(epress)
+        lo_l, hi_l = rest_pressure_range(prim, cgeo, left, k_min, k_max)
+        lo_r, hi_r = rest_pressure_range(prim, cgeo, right, k_min, k_max)
+        gravity = 0.5 * (hl + hr) * dphi
+        z_min = 0.5 * (lo_r * hr * hr - hi_l * hl * hl) + gravity
+        z_max = 0.5 * (hi_r * hr * hr - lo_l * hl * hl) + gravity
+        hold = 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]
+        if z_min <= hold and z_max >= -hold:
             zero_edge(eflux, rate, e)
             return
     if second and hl > h_dry and hr > h_dry:
@@ -416,6 +429,15 @@ def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, n
     eflux[e, F_ML2] = length * ml2
     eflux[e, F_MR1] = length * mr1
     eflux[e, F_MR2] = length * mr2
+
+
+@njit(cache=True, inline="always")
+def rest_pressure_range(prim, cgeo, c, k_min, k_max):
+    """The pressure coefficient KG = ((1-lambda) k + lambda) g_n [m/s^2] of cell c for the
+    smallest and the largest earth-pressure coefficient admitted at rest."""
+    lam = prim[c, P_LAM]
+    gn = cgeo[c, C_GN]
+    return ((1.0 - lam) * k_min + lam) * gn, ((1.0 - lam) * k_max + lam) * gn
 
 
 @njit(cache=True, inline="always")

@@ -45,11 +45,22 @@ def _cap(h0: float, sc: float) -> str:
     return f"{h0!r} * (1 - (s - {sc!r})**2 / 0.01 - y**2 / 0.0049)"
 
 
+# Not in the paper: k blends from 1 at no deformation to its active/passive limit at
+# |div u| = 1/s (a tenth of the flows' typical u / L), so that deposits settle instead of
+# flipping between the limits cell by cell (see docs/physics.md, "Earth pressure").
+EARTH_PRESSURE_RATE = 1.0
+# The paper's 1-mm isopach: thinner residues on the 31.4/40 degree slopes (steeper than
+# the 28/29 degree friction) must go on sliding and are left out of the at-rest test.
+REST_THICKNESS = 1e-3
+# Pore-fluid drag (problem V) slows a saturated deposit exponentially, never to exactly 0.
+REST_SPEED = 1e-3
+
 DRY = {  # Table 1, dry granular flow
     "model": "savage-hutter",
     "phi_bed": 29.0,
     "phi_int": 40.0,
     "earth_pressure": "savage-hutter",
+    "earth_pressure_rate": EARTH_PRESSURE_RATE,
     "density": 1600.0,
 }
 SATURATED = {  # Table 1, fluid-saturated granular flow
@@ -58,6 +69,7 @@ SATURATED = {  # Table 1, fluid-saturated granular flow
     "phi_bed": 28.0,
     "phi_int": 42.0,
     "earth_pressure": "savage-hutter",
+    "earth_pressure_rate": EARTH_PRESSURE_RATE,
     "density": 2000.0,
     "solid_density": 2700.0,
     "fluid_density": 1200.0,
@@ -138,7 +150,7 @@ PROBLEMS: dict[str, Problem] = {
         ),
         Problem(
             "V", "V", "saturated cap (λ0 = 0.9), 290 cm³, inclined plane, 31.4°", "plane", "I", None,
-            _cap(0.0265, 0.59), 290.0, material=dict(SATURATED),
+            _cap(0.0265, 0.59), 290.0, material=dict(SATURATED), end=8.0,
         ),
     )
 }  # fmt: skip
@@ -185,7 +197,13 @@ def case_dict(
         "mesh": {"file": str(Path(mesh_dir) / f"{p.mesh_name}_{size:g}.msh"), "build": build},
         "release": {"expression": p.release},
         "material": dict(p.material),
-        "numerics": {"scheme": scheme, "riemann": "hllc", "cfl": 0.9},
+        "numerics": {
+            "scheme": scheme,
+            "riemann": "hllc",
+            "cfl": 0.9,
+            "rest_thickness": REST_THICKNESS,
+            "rest_speed": REST_SPEED,
+        },
         "time": {"end": p.end, "output_interval": p.output_interval, "stop_at_rest": True},
         "boundaries": boundaries(p),
     }

@@ -18,8 +18,8 @@ Definitions (docs/paper-reproduction.md repeats them):
   shock is a rise of h in the downslope direction over at most two bins of at least
   ``SHOCK_JUMP`` of the thicker side with wet material upslope (h ≥ 1 mm) that is
   faster than the material downslope by at least ``SHOCK_SPEED_JUMP`` (compression). The
-  shock *forms* at the first output time at which one exists and has moved upslope by
-  the next, and it *disappears* at the last output time of that run of outputs.
+  shock *forms* at the first output of the longest run of consecutive outputs with such
+  a jump along which the jump moves upslope, and *disappears* at the last output of it.
 """
 
 from __future__ import annotations
@@ -253,10 +253,12 @@ def detect_shock(ds: xr.Dataset, coords: ChuteCoordinates) -> Shock:
             found_s.append(float(centres[cand.max()]))  # the most downslope jump
     shock = Shock(times=found_t, positions=found_s)
     runs = _consecutive_runs(np.asarray(found_t), float(np.median(np.diff(times))) if len(times) > 1 else 1.0)
-    for start, stop in runs:  # the first run of outputs along which the jump moves upslope
-        if stop > start and found_s[stop] < found_s[start]:
-            shock.formation_time, shock.disappearance_time = found_t[start], found_t[stop]
-            break
+    # The longest run of outputs along which the jump moves upslope (short-lived jumps at
+    # the release, one or two outputs long, are not the travelling shock).
+    upslope = [(found_t[b] - found_t[a], a, b) for a, b in runs if b > a and found_s[b] < found_s[a]]
+    if upslope:
+        _, start, stop = max(upslope)
+        shock.formation_time, shock.disappearance_time = found_t[start], found_t[stop]
     return shock
 
 

@@ -2,6 +2,11 @@
 
 Signature ``earth_pressure(div, params) -> k``; div [1/s] is the cell's velocity
 divergence from the previous step's edge velocities (lagged by one step).
+
+Every law ``f`` comes with ``f_range(params) -> (k_min, k_max)``: the coefficients a
+material at rest may take. At rest the stress state is indeterminate (Savage & Hutter
+1989: anywhere between the active and the passive limit), so a deposit stays at rest
+wherever some admissible k balances gravity within the static basal friction.
 """
 
 from __future__ import annotations
@@ -13,10 +18,28 @@ from numba import njit
 
 @njit(cache=True, inline="always")
 def active_passive(div, params):
-    """k_act where the flow extends (div >= 0, also at rest), k_pass where it is compressed;
-    params = [k_act, k_pass]. The hydrostatic law (Mangeney, D-Claw, most codes) is
-    k_act = k_pass = 1."""
-    return params[0] if div >= 0.0 else params[1]
+    """k_act where the flow extends (div > 0), k_pass where it is compressed (div < 0);
+    params = [k_act, k_pass, rate]. The hydrostatic law (Mangeney, D-Claw, most codes) is
+    k_act = k_pass = 1.
+
+    With rate > 0 [1/s], k reaches its limit only once |div| >= rate and blends linearly
+    from k = 1 at div = 0 (no deformation) towards it. The sharp switch (rate = 0, Savage
+    & Hutter 1989) flips k by a factor k_pass / k_act (5.7 for the paper's angles) on the
+    sign of a lagged divergence: nearly resting deposits then oscillate cell by cell
+    between the two limits and never stop.
+    """
+    limit = params[0] if div >= 0.0 else params[1]
+    rate = params[2]
+    if rate <= 0.0:
+        return params[0] if div >= 0.0 else params[1]
+    w = min(1.0, abs(div) / rate)
+    return 1.0 + (limit - 1.0) * w
+
+
+@njit(cache=True, inline="always")
+def active_passive_range(params):
+    """(k_min, k_max) at rest: between the active and the passive coefficient."""
+    return min(params[0], params[1]), max(params[0], params[1])
 
 
 def savage_hutter_coefficients(phi_int_deg: float, phi_bed_deg: float) -> tuple[float, float]:

@@ -33,6 +33,8 @@ class SavageHutter:
     phi_bed_deg : basal friction angle [deg], 0 <= phi_bed < 90 (0: frictionless).
     phi_int_deg : internal friction angle [deg]; must be >= phi_bed for "savage-hutter".
     earth_pressure : "hydrostatic" (k = 1) or "savage-hutter" (active/passive k).
+    earth_pressure_rate : velocity divergence [1/s] at which the Savage-Hutter k reaches
+        its active or passive limit (blending from 1 at no deformation); 0: sharp switch.
     density : bulk density [kg/m^3] (used for pressures in outputs).
     """
 
@@ -40,6 +42,7 @@ class SavageHutter:
     phi_int_deg: float = 35.0
     earth_pressure: str = "hydrostatic"
     density: float = 1600.0
+    earth_pressure_rate: float = 0.0
 
     def __post_init__(self):
         for name in ("phi_bed_deg", "phi_int_deg"):
@@ -54,6 +57,7 @@ class SavageHutter:
                 '"hydrostatic")'
             )
         _check(self.density > 0, "density", self.density, "> 0 kg/m^3")
+        _check(self.earth_pressure_rate >= 0, "earth_pressure_rate", self.earth_pressure_rate, ">= 0 1/s")
 
     def earth_pressure_coefficients(self) -> tuple[float, float]:
         if self.earth_pressure == "hydrostatic":
@@ -151,7 +155,7 @@ class Model:
         set_(self, "rheology_params", np.array([tan_bed]))
         k_act, k_pass = mat.earth_pressure_coefficients()
         set_(self, "earth_pressure_seam", "unsgran.physics.earth_pressure:active_passive")
-        set_(self, "earth_pressure_params", np.array([k_act, k_pass]))
+        set_(self, "earth_pressure_params", np.array([k_act, k_pass, mat.earth_pressure_rate]))
         phys = np.zeros(N_PHYS)
         if isinstance(mat, IversonDenlinger):
             diff = math.pi**2 * mat.diffusivity / 4.0 if sw.pore_pressure_diffusion else 0.0
