@@ -20,7 +20,9 @@ from hypothesis import strategies as st
 from unsgran.case import SCHEMA, Case
 from unsgran.errors import CaseError
 
-PROPERTY = settings(deadline=None, max_examples=200, suppress_health_check=[HealthCheck.too_slow])
+PROPERTY = settings(
+    deadline=None, derandomize=True, max_examples=200, suppress_health_check=[HealthCheck.too_slow]
+)
 
 BASE = {
     "mesh": {"file": "m.msh"},

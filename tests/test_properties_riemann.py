@@ -29,13 +29,13 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from unsgran.numerics.riemann import hll, hllc, physical_flux, wave_speeds
 
 SOLVERS = {"hllc": hllc, "hll": hll}
-PROPERTY = settings(deadline=None, max_examples=200)
+PROPERTY = settings(deadline=None, max_examples=200, derandomize=True)  # reproducible in CI
 
 thickness = st.one_of(st.just(0.0), st.floats(1e-6, 5.0))
 velocity = st.floats(-10.0, 10.0)
@@ -109,6 +109,9 @@ def test_fluctuations_sum_to_the_flux_difference_minus_the_source(name, left, ri
 @pytest.mark.parametrize(("name", "with_source"), SOLVER_SOURCE)
 @PROPERTY
 @given(left=states(), right=states(), drop=st.floats(-5.0, 5.0))
+# A case that shows the defect (found by Hypothesis: resting equal layers with different
+# pore variables and a potential drop), so the strict xfail does not hang on the draw.
+@example(left=(1.0, 0.0, 0.0, 0.0, 1.0), right=(1.0, 0.0, 0.0, 1.0, 1.0), drop=1.0)
 def test_turning_the_edge_mirrors_the_fluctuations(name, with_source, left, right, drop):
     dphi = drop if with_source else 0.0
     out = solve(name, left, right, dphi)

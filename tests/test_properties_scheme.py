@@ -37,7 +37,9 @@ from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 
 SCHEMES = [("wave-propagation", "hllc"), ("wave-propagation", "hll"), ("fractional-step", "hllc")]
-PROPERTY = settings(deadline=None, max_examples=20, suppress_health_check=[HealthCheck.too_slow])
+PROPERTY = settings(
+    deadline=None, derandomize=True, max_examples=20, suppress_health_check=[HealthCheck.too_slow]
+)
 
 
 @pytest.fixture(autouse=True, scope="module")

@@ -345,7 +345,8 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
             grad[c, v, 1] = 0.0
         if prim[c, P_H] <= h_dry:
             continue
-        own0 = head(prim, cgeo, c, fold)
+        kg = prim[c, P_KG]  # one kg for the cell and its neighbours: theirs may differ (k_act/k_pass)
+        own0 = head(prim, cgeo, c, fold, kg)
         own1 = prim[c, P_U1]
         own2 = prim[c, P_U2]
         own3 = prim[c, P_P]
@@ -360,7 +361,7 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
             o = edge_cells[e, 1 - side]
             if o < 0:
                 continue  # mirror ghost with the cell's own values: no difference
-            v0 = head(prim, cgeo, o, fold)
+            v0 = head(prim, cgeo, o, fold, kg)
             if side == 0:
                 un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
                 v1, v2 = from_edge(un, ut, egeo[e, E_NL1], egeo[e, E_NL2])
@@ -401,9 +402,15 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
 
 
 @njit(cache=True, inline="always")
-def head(prim, cgeo, c, fold):
-    """The reconstructed thickness variable: eta = h + Phi / kg (fold = 1) or h (fold = 0)."""
-    return prim[c, P_H] + fold * (cgeo[c, C_PHI] + cgeo[c, C_GN] * cgeo[c, C_B]) / prim[c, P_KG]
+def head(prim, cgeo, c, fold, kg):
+    """The reconstructed thickness variable: eta = h + Phi / kg (fold = 1) or h (fold = 0).
+
+    kg is that of the cell being reconstructed, also for its neighbours' values: with each
+    cell's own kg the potential term Phi / kg (metres, against millimetres of h) would
+    differ between cells whose earth-pressure coefficients differ, and the limited
+    gradient would carry that difference into h at the edges.
+    """
+    return prim[c, P_H] + fold * (cgeo[c, C_PHI] + cgeo[c, C_GN] * cgeo[c, C_B]) / kg
 
 
 @njit(cache=True, inline="always")

@@ -175,6 +175,7 @@ def case_dict(
     mesh_dir: str | Path,
     quick: bool = False,
     size: float | None = None,
+    order: int = 1,
 ) -> dict[str, dict[str, Any]]:
     """The case of one problem and scheme, for :meth:`unsgran.case.Case.from_dict`.
 
@@ -185,6 +186,7 @@ def case_dict(
     mesh_dir : folder of the mesh files (built there on first use).
     quick : coarse meshes (see ``QUICK_SIZE``) instead of the paper's resolution.
     size : explicit target edge length [m] (overrides ``quick``; the grid study).
+    order : 1, or 2 (limited linear reconstruction and Heun; the order comparison).
     """
     p = PROBLEMS[problem] if isinstance(problem, str) else problem
     if scheme not in SCHEMES:
@@ -203,6 +205,7 @@ def case_dict(
             "cfl": 0.9,
             "rest_thickness": REST_THICKNESS,
             "rest_speed": REST_SPEED,
+            **({"order": order} if order != 1 else {}),
         },
         "time": {"end": p.end, "output_interval": p.output_interval, "stop_at_rest": True},
         "boundaries": boundaries(p),
@@ -260,6 +263,8 @@ def example_path(root: str | Path, problem: Problem | str) -> Path:
     return Path(root) / "examples" / "paper" / f"problem_{key.replace('-', '_')}.toml"
 
 
+# Problems whose runs are repeated at second order (the first- vs second-order comparison).
+ORDER_PROBLEMS = ("I", "II")
 # Grid study of problem I: the edge length times these factors (1.0 is the main run).
 GRID_FACTORS = (2.0, math.sqrt(2.0), 1.0)
 # Structured-diagonal flume of the orientation check: quads along s × across (the paper's

@@ -7,8 +7,9 @@ Definitions (docs/paper-reproduction.md repeats them):
 - **Front** s_f(t) / **tail** s_t(t): the largest / smallest arclength s [m] (the paper's
   x) of the centroid of a face in the mass, over the whole width. Resolution: one cell.
 - **Runout**: the front at the last output (at rest if the run came to rest).
-- **Time to rest**: the output time at which every face has speed exactly 0 (the
-  solver's ``at_rest``; the runs stop there). NaN if the run never came to rest.
+- **Time to rest**: the output time at which the solver's ``at_rest`` holds (every face
+  at least ``rest_thickness`` thick moves at most ``rest_speed``; the runs stop there).
+  NaN if the run never came to rest.
 - **Front stop time**: the first output time after which the front stays within one cell
   of its final position — when the deposit's outline stops growing, even if it creeps.
 - **Bulk speed**: the volume-weighted mean speed of all faces [m/s] (the paper's "bulk

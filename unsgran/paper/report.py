@@ -2,86 +2,23 @@
 
 One section per problem: setup and volume check, a table per run, the figures, and the
 paper's statements about that problem set against our numbers (:mod:`.statements`).
-Then the grid study and the mesh-orientation check of problem I.
+Then first vs second order (problems I and II), the grid study and the mesh-orientation
+check of problem I.
 """
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import platform
 from collections.abc import Sequence
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from unsgran.paper import cases, figures
-from unsgran.paper.fields import ChuteResult
-from unsgran.paper.metrics import EDGE_THICKNESS, RunMetrics
+from unsgran.paper.metrics import EDGE_THICKNESS
+from unsgran.paper.order import order_section
+from unsgran.paper.results import RUN_COLUMNS, UNSGRAN_VERSION, Results, figure_link, fmt, run_row, table
 from unsgran.paper.runner import RunOutcome
 from unsgran.paper.statements import statements_for
-
-try:
-    UNSGRAN_VERSION = version("unsgran")
-except PackageNotFoundError:  # a source tree that is not installed
-    UNSGRAN_VERSION = "(not installed)"
-
-RUN_COLUMNS = (
-    "run", "faces", "runout s [m]", "front stops [s]", "time to rest [s]", "creep [m/s]",
-    "max deposit [mm]", "V0 [cm³]", "volume error", "solver [s]", "run [s]", "CPU [s]", "steps",
-)  # fmt: skip
-
-
-def fmt(value: float | None, spec: str = ".3f") -> str:
-    """A number for a table; '—' for None/NaN."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "—"
-    return format(value, spec)
-
-
-def run_row(label: str, m: RunMetrics, outcome: RunOutcome) -> list[str]:
-    rest = fmt(m.time_to_rest_s, ".2f") if m.at_rest else f"not by {m.end_time_s:.2f}"
-    return [
-        label, f"{m.n_faces:,}", fmt(m.runout_m), fmt(m.front_stop_time_s, ".2f"), rest,
-        fmt(m.creep_speed_m_s, ".3f"), fmt(m.max_deposit_mm, ".1f"), fmt(m.initial_volume_cm3, ".1f"),
-        fmt(m.relative_volume_error, ".1e"), fmt(m.solver_wall_time_s, ".1f"),
-        fmt(outcome.wall_time_s, ".1f"), fmt(outcome.cpu_time_s or None, ".0f"), f"{m.steps:,}",
-    ]  # fmt: skip
-
-
-def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-class Results:
-    """The outcomes of a ``unsgran paper`` run with their metrics, looked up by run."""
-
-    def __init__(self, out: Path, outcomes: Sequence[RunOutcome]):
-        self.out = out
-        self.outcomes = list(outcomes)
-        self.metrics: dict[str, RunMetrics] = {}
-        for o in self.outcomes:
-            if o.metrics:
-                data = json.loads((out / o.metrics).read_text())
-                data.pop("case_toml", None)
-                data.pop("run_wall_time_s", None)
-                data.pop("run_cpu_time_s", None)
-                self.metrics[o.folder] = RunMetrics.from_dict(data)
-
-    def get(self, folder: str) -> RunMetrics | None:
-        return self.metrics.get(folder)
-
-    def outcome(self, folder: str) -> RunOutcome | None:
-        return next((o for o in self.outcomes if o.folder == folder), None)
-
-    def result(self, folder: str, problem: str) -> ChuteResult:
-        return ChuteResult(self.out / folder / "result.nc", problem)
-
-
-def _figure_link(path: Path, out: Path, caption: str) -> str:
-    return f"![{caption}]({path.relative_to(out).as_posix()})\n\n*{caption}*\n"
 
 
 def problem_section(res: Results, key: str, schemes: Sequence[str]) -> str:
@@ -126,21 +63,21 @@ def _figures(res: Results, key: str, done: Sequence[tuple[str, str]]) -> str:
             f"Problem {key}",
             obelisk=p.obelisk is not None,
         )
-        parts.append(_figure_link(path, res.out, f"Problem {key}: 1-mm isopachs, schemes side by side"))
+        parts.append(figure_link(path, res.out, f"Problem {key}: 1-mm isopachs, schemes side by side"))
         per_panel = 5 if len(p.slices) > 10 else 2
         path = figures.slice_figure(
             columns, p.slices, fig_dir / f"{name}_slices.png", f"Problem {key}", per_panel
         )
-        parts.append(_figure_link(path, res.out, f"Problem {key}: vertical slices, h ×3"))
+        parts.append(figure_link(path, res.out, f"Problem {key}: vertical slices, h ×3"))
         ms = [res.get(f) for _, f in done]
         path = figures.front_tail_figure(
             ms, fig_dir / f"{name}_front_tail.png", f"Problem {key}", [s for s, _ in done]
         )
-        parts.append(_figure_link(path, res.out, f"Problem {key}: front and tail positions"))
+        parts.append(figure_link(path, res.out, f"Problem {key}: front and tail positions"))
         if key == "II":
             cols = [(s, r, res.get(f)) for (s, r), (_, f) in zip(runs, done, strict=True)]
             path = figures.shock_figure(cols, fig_dir / "II_shock.png", "Problem II")
-            parts.append(_figure_link(path, res.out, "Problem II: centreline h(s, t) and the detected shock"))
+            parts.append(figure_link(path, res.out, "Problem II: centreline h(s, t) and the detected shock"))
     finally:
         for _, r in runs:
             r.close()
@@ -171,7 +108,7 @@ def obelisk_section(res: Results, schemes: Sequence[str]) -> str:
             for _, r in runs:
                 r.close()
         lines.append(
-            _figure_link(path, res.out, f"Problem IV ({scheme}): obelisk as a hole (left), as a bump")
+            figure_link(path, res.out, f"Problem IV ({scheme}): obelisk as a hole (left), as a bump")
         )
         a, b = res.get(pair[0][1]), res.get(pair[1][1])
         lines.append(
@@ -211,7 +148,7 @@ def studies_section(res: Results, quick: bool, schemes: Sequence[str]) -> str:
         ]  # fmt: skip
         lines += [table(header, rows), ""]
         path = figures.grid_figure(ms, res.out / "figures" / "I_grid.png", "Problem I: grid study")
-        lines.append(_figure_link(path, res.out, "Problem I: runout and rest time against the cell size"))
+        lines.append(figure_link(path, res.out, "Problem I: runout and rest time against the cell size"))
     for o in (o for o in res.outcomes if o.group == "orientation"):
         m, ref = res.get(o.folder), res.get(f"I/{o.scheme}")
         if m is None or ref is None:
@@ -239,7 +176,9 @@ def summary_section(res: Results, wall: float | None, quick: bool) -> str:
         + (f"; the runs took {wall:.0f} s of wall time." if wall is not None else "."),
         "",
         f"Edge of the mass: the {EDGE_THICKNESS * 1e3:g}-mm isopach. Front/tail: largest/smallest "
-        "arclength s (the paper's x) of a face with h ≥ 1 mm. Time to rest: every face has speed exactly 0. "
+        "arclength s (the paper's x) of a face with h ≥ 1 mm. Time to rest: every face with h ≥ "
+        f"{cases.REST_THICKNESS * 1e3:g} mm moves at most {cases.REST_SPEED * 1e3:g} mm/s (thinner "
+        "residues on the slopes, steeper than the friction angle, must slide on). "
         "Front stops: from then on the front stays within one cell of its final position. "
         "Creep: largest speed in the mass at the last output. "
         "Volume error: (final + outflow − initial) / initial.",
@@ -266,6 +205,8 @@ def write_report(
     parts += [problem_section(res, key, schemes) for key in problems]
     if "IV" in problems or "IV-bump" in problems:
         parts.append(obelisk_section(res, schemes))
+    if any(o.group == "order2" for o in outcomes):
+        parts.append(order_section(res, schemes))
     if any(o.group in ("grid", "orientation") for o in outcomes):
         parts.append(studies_section(res, quick, schemes))
     path = out / "report.md"

@@ -36,7 +36,7 @@ from unsgran.paper.metrics import compute_metrics
 class RunSpec:
     """One run to do.
 
-    group : "main", "grid" or "orientation".
+    group : "main", "order2" (second order), "grid" or "orientation".
     problem : problem key ("I", ..., "IV-bump", "V").
     scheme : numerical scheme.
     folder : output folder, relative to OUT.
@@ -78,14 +78,20 @@ def plan(
     quick: bool,
     studies: bool = True,
 ) -> list[RunSpec]:
-    """The runs of ``unsgran paper``: every problem × scheme, then (for problem I, if
-    ``studies``) the grid study and the mesh-orientation check."""
+    """The runs of ``unsgran paper``: every problem × scheme, then (if ``studies``)
+    problems I and II at second order, and for problem I the grid study and the
+    mesh-orientation check."""
     mesh_dir = out / "meshes"
     specs = []
     for key in problems:
         for scheme in schemes:
             case = cases.case_dict(key, scheme, mesh_dir, quick)
             specs.append(RunSpec("main", key, scheme, f"{key}/{scheme}", case, f"{key} {scheme}"))
+    for key in (k for k in cases.ORDER_PROBLEMS if studies and k in problems):
+        for scheme in schemes:
+            case = cases.case_dict(key, scheme, mesh_dir, quick, order=2)
+            label = f"{key} {scheme} order 2"
+            specs.append(RunSpec("order2", key, scheme, f"order2/{key}/{scheme}", case, label))
     if studies and "I" in problems:
         base = cases.mesh_size(cases.PROBLEMS["I"], quick)
         for factor in cases.GRID_FACTORS[:-1]:  # factor 1 is the main run
