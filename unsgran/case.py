@@ -218,6 +218,11 @@ class Case:
         if not isinstance(data, dict):
             raise CaseError(f"{source}: a case is a table of sections")
         unknown = sorted(set(data) - set(SCHEMA))
+        if "ensemble" in unknown:
+            raise CaseError(
+                f"{source}: the [ensemble] section describes an ensemble of runs; run it with "
+                f"`unsgran ensemble {source}` (or remove the section to run the case once)"
+            )
         if unknown:
             raise CaseError(f"{source}: unknown section(s) {unknown}; known sections are {list(SCHEMA)}")
         sections = {name: _resolve_section(source, name, data.get(name, {})) for name in SCHEMA}
@@ -225,7 +230,10 @@ class Case:
         return cls(source=source, base_dir=Path(base_dir), sections=sections)
 
 
-def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
+def _resolve_section(
+    source: str, name: str, given: Any, keys: dict[str, Key] | None = None
+) -> dict[str, Any]:
+    """Check a section's keys against ``keys`` (default ``SCHEMA[name]``) and fill defaults."""
     if not isinstance(given, dict):
         raise CaseError(f"{source}: [{name}] must be a table, got {type(given).__name__}")
     if name == "boundaries":
@@ -235,7 +243,7 @@ def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
                 raise CaseError(f"{source}: [boundaries] {group} = {kind!r}; expected 'wall' or 'open'")
             out[group] = kind
         return out
-    keys = SCHEMA[name]
+    keys = SCHEMA[name] if keys is None else keys
     unknown = sorted(set(given) - set(keys))
     if unknown:
         raise CaseError(f"{source}: unknown key(s) {unknown} in [{name}]; known keys are {sorted(keys)}")
@@ -395,10 +403,13 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
-def schema_markdown() -> str:
-    """A Markdown reference of every case-file key (docs/case-file.md is generated from it)."""
+def schema_markdown(schema: dict[str, dict[str, Key]] | None = None) -> str:
+    """A Markdown reference of every case-file key (docs/case-file.md is generated from it).
+
+    ``schema`` defaults to :data:`SCHEMA`; other sections (``[ensemble]``) pass their own.
+    """
     lines = []
-    for name, keys in SCHEMA.items():
+    for name, keys in (SCHEMA if schema is None else schema).items():
         lines += [f"### [{name}]", ""]
         if not keys:
             lines += [

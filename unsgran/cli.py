@@ -1,4 +1,4 @@
-"""Command line: ``unsgran run | check | mesh | export | render | paper``."""
+"""Command line: ``unsgran run | check | mesh | export | render | paper | ensemble``."""
 
 from __future__ import annotations
 
@@ -69,6 +69,9 @@ def parser() -> argparse.ArgumentParser:
         pass
     else:
         register_paper(sub)
+    from unsgran.ensemble.cli import register_cli as register_ensemble
+
+    register_ensemble(sub)
     return ap
 
 
