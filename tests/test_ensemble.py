@@ -277,3 +277,12 @@ def test_a_failing_member_is_retried_once_and_reported_while_the_others_complete
     rows = _members_table(tmp_path / "ens" / "members.csv")
     assert rows[1]["status"] == "failed" and rows[1]["error"].startswith("NumericalError")
     assert not (tmp_path / "ens" / "rasters").exists()  # no DEM, no CRS, no cell size: no rasters
+
+
+def test_an_unreachable_scheduler_is_a_clear_error():
+    from unsgran.ensemble.execute import dask_client
+    from unsgran.errors import UnsgranError
+
+    with pytest.raises(UnsgranError, match=r"--scheduler tcp://127.0.0.1:1: cannot reach a dask scheduler"):
+        with dask_client("tcp://127.0.0.1:1", timeout=1.0):
+            pass

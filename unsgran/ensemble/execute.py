@@ -26,6 +26,7 @@ from pathlib import Path
 
 from unsgran.case import Case
 from unsgran.ensemble.members import Member
+from unsgran.errors import UnsgranError
 
 MEMBERS_DIR = "members"
 
@@ -80,19 +81,27 @@ def run_member(case: Case, folder: str) -> dict:
 
 
 def _expected_errors() -> tuple[type[BaseException], ...]:
-    from unsgran.errors import UnsgranError
-
     return (UnsgranError,)
 
 
 @contextlib.contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator:
+def dask_client(scheduler: str | None = None, workers: int | None = None, timeout: float = 30.0) -> Iterator:
     """A :class:`distributed.Client` on ``scheduler``, or on a LocalCluster of ``workers``
-    single-threaded worker processes (default: the number of cores)."""
+    single-threaded worker processes (default: the number of cores).
+
+    ``timeout`` [s]: how long to try to reach ``scheduler`` before an :class:`UnsgranError`.
+    """
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        with Client(scheduler) as client:
+        try:
+            client = Client(scheduler, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as err:
+            raise UnsgranError(
+                f"--scheduler {scheduler}: cannot reach a dask scheduler there ({err}); "
+                "is it running, and is the address (e.g. tcp://HOST:8786) right?"
+            ) from None
+        with client:
             yield client
         return
     n = workers or os.cpu_count() or 1
