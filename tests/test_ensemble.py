@@ -286,3 +286,26 @@ def test_an_unreachable_scheduler_is_a_clear_error():
     with pytest.raises(UnsgranError, match=r"--scheduler tcp://127.0.0.1:1: cannot reach a dask scheduler"):
         with dask_client("tcp://127.0.0.1:1", timeout=1.0):
             pass
+
+
+@pytest.mark.slow
+def test_the_synthetic_terrain_ensemble_example_runs_with_one_command(tmp_path, capsys):
+    examples = Path(__file__).parents[1] / "examples"
+    text = (examples / "ensemble_synthetic.toml").read_text()
+    text = text.replace('"../meshes/terrain_synthetic.msh"', f'"{tmp_path / "mesh.msh"}"')  # built here
+    text = text.replace('"../terrain/', f'"{examples.parent / "terrain"}/')
+    case = tmp_path / "ensemble_synthetic.toml"
+    case.write_text(text)
+    out = tmp_path / "out"
+    assert main(["ensemble", str(case), "--out", str(out), "--workers", "2", "-q"]) == 0
+    assert "10 members, 10 complete, 0 failed" in capsys.readouterr().out
+    ds = xr.open_dataset(out / "ensemble.nc")
+    p = ds["exceedance_probability"].values
+    assert ((p >= 0) & (p <= 1)).all() and (p[0] >= p[1]).all() and (p[1] >= p[2]).all()
+    assert (p[0] == 1).any() and ((p[0] > 0) & (p[0] < 1)).any()  # certain near the release, not everywhere
+    runout = ds["runout_length"].values.reshape(5, 2)  # phi_bed 18..26 x thickness 3, 5
+    assert (np.diff(runout, axis=0) < 0).all()  # more basal friction, shorter runout
+    import rasterio
+
+    with rasterio.open(out / "rasters" / "p_exceed_0.5m.tif") as src:
+        assert src.crs.to_epsg() == 32632 and src.read(1, masked=True).max() == 1.0
