@@ -8,6 +8,7 @@ HLLC), whose kernels are compiled once and cached.
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
 
 import numpy as np
@@ -234,28 +235,25 @@ def h_max_exceeds(h_max: np.ndarray, threshold: float) -> np.ndarray:
 
 
 @pytest.fixture
-def two_worker_cluster():
-    from distributed import LocalCluster
+def two_worker_client(monkeypatch):
+    """The LocalCluster ``unsgran ensemble`` starts by default, with 2 workers."""
+    from unsgran.ensemble.execute import dask_client
 
-    with LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        env={"NUMBA_NUM_THREADS": "1"},
-    ) as cluster:
-        yield cluster
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")  # the workers get 1 all the same
+    with dask_client(workers=2) as client:
+        yield client
 
 
-def test_a_failing_member_is_retried_once_and_reported_while_the_others_complete(
-    tmp_path, two_worker_cluster
-):
+def test_a_failing_member_is_retried_once_and_reported_while_the_others_complete(tmp_path, two_worker_client):
+    client = two_worker_client  # one thread and NUMBA_NUM_THREADS=1 per worker
+    assert list(client.nthreads().values()) == [1, 1]
+    assert set(client.run(os.getenv, "NUMBA_NUM_THREADS").values()) == {"1"}
     case = write_case(tmp_path)
     # g = 1e200 m/s^2 blows the run up at its first step (a NumericalError inside the run)
     ens = load_ensemble(case, vary=["physics.gravity=9.81,1e200,9"], thresholds=THRESHOLDS)
     said: list[str] = []
     result = run_ensemble(
-        ens, tmp_path / "ens", scheduler=two_worker_cluster.scheduler_address, progress=False, log=said.append
+        ens, tmp_path / "ens", scheduler=client.scheduler.address, progress=False, log=said.append
     )
     good, bad, other = result.outcomes
     assert good.status == "complete" and good.attempts == 1 and good.error == ""
