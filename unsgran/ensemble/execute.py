@@ -33,7 +33,7 @@ MEMBERS_DIR = "members"
 
 @dataclass
 class Outcome:
-    """How a member ended: ``status`` is ``complete`` or ``failed``."""
+    """How a member ended: ``status`` is ``complete`` or ``failed`` (``pending`` while it runs)."""
 
     member: Member
     folder: Path
@@ -126,17 +126,24 @@ def execute(
     ``client_factory`` opens the dask client (default :func:`dask_client`); it is called
     only if some member has work left.
     """
-    outcomes = {m.index: Outcome(m, member_folder(out, m), "complete") for m in members}
-    pending = [m for m in members if not is_done(outcomes[m.index].folder, m.case.to_toml())]
+    outcomes = {m.index: Outcome(m, member_folder(out, m), "pending") for m in members}
+    pending = []
+    for m in members:
+        if is_done(outcomes[m.index].folder, m.case.to_toml()):
+            outcomes[m.index].status = "complete"
+        else:
+            pending.append(m)
     if not pending:
         return [outcomes[m.index] for m in members]
     from distributed import as_completed
     from tqdm import tqdm
 
     show = progress if progress is not None else _is_terminal()
-    bar = tqdm(total=len(pending), desc="members", unit="member", disable=not show)
     say = log or (lambda text: tqdm.write(text))
-    with (client_factory or dask_client)() as client:
+    with (
+        tqdm(total=len(pending), desc="members", unit="member", disable=not show) as bar,
+        (client_factory or dask_client)() as client,
+    ):
         futures = {}
 
         def submit(m: Member):
@@ -175,7 +182,6 @@ def execute(
             outcome.status = "failed"
             say(f"member {m.index} ({label}) failed {outcome.attempts} times: {_short(outcome.error)}")
             bar.update()
-    bar.close()
     return [outcomes[m.index] for m in members]
 
 
