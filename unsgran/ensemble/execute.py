@@ -80,6 +80,21 @@ def run_member(case: Case, folder: str) -> dict:
     return {"ok": True, "error": "", "wall_time_s": time.perf_counter() - start}
 
 
+def compile_kernels(member: Member) -> None:
+    """Compile the Numba kernels of a member's model here, into the on-disk cache.
+
+    Workers on this machine then load them instead of each compiling the same kernels at
+    the same time (about 30 s of a core each on first use). A member whose case cannot be
+    prepared is left to fail, with its error, in its own run.
+    """
+    from unsgran.runner import prepare
+
+    try:
+        prepare(member.case)
+    except UnsgranError:
+        pass
+
+
 def _expected_errors() -> tuple[type[BaseException], ...]:
     return (UnsgranError,)
 
@@ -120,11 +135,13 @@ def execute(
     retries: int = 1,
     progress: bool | None = None,
     log: Callable[[str], None] | None = None,
+    warm: Callable[[Member], None] | None = None,
 ) -> list[Outcome]:
     """Run the members that are not done (see module docstring); one :class:`Outcome` each.
 
     ``client_factory`` opens the dask client (default :func:`dask_client`); it is called
-    only if some member has work left.
+    only if some member has work left, and so is ``warm`` (with the first such member,
+    before the client opens; see :func:`compile_kernels`).
     """
     outcomes = {m.index: Outcome(m, member_folder(out, m), "pending") for m in members}
     pending = []
@@ -135,6 +152,8 @@ def execute(
             pending.append(m)
     if not pending:
         return [outcomes[m.index] for m in members]
+    if warm is not None:
+        warm(pending[0])
     from distributed import as_completed
     from tqdm import tqdm
 

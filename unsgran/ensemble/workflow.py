@@ -93,8 +93,10 @@ def run_ensemble(
     def client():
         return execute.dask_client(scheduler, workers)
 
+    # A LocalCluster's workers share this machine's kernel cache: fill it once, here.
+    warm = execute.compile_kernels if scheduler is None else None
     outcomes = execute.execute(
-        ensemble.members, out, client, retries=ensemble.spec.retries, progress=progress, log=log
+        ensemble.members, out, client, retries=ensemble.spec.retries, progress=progress, log=log, warm=warm
     )
     if not any(o.status == "complete" for o in outcomes):
         return EnsembleResult(ensemble, outcomes, None)
