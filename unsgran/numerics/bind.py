@@ -91,7 +91,16 @@ def kernels_for(binding: Binding) -> ModuleType:
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
         with os.fdopen(fd, "w") as fh:
             fh.write(source)
-        os.replace(tmp, path)
+        try:  # atomic create-if-absent: of processes racing here, exactly one file wins
+            os.link(tmp, path)
+        except FileExistsError:
+            pass
+        except OSError:  # a file system without hard links
+            if not path.exists():
+                os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
     if str(folder) not in sys.path:
         sys.path.append(str(folder))
     module = importlib.import_module(name)
