@@ -65,6 +65,12 @@ def _non_negative_thickness(v) -> str | None:
     return _non_negative(v)
 
 
+def _non_negative_depth(v) -> str | None:
+    if isinstance(v, str):
+        return None if v.strip() else "a depth [m] or the name of a raster file"
+    return _non_negative(v)
+
+
 def _times(v) -> str | None:
     ok = all(isinstance(t, int | float) and not isinstance(t, bool) and t >= 0 for t in v)
     return None if ok and v else "a non-empty list of times [s] >= 0"
@@ -134,6 +140,36 @@ SCHEMA: dict[str, dict[str, Key]] = {
             (str,), None, "conserved pore variable: h p_b or h lambda", _one_of("pressure", "ratio")
         ),
         "max_pore_pressure_ratio": Key(NUM, None, "upper clip of lambda, < 1", _fraction),
+        # Basal rheology (docs/rheology.md):
+        "rheology": Key(
+            (str,),
+            None,
+            "basal rheology (default coulomb, with phi_bed)",
+            _one_of("coulomb", "voellmy", "mu-i"),
+        ),
+        "voellmy_mu": Key(NUM, None, "Voellmy Coulomb coefficient mu [-]", _non_negative),
+        "voellmy_xi": Key(NUM, None, "Voellmy turbulence coefficient xi [m/s^2]", _positive),
+        "mu_s": Key(NUM, None, "mu(I): friction coefficient at rest mu_s [-]", _non_negative),
+        "mu_2": Key(NUM, None, "mu(I): limiting friction coefficient mu_2 [-], > mu_s", _non_negative),
+        "i_0": Key(NUM, None, "mu(I): inertial number I_0 [-]", _positive),
+        "grain_diameter": Key(NUM, None, "mu(I): grain diameter d [m]", _positive),
+    },
+    "entrainment": {  # docs/entrainment.md; no law: the bed does not erode
+        "erodible_depth": Key(
+            (int, float, str),
+            None,
+            "erodible bed depth [m], a number or a raster file sampled at cell centroids",
+            _non_negative_depth,
+        ),
+        "law": Key((str,), None, "entrainment law", _one_of("constant", "shear-threshold")),
+        "rate": Key(NUM, None, "constant: erosion rate [m/s]", _positive),
+        "erosion_energy": Key(NUM, None, "shear-threshold: specific erosion energy e_b [J/kg]", _positive),
+        "critical_stress": Key(
+            NUM,
+            None,
+            "shear-threshold: basal shear stress tau_c [Pa] below which nothing erodes (0)",
+            _non_negative,
+        ),
     },
     "physics": {
         "gravity": Key(NUM, 9.81, "gravitational acceleration [m/s^2]", _positive),
@@ -301,7 +337,23 @@ def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
             f"{source}: [time] end / output_interval = {t['end'] / t['output_interval']:.3g} outputs; "
             f"at most {MAX_OUTPUTS:,} are kept in memory and written — increase output_interval"
         )
+    _check_entrainment(source, s["entrainment"])
     _check_build(source, s["mesh"].get("build"))
+
+
+def _check_entrainment(source: str, ent: dict[str, Any]) -> None:
+    """A law and an erodible depth go together; the law's keys are checked."""
+    from unsgran.physics.entrainment import law_from_keys
+
+    if ("law" in ent) != ("erodible_depth" in ent):
+        raise CaseError(
+            f"{source}: [entrainment] 'law' and 'erodible_depth' go together (how the bed erodes and "
+            "how deep it is erodible [m])"
+        )
+    if "law" in ent:
+        law_from_keys(ent["law"], ent, source)
+    elif extra := sorted(k for k in ent if k != "erodible_depth"):
+        raise CaseError(f"{source}: [entrainment] {extra} need a law")
 
 
 #: Largest number of output times a case may ask for (every output is kept in memory).
@@ -341,6 +393,7 @@ def _resolve_material(source: str, mat: dict[str, Any]) -> None:
         for key, name in PRESET_KEYS.items():
             if key not in mat and (saturated or key in DRY_PRESET_KEYS):
                 mat[key] = PRESETS[mat["preset"]][name]
+    _resolve_rheology(source, mat)
     if "phi_bed" not in mat:
         raise CaseError(
             f"{source}: [material] phi_bed is required (basal friction angle [deg]) unless a preset is given"
@@ -361,6 +414,25 @@ def _resolve_material(source: str, mat: dict[str, Any]) -> None:
             f"{source}: [material] {extra} apply to model = 'iverson-denlinger' only; "
             "remove them or set the model"
         )
+
+
+def _resolve_rheology(source: str, mat: dict[str, Any]) -> None:
+    """Check the rheology's keys; phi_bed defaults to the angle of its static friction."""
+    from unsgran.physics.rheology import RHEOLOGIES, rheology_from_keys, rheology_keys
+
+    name = mat.get("rheology", "coulomb")
+    own = RHEOLOGIES[name][1]
+    if foreign := sorted(k for k in rheology_keys() if k in mat and k not in own):
+        raise CaseError(
+            f"{source}: [material] {foreign} do not apply to rheology = {name!r}; remove them or set "
+            "the rheology"
+        )
+    if name != "coulomb":
+        try:
+            law = rheology_from_keys(name, mat, 0.0)
+        except CaseError as err:
+            raise CaseError(f"{source}: {err}") from None
+        mat.setdefault("phi_bed", math.degrees(math.atan(law.static_friction())))
 
 
 def dumps_toml(sections: dict[str, dict[str, Any]]) -> str:

@@ -22,7 +22,9 @@ from unsgran.io.meshfile import read_mesh, write_mesh
 from unsgran.io.ugrid import build_dataset, write_result
 from unsgran.mesh import Mesh, RawMesh, build_mesh
 from unsgran.numerics.layout import C_GN
+from unsgran.physics.entrainment import law_from_keys
 from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
+from unsgran.physics.rheology import rheology_from_keys
 from unsgran.solver import Numerics, Record, Simulation
 from unsgran.terrain import read_raster
 from unsgran.terrain.dem import case_crs_wkt, case_dem, terrain_attrs
@@ -102,9 +104,10 @@ def initial_thickness(case: Case, mesh: Mesh) -> np.ndarray:
 def model_of(case: Case) -> Model:
     """The physics of a case: material (with its preset resolved), switches and gravity."""
     mat = case["material"]
+    rheology = rheology_from_keys(mat.get("rheology", "coulomb"), mat, mat["phi_bed"])
     common = dict(
         phi_bed_deg=mat["phi_bed"], phi_int_deg=mat["phi_int"], earth_pressure=mat["earth_pressure"],
-        density=mat["density"], earth_pressure_rate=mat["earth_pressure_rate"],
+        density=mat["density"], earth_pressure_rate=mat["earth_pressure_rate"], rheology=rheology,
     )  # fmt: skip
     if mat["model"] == "iverson-denlinger":
         ratio = mat["pore_pressure_ratio"]
@@ -119,7 +122,9 @@ def model_of(case: Case) -> Model:
         material = SavageHutter(**common)
     phys = case["physics"]
     switches = Switches(**{f.name: phys[f.name] for f in fields(Switches)})
-    return Model(material, gravity=phys["gravity"], switches=switches)
+    ent = case["entrainment"]
+    law = law_from_keys(ent["law"], ent, str(case.source)) if "law" in ent else None
+    return Model(material, gravity=phys["gravity"], switches=switches, entrainment=law)
 
 
 def numerics_of(case: Case) -> Numerics:
@@ -153,7 +158,20 @@ def prepare(case: Case | str | Path) -> Prepared:
         c = mesh.cell_centroid
         ratio = np.clip(read_raster(case.path(ratio)).sample(c[:, 0], c[:, 1], "cell centroid"), 0.0, None)
     sim.set_state(h0, pore_pressure_ratio=ratio)
+    if sim.entraining:
+        sim.set_erodible(erodible_depth(case, mesh))
     return Prepared(case, mesh, sim, output_times(case), sim.volume())
+
+
+def erodible_depth(case: Case, mesh: Mesh) -> np.ndarray | float:
+    """``[entrainment] erodible_depth`` [m]: a number, or a raster sampled at cell centroids
+    (negative or no-data values are not erodible)."""
+    depth = case["entrainment"]["erodible_depth"]
+    if not isinstance(depth, str):
+        return depth
+    c = mesh.cell_centroid
+    values = read_raster(case.path(depth)).sample(c[:, 0], c[:, 1], "cell centroid")
+    return np.clip(np.nan_to_num(values, nan=0.0), 0.0, None)
 
 
 def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
@@ -161,7 +179,9 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
     mesh, sim = p.mesh, p.sim
     volume = np.array(rec.volume)
     outflow = np.array(rec.outflow)
-    budget = volume[-1] + outflow[-1] - p.initial_volume
+    entrained = np.array(rec.entrained) if sim.entraining else np.zeros_like(volume)
+    budget = volume[-1] + outflow[-1] - p.initial_volume - entrained[-1]
+    supplied = p.initial_volume + entrained[-1]  # the volume that ever flowed
     attrs = {
         "case": p.case.to_toml(),
         "case_file": str(p.case.source),
@@ -172,12 +192,14 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         "solver_wall_time_s": sim.wall_time,
         "end_time_s": sim.time,
         "initial_volume_m3": p.initial_volume,
-        "relative_volume_error": budget / p.initial_volume if p.initial_volume > 0 else 0.0,
+        "relative_volume_error": budget / supplied if supplied > 0 else 0.0,
         "drain_events": sim.drain_events,
         "at_rest": int(sim.at_rest()),
         "moving_volume_m3": sim.moving_volume(),
         **terrain_attrs(p.case),
     }
+    if sim.entraining:
+        attrs["entrained_volume_m3"] = float(entrained[-1])
     bed = mesh.nodes[:, 2] + mesh.node_bed_offset * _node_normal_z(mesh)
     return build_dataset(
         nodes=mesh.nodes,
@@ -191,10 +213,27 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         speed_max=sim.speed_max,
         volume=volume,
         attrs=attrs,
-        extra_time_vars={"outflow_volume": (outflow, "m3", "cumulative volume left through open boundaries")},
-        extra_face_vars=_pore_fields(p, rec),
+        extra_time_vars={
+            "outflow_volume": (outflow, "m3", "cumulative volume left through open boundaries"),
+            **_entrainment_series(p, rec),
+        },
+        extra_face_vars={**_pore_fields(p, rec), **_entrainment_fields(p, rec)},
         crs_wkt=case_crs_wkt(p.case, mesh.source),
     )
+
+
+def _entrainment_series(p: Prepared, rec: Record) -> dict:
+    """entrained_volume time series (runs with entrainment only)."""
+    if not p.sim.entraining:
+        return {}
+    return {"entrained_volume": (np.array(rec.entrained), "m3", "cumulative volume entrained from the bed")}
+
+
+def _entrainment_fields(p: Prepared, rec: Record) -> dict:
+    """erosion_depth face variable (runs with entrainment only)."""
+    if not p.sim.entraining:
+        return {}
+    return {"erosion_depth": (np.array(rec.eroded), "m", "depth of bed material entrained so far")}
 
 
 def _pore_fields(p: Prepared, rec: Record) -> dict:

@@ -88,6 +88,8 @@ class Record:
     lam: list[np.ndarray] = field(default_factory=list)
     volume: list[float] = field(default_factory=list)
     outflow: list[float] = field(default_factory=list)
+    eroded: list[np.ndarray] = field(default_factory=list)  # entrainment only: eroded depth [m]
+    entrained: list[float] = field(default_factory=list)  # entrainment only: volume [m^3]
 
 
 class Simulation:
@@ -122,6 +124,9 @@ class Simulation:
         self.rate = np.zeros(mesh.topology.n_edge)
         self.h_max = np.zeros(n)
         self.speed_max = np.zeros(n)
+        self.entraining = model.entrainment is not None
+        self.erodible = np.zeros(n)  # erodible depth of the bed [m] (set_erodible)
+        self.eroded = np.zeros(n)  # depth eroded so far [m], at most erodible
         self._touched = np.zeros(8 * n + 16, dtype=np.int64)
         self._q2 = np.zeros_like(self.q)  # Heun's second stage
         self._prim2 = np.zeros_like(self.prim)
@@ -174,12 +179,14 @@ class Simulation:
             0.0, self.q, self.prim, self._q_new, self._prim_new, self._peak_scratch, self._peak_scratch
         )
         self._drain(1.0, self.q, self.prim, self._q_new, self._prim_new)
+        m = self.model
         if self.numerics.order == 2:
-            m = self.model
             self.kernels.average_states(
                 self.q, self.q, self.prim, self.cgeo, self.numerics.h_dry, m.rheology_params,
                 m.earth_pressure_params, m.pore_params, self._q2, self._prim2,
             )  # fmt: skip
+        if self.entraining:
+            self._entrain(0.0)
 
     def set_state(
         self,
@@ -212,7 +219,25 @@ class Simulation:
         self.initial_pore_total = self.pore_total()
         np.maximum(self.h_max, h, out=self.h_max)
 
+    def set_erodible(self, depth: np.ndarray | float) -> None:
+        """Erodible bed depth per cell [m] (a number or one finite value >= 0 per cell);
+        resets the eroded depth. Needs a model with an entrainment law."""
+        if not self.entraining:
+            raise CaseError("an erodible depth needs an entrainment law ([entrainment] law)")
+        d = np.broadcast_to(np.asarray(depth, dtype=float), (self.mesh.n_cell,))
+        if not np.isfinite(d).all() or (d < 0).any():
+            raise CaseError("the erodible depth must be finite and >= 0 m in every cell")
+        self.erodible[:] = d
+        self.eroded[:] = 0.0
+
     # -- one step -------------------------------------------------------------------------
+    def _entrain(self, dt: float) -> None:
+        m = self.model
+        self.kernels.entrain_pass(
+            self.q, self.prim, self.cgeo, dt, self.numerics.h_dry, m.rheology_params,
+            m.earth_pressure_params, m.pore_params, m.entrainment_params, self.erodible, self.eroded,
+        )  # fmt: skip
+
     def _edges(self, prim: np.ndarray) -> None:
         """All edge passes on the state ``prim`` (with its limited gradients at order 2)."""
         k = self.kernels
@@ -291,6 +316,8 @@ class Simulation:
             )  # fmt: skip
         self.q, self._q_new = self._q_new, self.q
         self.prim, self._prim_new = self._prim_new, self.prim
+        if self.entraining:  # cell-local, on the accepted state of the whole step
+            self._entrain(dt)
         self.outflow_volume += dt * outflow
         self.time += dt
         self.steps += 1
@@ -307,6 +334,10 @@ class Simulation:
     def volume(self) -> float:
         """Volume of material in the domain [m^3] (thickness times true area)."""
         return float(self.q[:, L.H] @ self.cgeo[:, L.C_AREA])
+
+    def entrained_volume(self) -> float:
+        """Volume of bed material entrained so far [m^3] (eroded depth times true area)."""
+        return float(self.eroded @ self.cgeo[:, L.C_AREA])
 
     def pore_total(self) -> float:
         """Integral of the pore variable h p over the domain (h p_b [Pa m^3] or h lambda [m^3])."""
@@ -388,6 +419,9 @@ class Simulation:
         rec.lam.append(self.prim[:, L.P_LAM].copy())
         rec.volume.append(self.volume())
         rec.outflow.append(self.outflow_volume)
+        if self.entraining:
+            rec.eroded.append(self.eroded.copy())
+            rec.entrained.append(self.entrained_volume())
 
 
 def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:

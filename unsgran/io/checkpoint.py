@@ -9,7 +9,8 @@ A checkpoint holds the state the time loop carries and nothing else (the loop of
 call and the continued run takes exactly the steps the uninterrupted one would:
 
 - the arrays ``q``, ``prim`` (saved, not recomputed, so the next step sees the same bits),
-  ``h_max``, ``speed_max``;
+  ``h_max``, ``speed_max`` and ``eroded`` (the entrained depth; zero without entrainment,
+  and absent from checkpoints written before entrainment existed);
 - the counters ``time`` [s], ``steps``, ``outflow_volume`` [m^3], ``drain_events``,
   ``wall_time`` [s], ``retried_steps``, and ``next_output`` (index of the first output time
   not yet recorded);
@@ -40,7 +41,7 @@ from unsgran.solver import Record, Simulation
 
 CHECKPOINT_NAME = "checkpoint.npz"
 FORMAT = "unsgran-checkpoint-1"
-ARRAYS = ("q", "prim", "h_max", "speed_max")
+ARRAYS = ("q", "prim", "h_max", "speed_max", "eroded")
 COUNTERS = {  # name -> type
     "time": float,
     "steps": int,
@@ -50,6 +51,9 @@ COUNTERS = {  # name -> type
     "retried_steps": int,
     "next_output": int,
 }
+#: Arrays and record fields that checkpoints older than entrainment do not have.
+OPTIONAL = ("eroded",)
+OPTIONAL_RECORD = ("eroded", "entrained")
 #: Sections that may differ between the checkpoint's case and the case given to resume:
 #: they change what is written, not what is computed.
 RESUME_MAY_CHANGE = ("output",)
@@ -157,14 +161,18 @@ def load(path: str | Path) -> Checkpoint:
             if "format" not in data or str(data["format"]) != FORMAT:
                 raise CheckpointError(f"{path} is not an unsgran checkpoint of format {FORMAT}")
             record = Record(
-                **{f.name: _as_list(data[f"record.{f.name}"]) for f in dataclasses.fields(Record)}
+                **{
+                    f.name: _as_list(data[f"record.{f.name}"])
+                    for f in dataclasses.fields(Record)
+                    if f"record.{f.name}" in data or f.name not in OPTIONAL_RECORD
+                }
             )
             return Checkpoint(
                 case_toml=str(data["case_toml"]),
                 case_source=str(data["case_source"]),
                 base_dir=str(data["base_dir"]),
                 mesh_digest=str(data["mesh_digest"]),
-                arrays={k: data[f"array.{k}"] for k in ARRAYS},
+                arrays={k: data[f"array.{k}"] for k in ARRAYS if f"array.{k}" in data or k not in OPTIONAL},
                 counters={k: t(data[f"counter.{k}"]) for k, t in COUNTERS.items() if f"counter.{k}" in data},
                 record=record,
             )

@@ -25,6 +25,7 @@ from types import ModuleType
 import numba
 
 from unsgran.numerics import kernels, layout, riemann
+from unsgran.physics import entrainment, sources
 
 SEAMS = ("riemann", "basal_stress", "earth_pressure", "pore_ratio", "pore_relax")
 
@@ -79,7 +80,7 @@ def kernels_for(binding: Binding) -> ModuleType:
     source = _module_source(binding)
     # Numba's cache does not notice changes in called functions of other modules: key the
     # generated module on the source of every module the kernels call into as well.
-    deps = [kernels.__file__, layout.__file__, riemann.__file__]
+    deps = [kernels.__file__, layout.__file__, riemann.__file__, entrainment.__file__, sources.__file__]
     deps += [importlib.import_module(getattr(binding, s).split(":")[0]).__file__ for s in SEAMS]
     stamp = "".join(Path(p).read_text() for p in sorted(set(deps)))
     digest = hashlib.sha1((source + stamp + numba.__version__).encode()).hexdigest()[:16]

@@ -86,6 +86,7 @@ from unsgran.numerics.layout import (
     H,
 )
 from unsgran.numerics.riemann import H_EPS, physical_flux
+from unsgran.physics.entrainment import erosion_rate
 from unsgran.physics.sources import gravity_source
 
 # Placeholders for the seams; bind.py replaces them by real Numba functions.
@@ -777,6 +778,45 @@ def init_primitives(q, cgeo, h_dry, rheo, epress, pore, prim):
             epress,
             pore,
         )
+
+
+@template(parallel=True)
+def entrain_pass(q, prim, cgeo, dt, h_dry, rheo, epress, pore, ero, erodible, eroded):
+    """Entrain erodible bed into every wet, moving cell over a step dt [s], in place.
+
+    The depth dt * rate (:func:`unsgran.physics.entrainment.erosion_rate`, from the basal
+    shear stress of the rheology at the cell's speed) is capped by what is left of the
+    cell's erodible depth ``erodible`` [m]; ``eroded`` [m] accumulates it. The entrained
+    material joins the flow at rest: h grows, the momentum stays (so the flow slows), the
+    pore variable keeps its specific value. The bed itself does not move
+    (docs/entrainment.md). Runs after a whole step, on an accepted state.
+    """
+    for c in prange(q.shape[0]):
+        h = q[c, H]
+        left = erodible[c] - eroded[c]
+        if h <= h_dry or left <= 0.0:
+            continue
+        u1 = prim[c, P_U1]
+        u2 = prim[c, P_U2]
+        speed = math.sqrt(u1 * u1 + u2 * u2)
+        if speed == 0.0:
+            continue
+        gn = cgeo[c, C_GN]
+        centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
+        sigma = (1.0 - prim[c, P_LAM]) * h * max(gn + centripetal, 0.0)
+        depth = dt * erosion_rate(basal_stress(h, speed, sigma, rheo), speed, ero)
+        if depth <= 0.0:
+            continue
+        if depth >= left:
+            depth = left
+            eroded[c] = erodible[c]
+        else:
+            eroded[c] = min(eroded[c] + depth, erodible[c])
+        h_new = h + depth
+        hp = q[c, HP] * (h_new / h)
+        q[c, H] = h_new
+        q[c, HP] = hp
+        set_primitives(prim, c, h_new, q[c, HU], q[c, HV], hp, h_dry, prim[c, P_DIV], gn, rheo, epress, pore)
 
 
 @template(parallel=False)

@@ -16,6 +16,8 @@ import numpy as np
 from unsgran.errors import CaseError
 from unsgran.numerics.layout import N_PHYS, PH_DRAG, PH_INT, PH_VISC
 from unsgran.physics.earth_pressure import savage_hutter_coefficients
+from unsgran.physics.entrainment import Entrainment
+from unsgran.physics.rheology import Coulomb, Rheology
 
 EARTH_PRESSURES = ("hydrostatic", "savage-hutter")
 PORE_TRANSPORTS = ("pressure", "ratio")
@@ -36,6 +38,8 @@ class SavageHutter:
     earth_pressure_rate : velocity divergence [1/s] at which the Savage-Hutter k reaches
         its active or passive limit (blending from 1 at no deformation); 0: sharp switch.
     density : bulk density [kg/m^3] (used for pressures in outputs).
+    rheology : the basal rheology (:mod:`unsgran.physics.rheology`); None: Coulomb with
+        phi_bed.
     """
 
     phi_bed_deg: float = 30.0
@@ -43,6 +47,7 @@ class SavageHutter:
     earth_pressure: str = "hydrostatic"
     density: float = 1600.0
     earth_pressure_rate: float = 0.0
+    rheology: Rheology | None = None
 
     def __post_init__(self):
         for name in ("phi_bed_deg", "phi_int_deg"):
@@ -58,6 +63,10 @@ class SavageHutter:
             )
         _check(self.density > 0, "density", self.density, "> 0 kg/m^3")
         _check(self.earth_pressure_rate >= 0, "earth_pressure_rate", self.earth_pressure_rate, ">= 0 1/s")
+
+    def basal_rheology(self) -> Rheology:
+        """The basal rheology (Coulomb with phi_bed unless another one is given)."""
+        return self.rheology if self.rheology is not None else Coulomb(self.phi_bed_deg)
 
     def earth_pressure_coefficients(self) -> tuple[float, float]:
         if self.earth_pressure == "hydrostatic":
@@ -131,11 +140,16 @@ class Switches:
 
 @dataclass(frozen=True)
 class Model:
-    """What the solver binds: seam names and their parameter arrays, and gravity [m/s^2]."""
+    """What the solver binds: seam names and their parameter arrays, and gravity [m/s^2].
+
+    ``entrainment`` is the law of an erodible bed (None: the bed does not erode), with its
+    parameter array ``entrainment_params`` (see :mod:`unsgran.physics.entrainment`).
+    """
 
     material: SavageHutter
     gravity: float = 9.81
     switches: Switches = Switches()
+    entrainment: Entrainment | None = None
     rheology_seam: str = field(init=False)
     rheology_params: np.ndarray = field(init=False, repr=False)
     earth_pressure_seam: str = field(init=False)
@@ -144,15 +158,19 @@ class Model:
     pore_relax_seam: str = field(init=False)
     pore_params: np.ndarray = field(init=False, repr=False)
     phys: np.ndarray = field(init=False, repr=False)
+    entrainment_params: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         mat, sw = self.material, self.switches
         if not self.gravity > 0:
             raise CaseError(f"gravity = {self.gravity}: must be > 0 m/s^2")
         set_ = object.__setattr__
-        tan_bed = math.tan(math.radians(mat.phi_bed_deg)) if sw.basal_friction else 0.0
-        set_(self, "rheology_seam", "unsgran.physics.rheology:coulomb")
-        set_(self, "rheology_params", np.array([tan_bed]))
+        # Without basal friction every rheology is frictionless Coulomb (tau = 0).
+        rheology = mat.basal_rheology() if sw.basal_friction else Coulomb(0.0)
+        set_(self, "rheology_seam", rheology.seam)
+        set_(self, "rheology_params", rheology.params(self.gravity))
+        law = self.entrainment
+        set_(self, "entrainment_params", law.params(mat.density) if law is not None else np.zeros(4))
         k_act, k_pass = mat.earth_pressure_coefficients()
         set_(self, "earth_pressure_seam", "unsgran.physics.earth_pressure:active_passive")
         set_(self, "earth_pressure_params", np.array([k_act, k_pass, mat.earth_pressure_rate]))
