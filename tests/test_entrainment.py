@@ -175,3 +175,19 @@ def test_entrainment_errors_name_the_keys():
         case(erodible_depth=1.0)
     with pytest.raises(CaseError, match=r"c.toml.*erodible_depth = -1.0"):
         case(erodible_depth=-1.0, law="constant", rate=0.1)
+
+
+def test_erodible_depth_from_a_raster(tmp_path):
+    from unsgran.io.export_raster import write_ascii_grid
+    from unsgran.terrain.raster import Raster
+
+    x = -0.1 + 0.05 * (np.arange(26) + 0.5)  # cell centres over the 1 m x 0.4 m rectangle
+    values = np.tile(np.where(x > 0.4, 0.002, 0.0), (14, 1))
+    raster = Raster(values, x0=-0.1, y0=0.6, dx=0.05, dy=0.05, nodata=None, crs_wkt=None, source="e")
+    write_ascii_grid(tmp_path / "erodible.asc", raster, fmt="%.6f")
+    ds = run_case(tmp_path / "raster", ERODING.format(depth=f'"{tmp_path / "erodible.asc"}"'))
+    eroded = ds["erosion_depth"].isel(time=-1).values
+    face_x = ds["mesh2d_face_x"].values
+    assert eroded.max() > 0 and eroded.max() <= 0.002
+    assert (eroded[face_x < 0.35] == 0.0).all()  # not erodible there, though the flow passed
+    assert ds["h_max"].values[face_x < 0.35].max() > 0.01

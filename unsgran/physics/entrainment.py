@@ -11,8 +11,8 @@ with tau_b = rho tau the basal shear stress of the flow's rheology [Pa], |u| the
 - ``shear-threshold``: erosion-energy law with a threshold — the power the basal shear
   stress in excess of the bed's strength tau_c [Pa] does on the bed, (tau_b - tau_c)|u|
   [W/m^2], spent at e_b [J/kg] per unit eroded mass (the erosion-energy idea of Sovilla et
-  al. 2006, used by AvaFrame's com1DFA with a threshold tau_c; here the excess over tau_c,
-  so that the rate rises from 0 at the threshold).
+  al. 2006; here with the excess over tau_c, so that the rate rises from 0 at the
+  threshold).
 
 The eroded bed material joins the flow at the flow's bulk density (one volume for one
 volume) and at rest (zero momentum). The laws' ``params(rho)`` give the kernel's array
