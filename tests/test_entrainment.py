@@ -109,6 +109,7 @@ expression = "where((x - 0.25)**2 + (y - 0.2)**2 < 0.1**2, 0.03, 0.0)"
 
 [material]
 phi_bed = 25.0
+phi_int = 25.0  # given: a resumed run's case lists it in the given order
 
 [time]
 end = 0.4
@@ -123,12 +124,18 @@ east = "open"
 ERODING = '[entrainment]\nerodible_depth = {depth}\nlaw = "constant"\nrate = 0.005'
 
 
-def run_case(folder: Path, entrainment: str) -> xr.Dataset:
-    from unsgran.runner import run
-
+def write_case(folder: Path, entrainment: str) -> Path:
+    """The case in ``folder``; every folder of a test shares the mesh of its parent."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "case.toml"
     path.write_text(CASE.format(entrainment=entrainment, mesh=folder.parent / "slope.msh"))
+    return path
+
+
+def run_case(folder: Path, entrainment: str) -> xr.Dataset:
+    from unsgran.runner import run
+
+    path = write_case(folder, entrainment)
     return run(path, out_dir=folder / "out", progress=False)
 
 
@@ -191,3 +198,30 @@ def test_erodible_depth_from_a_raster(tmp_path):
     assert eroded.max() > 0 and eroded.max() <= 0.002
     assert (eroded[face_x < 0.35] == 0.0).all()  # not erodible there, though the flow passed
     assert ds["h_max"].values[face_x < 0.35].max() > 0.01
+
+
+def test_interrupted_run_resumes_bit_identically(tmp_path, monkeypatch):
+    """The eroded depth is in the checkpoint: a resumed eroding run is the same run."""
+    import os
+    import signal
+
+    from reliability_helpers import RUN_SPECIFIC_ATTRS, assert_same_result, patch_step
+
+    from unsgran.errors import RunInterrupted
+    from unsgran.runner import run
+
+    reference = run_case(tmp_path / "reference", ERODING.format(depth=0.002))
+    case = write_case(tmp_path / "stopped", ERODING.format(depth=0.002))
+    out = case.parent / "out"
+
+    def before(sim, dt_limit):
+        if sim.steps + 1 == 15:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    patch_step(monkeypatch, before)
+    with pytest.raises(RunInterrupted):
+        run(case, out_dir=out, progress=False)
+    monkeypatch.undo()
+    resumed = run(None, out_dir=out, progress=False, resume=True)
+    assert float(resumed["entrained_volume"][-1]) > 0
+    assert_same_result(resumed, reference, ignore_attrs=RUN_SPECIFIC_ATTRS | {"case_file"})
