@@ -37,7 +37,7 @@ class SavageHutter:
     earth_pressure : "hydrostatic" (k = 1) or "savage-hutter" (active/passive k).
     earth_pressure_rate : velocity divergence [1/s] at which the Savage-Hutter k reaches
         its active or passive limit (blending from 1 at no deformation); 0: sharp switch.
-    density : bulk density [kg/m^3] (used for pressures in outputs).
+    density : bulk density [kg/m^3] (pressures in outputs; basal stress of the entrainment law).
     rheology : the basal rheology (:mod:`unsgran.physics.rheology`); None: Coulomb with
         phi_bed.
     """
