@@ -90,6 +90,26 @@ def test_a_case_that_does_not_resolve_is_reported_skipped(tmp_path):
     assert json.loads((tmp_path / "runs.json").read_text())[0]["status"] == "skipped"
 
 
+def test_an_interrupted_paper_run_keeps_the_list_of_finished_runs(tmp_path):
+    from unsgran.paper.runner import RunSpec, load_outcomes, run_all
+
+    specs = []
+    for scheme in ("wave-propagation", "fractional-step"):
+        case = cases.case_dict("I", scheme, tmp_path / "meshes", size=0.05)
+        case["time"] = {"end": 0.05, "output_interval": 0.05}
+        specs.append(RunSpec("main", "I", scheme, f"I/{scheme}", case, f"I {scheme}"))
+
+    def echo(line: str) -> None:
+        if line.startswith("[ 2/2]") and "..." not in line:
+            raise KeyboardInterrupt  # Ctrl-C just after the second run finished
+
+    with pytest.raises(KeyboardInterrupt):
+        run_all(specs, tmp_path, echo=echo)
+    (done,) = load_outcomes(tmp_path)
+    assert done.label == "I wave-propagation" and done.status == "ok"
+    assert (tmp_path / done.metrics).exists()
+
+
 # --- metrics ---------------------------------------------------------------------------
 
 

@@ -253,7 +253,8 @@ class Simulation:
             self.grad, self.rgeo, self.edge_local, second, self.eflux, self.rate,
         )  # fmt: skip
         k.wall_pass(*args, self.n_interior, self.n_wall_end, self.eflux, self.rate)
-        k.open_pass(*args, self.n_wall_end, len(self.rate), self.eflux, self.rate)
+        fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
+        k.open_pass(*args, self.n_wall_end, len(self.rate), fold, self.eflux, self.rate)
 
     def _cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
         m = self.model

@@ -538,9 +538,16 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
 
 
 @template(parallel=False)  # few edges: a parallel section would cost more than it saves
-def open_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
+def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, eflux, rate):
     """Open (free outflow) boundary edges: the outside repeats the inside state, so the
-    cell's own flux leaves; where the flow points inwards nothing may enter (a wall)."""
+    cell's own flux leaves; where the flow points inwards nothing may enter (a wall).
+
+    With ``fold`` = 1 (wave propagation, whose gravity comes from the edges) the edge
+    also carries the source of the half cell between the centroid and the edge,
+    h (Phi_e - Phi_c) along the normal, as an interior edge does at second order:
+    without it the outlet cells feel only part of their downslope gravity and the
+    flow piles up at the outlet.
+    """
     for e in prange(start, stop):
         c = edge_cells[e, 0]
         h = prim[c, P_H]
@@ -558,6 +565,11 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
             continue
         for j in range(eflux.shape[1]):
             eflux[e, j] = 0.0
+        gn = cgeo[c, C_GN]
+        drop = egeo[e, E_PHI] + gn * egeo[e, E_B] - cgeo[c, C_PHI] - gn * cgeo[c, C_B]
+        source = fold * length * h * drop  # momentum fluctuation into the cell, normal part
+        eflux[e, F_ML1] = source * n1
+        eflux[e, F_ML2] = source * n2
         eflux[e, F_MASS] = length * h * un
         eflux[e, F_PORE] = length * h * un * prim[c, P_P]
         eflux[e, F_DIV] = length * un

@@ -28,6 +28,7 @@ import xarray as xr
 
 from unsgran.case import Case
 from unsgran.errors import CaseError, UnsgranError
+from unsgran.io.atomic import write_text_atomic
 from unsgran.paper import cases
 from unsgran.paper.metrics import compute_metrics
 
@@ -230,7 +231,19 @@ def run_all(
     progress: bool | None = None,
     echo: Callable[[str], None] = print,
 ) -> list[RunOutcome]:
-    """Do every run, ``jobs`` at a time; print one line per run; write OUT/runs.json."""
+    """Do every run, ``jobs`` at a time; print one line per run; write OUT/runs.json.
+
+    runs.json is rewritten (atomically) after every finished run, so an interrupted
+    ``unsgran paper`` leaves a list of what is done: ``--report-only`` reports it and
+    ``--reuse`` continues with the rest.
+    """
+    order = {s.label: i for i, s in enumerate(specs)}
+
+    def record(done: list[RunOutcome]) -> list[RunOutcome]:
+        done = sorted(done, key=lambda o: order[o.label])
+        write_text_atomic(out / "runs.json", json.dumps([asdict(o) for o in done], indent=1))
+        return done
+
     out.mkdir(parents=True, exist_ok=True)
     jobs = max(1, min(jobs, len(specs)))
     threads = threads or max(1, (os.cpu_count() or 1) // jobs)
@@ -255,6 +268,7 @@ def run_all(
             outcome = execute(spec, out, progress, reuse, threads)
             echo(f"[{k:2d}/{n}] {spec.label}: {describe(outcome, out)}")
             outcomes.append(outcome)
+            record(outcomes + skipped)
     else:
         context = get_context("spawn")
         with ProcessPoolExecutor(
@@ -272,10 +286,8 @@ def run_all(
                     )  # fmt: skip
                 echo(f"[{k:2d}/{n}] {spec.label}: {describe(outcome, out)}")
                 outcomes.append(outcome)
-    order = {s.label: i for i, s in enumerate(specs)}
-    outcomes = sorted(outcomes + skipped, key=lambda o: order[o.label])
-    (out / "runs.json").write_text(json.dumps([asdict(o) for o in outcomes], indent=1))
-    return outcomes
+                record(outcomes + skipped)
+    return record(outcomes + skipped)
 
 
 def load_outcomes(out: Path) -> list[RunOutcome]:
