@@ -1,7 +1,9 @@
-"""Throughput of the first-order scheme in triangle-updates per second.
+"""Throughput of the solver in triangle-updates per second, at first and second order.
 
 One triangle-update is one cell advanced by one time step, so a mesh of n triangles
-stepped N times in t seconds does n * N / t updates per second. Every cell counts,
+stepped N times in t seconds does n * N / t updates per second. At second order a step
+has two Heun stages (two edge and cell passes, plus the averaging); it still counts as
+one update per cell, so the two orders are compared at equal steps. Every cell counts,
 wet or dry, so the cases are set up with (nearly) every cell wet and moving:
 
 - ``sh``: dry Savage-Hutter material with Coulomb friction (phi_bed = 20 deg,
@@ -23,6 +25,8 @@ cached as .msh files (gmsh takes ~15 s for 200k triangles).
     python benchmarks/throughput.py                         # both cases, 50k and 200k
     python benchmarks/throughput.py --threads 1,2 --sizes 50000 --profile
     python benchmarks/throughput.py --scheme fractional-step --json out.json
+    python benchmarks/throughput.py --order 1,2 --threads 1,2 --renumber hilbert
+    python benchmarks/throughput.py --sizes 50000,200000,800000 --renumber hilbert  # size sweep
 """
 
 from __future__ import annotations
@@ -51,6 +55,8 @@ from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import SCHEMES, Numerics, Simulation
 
 TARGET = 10e6  # triangle-updates/s for dry SH with friction on a 2-core machine
+TARGET_ORDER2 = 5e6  # triangle-updates/s at second order (issue 5), two Heun stages = one update
+TARGET_SH_VS_WATER = 1.5  # issue 7: dry granular flow within 1.5x of the water case's cost
 
 # gmsh's Frontal-Delaunay gives about MESH_K / size**2 triangles on a unit square
 # (calibrated: size 0.0068 -> 50,202 triangles, 0.0034 -> 200,314).
@@ -69,6 +75,7 @@ QUIET = 0.2  # a block counts as quiet when other processes used less than this 
 class Result:
     case: str
     scheme: str
+    order: int  # 1: forward Euler; 2: limited reconstruction + Heun (two stages = one update)
     threads: int
     renumber: str
     n_cell: int
@@ -79,6 +86,7 @@ class Result:
     min: float
     max: float
     ms_per_step: float  # at the median
+    ns_per_update: float  # wall time per triangle-step at the median [ns]
     setup_s: float  # Simulation() incl. kernel compile / cache load
     warmup_s: float
     sim_time: float  # simulated time at the end [s]
@@ -193,82 +201,91 @@ def run_steps(sim: Simulation, n: int) -> None:
             raise RuntimeError("the flow came to rest during the benchmark: nothing to time")
 
 
-def bench_case(
-    case: str,
-    mesh: Mesh,
-    scheme: str,
-    threads: int,
-    renumber: str,
-    steps: int | None,
-    repeats: int,
-    warmup: int,
-    block_seconds: float,
-    profile: bool,
-    quiet_wait: float = 0.0,
-) -> Result:
-    numba.set_num_threads(threads)
-    t0 = time.perf_counter()
-    sim = Simulation(mesh, model_for(case), Numerics(scheme=scheme, riemann="hllc"), boundaries={})
-    sim.set_state(initial_thickness(case, mesh))
-    setup = time.perf_counter() - t0
+class Bench:
+    """One configuration (case, mesh, scheme, order, threads): built and warmed up once,
+    then timed block by block, so that several configurations can be timed alternately
+    (their ratios then see the same machine load)."""
 
-    t0 = time.perf_counter()
-    run_steps(sim, 2)  # anything left lazy happens here
-    t1 = time.perf_counter()
-    run_steps(sim, max(warmup - 2, 1))
-    t2 = time.perf_counter()
-    per_step = (t2 - t1) / max(warmup - 2, 1)
-    if steps is None:  # blocks of about block_seconds each
-        steps = max(5, math.ceil(block_seconds / per_step))
+    def __init__(
+        self, case: str, mesh: Mesh, scheme: str, order: int, threads: int, renumber: str,
+        steps: int | None, warmup: int, block_seconds: float,
+    ):  # fmt: skip
+        self.case, self.mesh, self.scheme, self.order = case, mesh, scheme, order
+        self.threads, self.renumber = threads, renumber
+        numba.set_num_threads(threads)
+        t0 = time.perf_counter()
+        numerics = Numerics(scheme=scheme, riemann="hllc", order=order)
+        self.sim = Simulation(mesh, model_for(case), numerics, boundaries={})
+        self.sim.set_state(initial_thickness(case, mesh))
+        self.setup = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_steps(self.sim, 2)  # anything left lazy happens here
+        t1 = time.perf_counter()
+        run_steps(self.sim, max(warmup - 2, 1))
+        t2 = time.perf_counter()
+        self.warmup = t2 - t0
+        per_step = (t2 - t1) / max(warmup - 2, 1)
+        # blocks of about block_seconds each
+        self.steps = steps if steps is not None else max(5, math.ceil(block_seconds / per_step))
+        self.rates: list[float] = []
+        self.others: list[float | None] = []
+        self.cpu_rates: list[float] = []
+        self._busy = self._steal = self._wall = 0.0
 
-    n = mesh.n_cell
-    rates, block_others, cpu_rates = [], [], []
-    busy, steal_sum, wall = 0.0, 0.0, 0.0
-    for _ in range(repeats):
+    def time_block(self, quiet_wait: float = 0.0) -> None:
+        numba.set_num_threads(self.threads)
         if quiet_wait > 0:
             wait_quiet(quiet_wait)
+        n = self.mesh.n_cell
         meter = LoadMeter()
         meter.start()
         b0, c0 = time.perf_counter(), time.process_time()
-        run_steps(sim, steps)
+        run_steps(self.sim, self.steps)
         dt = time.perf_counter() - b0
-        cpu_rates.append(n * steps / max(time.process_time() - c0, 1e-9))
+        self.cpu_rates.append(n * self.steps / max(time.process_time() - c0, 1e-9))
         others, steal = meter.stop()
-        rates.append(n * steps / dt)
-        block_others.append(others)
+        self.rates.append(n * self.steps / dt)
+        self.others.append(others)
         if others is not None:
-            busy, steal_sum, wall = busy + others * dt, steal_sum + steal * dt, wall + dt
-    quiet = [r for r, o in zip(rates, block_others, strict=True) if o is not None and o < QUIET]
+            self._busy += others * dt
+            self._steal += steal * dt
+            self._wall += dt
 
-    h = sim.q[:, L.H]
-    speed = np.hypot(sim.prim[:, L.P_U1], sim.prim[:, L.P_U2])
-    median = statistics.median(rates)
-    return Result(
-        case=case,
-        scheme=scheme,
-        threads=numba.get_num_threads(),
-        renumber=renumber,
-        n_cell=n,
-        n_edge=mesh.topology.n_edge,
-        steps_per_block=steps,
-        blocks=repeats,
-        median=median,
-        min=min(rates),
-        max=max(rates),
-        ms_per_step=1e3 * n / median,
-        setup_s=setup,
-        warmup_s=t2 - t0,
-        sim_time=sim.time,
-        wet_fraction=float(np.mean(h > sim.numerics.h_dry)),
-        moving_fraction=float(np.mean(speed > 0.0)),
-        other_cpus=busy / wall if wall else None,
-        steal=steal_sum / wall if wall else None,
-        quiet_median=statistics.median(quiet) if len(quiet) >= 3 else None,
-        per_cpu_second=statistics.median(cpu_rates),
-        block_rates=rates,
-        block_other_cpus=block_others,
-        profile=phase_profile(sim, max(steps, 10)) if profile else None,
-    )
+    def result(self, profile: bool) -> Result:
+        sim, n, rates = self.sim, self.mesh.n_cell, self.rates
+        quiet = [r for r, o in zip(rates, self.others, strict=True) if o is not None and o < QUIET]
+        h = sim.q[:, L.H]
+        speed = np.hypot(sim.prim[:, L.P_U1], sim.prim[:, L.P_U2])
+        median = statistics.median(rates)
+        numba.set_num_threads(self.threads)
+        return Result(
+            case=self.case,
+            scheme=self.scheme,
+            order=self.order,
+            threads=self.threads,
+            renumber=self.renumber,
+            n_cell=n,
+            n_edge=self.mesh.topology.n_edge,
+            steps_per_block=self.steps,
+            blocks=len(rates),
+            median=median,
+            min=min(rates),
+            max=max(rates),
+            ms_per_step=1e3 * n / median,
+            ns_per_update=1e9 / median,
+            setup_s=self.setup,
+            warmup_s=self.warmup,
+            sim_time=sim.time,
+            wet_fraction=float(np.mean(h > sim.numerics.h_dry)),
+            moving_fraction=float(np.mean(speed > 0.0)),
+            other_cpus=self._busy / self._wall if self._wall else None,
+            steal=self._steal / self._wall if self._wall else None,
+            quiet_median=statistics.median(quiet) if len(quiet) >= 3 else None,
+            per_cpu_second=statistics.median(self.cpu_rates),
+            block_rates=rates,
+            block_other_cpus=self.others,
+            profile=phase_profile(sim, max(self.steps, 10)) if profile else None,
+        )
 
 
 class _TimedKernels:
@@ -352,8 +369,8 @@ def fmt_rate(r: float) -> str:
 
 def print_table(results: list[Result]) -> None:
     head = (
-        f"{'case':6} {'scheme':17} {'order':7} {'thr':>3} {'cells':>7} {'steps':>5}x{'blk':<3}"
-        f" {'median':>9} {'min':>9} {'max':>9} {'ms/step':>7} {'wet':>4} {'moving':>6}"
+        f"{'case':6} {'scheme':17} {'ord':>3} {'numbering':9} {'thr':>3} {'cells':>7} {'steps':>5}x{'blk':<3}"
+        f" {'median':>9} {'min':>9} {'max':>9} {'ms/step':>7} {'ns/upd':>6} {'wet':>4} {'moving':>6}"
         f" {'others':>6} {'steal':>5} {'quiet':>9} {'per-CPU-s':>9}"
     )
     print()
@@ -369,16 +386,23 @@ def print_table(results: list[Result]) -> None:
         steal = "?" if r.steal is None else f"{r.steal:.0%}"
         quiet = "-" if r.quiet_median is None else fmt_rate(r.quiet_median)
         print(
-            f"{r.case:6} {r.scheme:17} {r.renumber:7} {r.threads:3d} {r.n_cell:7d}"
+            f"{r.case:6} {r.scheme:17} {r.order:3d} {r.renumber:9} {r.threads:3d} {r.n_cell:7d}"
             f" {r.steps_per_block:5d}x{r.blocks:<3d} {fmt_rate(r.median)} {fmt_rate(r.min)}"
-            f" {fmt_rate(r.max)} {r.ms_per_step:7.2f} {r.wet_fraction:4.0%} {r.moving_fraction:6.0%}"
+            f" {fmt_rate(r.max)} {r.ms_per_step:7.2f} {r.ns_per_update:6.0f} {r.wet_fraction:4.0%}"
+            f" {r.moving_fraction:6.0%}"
             f" {others:>6} {steal:>5} {quiet:>9} {fmt_rate(r.per_cpu_second)}"
         )
-    sh = [r for r in results if r.case == "sh"]
+    sh = [r for r in results if r.case == "sh" and r.order == 1]
     if sh:
         best = max(r.median for r in sh)
         verdict = "meets" if best >= TARGET else f"is {best / TARGET:.0%} of"
-        print(f"\nbest dry-SH median {best / 1e6:.2f} M/s {verdict} the target {TARGET / 1e6:g} M/s")
+        print(f"\nbest dry-SH order-1 median {best / 1e6:.2f} M/s {verdict} the target {TARGET / 1e6:g} M/s")
+    second = [r for r in results if r.order == 2]
+    if second:
+        best = max(r.median for r in second)
+        verdict = "meets" if best >= TARGET_ORDER2 else f"is {best / TARGET_ORDER2:.0%} of"
+        print(f"best order-2 median {best / 1e6:.2f} M/s {verdict} the target {TARGET_ORDER2 / 1e6:g} M/s")
+    print_ratios(results)
     if any(r.other_cpus is not None and r.other_cpus > 0.25 for r in results):
         print("warning: other processes were busy while timing; these numbers understate the code")
     for r in results:
@@ -403,6 +427,43 @@ def print_table(results: list[Result]) -> None:
         if "cell_pass" in p:
             print(f"; cell pass: {r.n_cell / p['cell_pass'] / 1e3:.2f} M cells/s", end="")
         print()
+
+
+def ratio_rows(results: list[Result]) -> list[dict[str, object]]:
+    """Ratios between configurations timed alternately: cost of sh vs water, of order 2 vs
+    order 1 (same everything else), and cost per triangle-step vs the smallest mesh."""
+    key = {(r.case, r.scheme, r.order, r.renumber, r.threads, r.n_cell): r for r in results}
+    rows = []
+    for (case, scheme, order, num, thr, n), r in key.items():
+        w = key.get(("water", scheme, order, num, thr, n))
+        if case == "sh" and w is not None:
+            rows.append({"what": "sh/water cost", "scheme": scheme, "order": order, "numbering": num,
+                         "threads": thr, "cells": n, "ratio": w.median / r.median,
+                         "target": TARGET_SH_VS_WATER})  # fmt: skip
+        o1 = key.get((case, scheme, 1, num, thr, n))
+        if order == 2 and o1 is not None:
+            rows.append({"what": "order2/order1 cost", "case": case, "scheme": scheme, "numbering": num,
+                         "threads": thr, "cells": n, "ratio": o1.median / r.median})  # fmt: skip
+    sizes = sorted({r.n_cell for r in results})
+    for r in results:
+        if len(sizes) > 1 and r.n_cell != sizes[0]:
+            base = key.get((r.case, r.scheme, r.order, r.renumber, r.threads, sizes[0]))
+            if base is not None:
+                rows.append({"what": "cost/triangle-step vs smallest", "case": r.case, "scheme": r.scheme,
+                             "order": r.order, "numbering": r.renumber, "threads": r.threads,
+                             "cells": r.n_cell, "ratio": base.median / r.median})  # fmt: skip
+    return rows
+
+
+def print_ratios(results: list[Result]) -> None:
+    rows = ratio_rows(results)
+    if not rows:
+        return
+    print("\nratios of medians (timed alternately; cost = 1 / throughput):")
+    for row in rows:
+        extra = ", ".join(f"{k}={v}" for k, v in row.items() if k not in ("what", "ratio", "target"))
+        target = f"  (target <= {row['target']:g})" if "target" in row else ""
+        print(f"  {row['what']:32} {row['ratio']:5.2f}  {extra}{target}")
 
 
 def machine() -> dict[str, object]:
@@ -442,6 +503,7 @@ def main(argv: list[str] | None = None) -> int:
         help=f"comma-separated, from {list(RENUMBER)}: renumber nodes and cells before build_mesh "
         "(hilbert: a what-if for cache locality)",
     )
+    ap.add_argument("--order", default="1", help="comma-separated scheme orders, from 1, 2")
     ap.add_argument("--steps", type=int, default=None, help="steps per timed block (default: auto)")
     ap.add_argument("--block-seconds", type=float, default=0.5, help="target length of a block (auto)")
     ap.add_argument("--repeats", type=int, default=7, help="timed blocks per case (>= 5)")
@@ -465,7 +527,10 @@ def main(argv: list[str] | None = None) -> int:
 
     cases = names(args.cases, CASES)
     schemes = names(args.scheme, SCHEMES)
-    orders = names(args.renumber, RENUMBER)
+    numberings = names(args.renumber, RENUMBER)
+    order_list = int_list(args.order)
+    if bad := [o for o in order_list if o not in (1, 2)]:
+        ap.error(f"--order {bad}: choose from 1, 2")
     if args.repeats < 5:
         ap.error("--repeats must be at least 5")
     max_threads = numba.config.NUMBA_NUM_THREADS
@@ -481,22 +546,34 @@ def main(argv: list[str] | None = None) -> int:
     )
     results: list[Result] = []
     for n_target in args.sizes:
+        # every configuration of one mesh size is built first, then timed block by block in
+        # turn, so that ratios between them (sh / water, order 2 / order 1, 1 / 2 threads)
+        # come from the same stretch of machine load
+        benches: list[Bench] = []
         for case in cases:
-            for order in orders:
-                mesh = mesh_for(n_target, CASE_SLOPE[case], args.mesh_cache, order)
+            for numbering in numberings:
+                mesh = mesh_for(n_target, CASE_SLOPE[case], args.mesh_cache, numbering)
                 for scheme in schemes:
-                    for t in threads:
-                        r = bench_case(
-                            case, mesh, scheme, t, order, args.steps, args.repeats, args.warmup,
-                            args.block_seconds, args.profile, args.quiet_wait,
-                        )  # fmt: skip
-                        print(
-                            f"  {case:5} {scheme:17} {order:7} {r.threads} thr {r.n_cell:7d} cells:"
-                            f" median {r.median / 1e6:.2f} M/s (min {r.min / 1e6:.2f},"
-                            f" max {r.max / 1e6:.2f}; setup {r.setup_s:.1f} s)",
-                            flush=True,
-                        )
-                        results.append(r)
+                    for order in order_list:
+                        for t in threads:
+                            benches.append(
+                                Bench(case, mesh, scheme, order, t, numbering, args.steps, args.warmup,
+                                      args.block_seconds)
+                            )  # fmt: skip
+        for _ in range(args.repeats):
+            for b in benches:
+                b.time_block(args.quiet_wait)
+        for b in benches:
+            r = b.result(args.profile)
+            print(
+                f"  {r.case:5} {r.scheme:17} order {r.order} {r.renumber:7} {r.threads} thr"
+                f" {r.n_cell:7d} cells:"
+                f" median {r.median / 1e6:.2f} M/s (min {r.min / 1e6:.2f},"
+                f" max {r.max / 1e6:.2f}; setup {r.setup_s:.1f} s)",
+                flush=True,
+            )
+            results.append(r)
+        del benches
     bandwidth = {}
     if args.profile:
         for t in threads:
@@ -506,11 +583,14 @@ def main(argv: list[str] | None = None) -> int:
     print_table(results)
     if bandwidth:
         print("\nSTREAM triad: " + ", ".join(f"{bw:.1f} GB/s with {t} thr" for t, bw in bandwidth.items()))
-    print(f"numba threading layer: {layer}")
+    print(f"numba threading layer: {layer}; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if args.json:
         payload = {
             "machine": info | {"threading_layer": layer},
             "target_sh": TARGET,
+            "target_order2": TARGET_ORDER2,
+            "load_average": os.getloadavg(),
+            "ratios": ratio_rows(results),
             "stream_triad_gb_s": bandwidth,
             "results": [asdict(r) for r in results],
         }
