@@ -6,30 +6,32 @@ import logging
 import time
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from unsgran import geometry, supervise
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError, NumericalError, RunInterrupted
-from unsgran.geometry.terrain import build_case_terrain_mesh
 from unsgran.initial import thickness_from_expression, to_bed_normal
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
-from unsgran.io.export import write_outputs
 from unsgran.io.meshfile import read_mesh, write_mesh
-from unsgran.io.ugrid import build_dataset, write_result
 from unsgran.mesh import Mesh, RawMesh, build_mesh
 from unsgran.numerics.layout import C_GN
 from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
 from unsgran.solver import Numerics, Record, Simulation
 from unsgran.terrain import read_raster
 from unsgran.terrain.dem import case_crs_wkt, case_dem, terrain_attrs
-from unsgran.terrain.release import case_polygon_release
 from unsgran.validate import check_boundaries, check_input_files
 
-MESH_BUILDERS = {"flume": geometry.flume, "plane": geometry.plane, "rectangle": geometry.rectangle}
+if TYPE_CHECKING:
+    import xarray as xr
+
+# xarray, gmsh, shapely and the exporters are imported where they are used, so that a run
+# reaches its first time step without paying for them (benchmarks/startup.py).
+
+MESH_BUILDERS = ("flume", "plane", "rectangle")  # gmsh builders of unsgran.geometry (imported on use)
 
 
 @dataclass
@@ -51,6 +53,8 @@ def load_raw_mesh(case: Case) -> RawMesh:
         build = dict(spec["build"])
         kind = build.pop("kind", None)
         if kind == "dem":  # real terrain from [terrain] dem and polygons (also writes MESH.msh.prj)
+            from unsgran.geometry.terrain import build_case_terrain_mesh
+
             build_case_terrain_mesh(case, build, path)
             return read_mesh(path)
         if kind not in MESH_BUILDERS:
@@ -58,7 +62,7 @@ def load_raw_mesh(case: Case) -> RawMesh:
                 f"{case.source}: [mesh] build.kind = {kind!r}; choose from {sorted([*MESH_BUILDERS, 'dem'])}"
             )
         try:
-            raw = MESH_BUILDERS[kind](**build)
+            raw = getattr(geometry, kind)(**build)
         except (TypeError, ValueError) as err:
             raise CaseError(f"{case.source}: [mesh] build: {err}") from None
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -91,6 +95,8 @@ def initial_thickness(case: Case, mesh: Mesh) -> np.ndarray:
     if "expression" in rel:
         h = thickness_from_expression(mesh, rel["expression"], f"{case.source}: [release] expression")
     elif "polygon" in rel:
+        from unsgran.terrain.release import case_polygon_release
+
         h = case_polygon_release(case, mesh)
     else:
         raster = read_raster(case.path(rel["raster"]))
@@ -177,6 +183,8 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         "at_rest": int(sim.at_rest()),
         **terrain_attrs(p.case),
     }
+    from unsgran.io.ugrid import build_dataset
+
     bed = mesh.nodes[:, 2] + mesh.node_bed_offset * _node_normal_z(mesh)
     return build_dataset(
         nodes=mesh.nodes,
@@ -292,6 +300,8 @@ def run(
             state = checkpoint.capture(sim, p.case, rec, next_output, guard.retried_steps)
             checkpoint.save(state, folder / CHECKPOINT_NAME)
         if rec.times:
+            from unsgran.io.ugrid import write_result
+
             ds = _dataset(p, rec, guard, t0, status, **attrs)
             write_result(ds, folder / "result.nc")
 
@@ -325,9 +335,13 @@ def run(
             ) from None
         ds = _dataset(p, rec, guard, t0, "complete")
         if write:
+            from unsgran.io.ugrid import write_result
+
             write_result(ds, folder / "result.nc")
             (folder / CHECKPOINT_NAME).unlink(missing_ok=True)
     if write:  # after the signal handlers are gone: Ctrl-C stops an export at once
+        from unsgran.io.export import write_outputs
+
         write_outputs(p.case, ds, folder)  # [output] rasters / vtu / render
     return ds
 

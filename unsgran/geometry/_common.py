@@ -4,6 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+# The paper's grid has 400 × 100 cells; split in two, that is 80,000 triangles. Edge
+# lengths of equilateral triangles with the same mean area, calibrated against gmsh's
+# Frontal-Delaunay output (see tests/test_geometry.py::test_default_sizes_give_paper_resolution).
+DEFAULT_FLUME_SIZE = 0.0036  # [m]
+DEFAULT_PLANE_SIZE = 0.0062  # [m]
+
 
 def signed_areas_xy(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """Signed triangle areas in the (x, y) projection [m²]; positive means CCW from above."""

@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 
 from unsgran.errors import UnsgranError
-from unsgran.geometry import paper
 from unsgran.geometry._common import min_angles_deg
 from unsgran.io.meshfile import write_mesh
 from unsgran.mesh.raw import RawMesh
@@ -19,16 +18,22 @@ PROBLEMS = ("I", "II", "III", "IV", "V")
 
 
 def _build_flume(args: argparse.Namespace) -> RawMesh:
+    from unsgran.geometry import paper  # gmsh: imported when a mesh is built
+
     _reject_options(args, "flume", "obelisk", "lx", "ly", "slope")
     return paper.flume(args.problem or "I", args.size, verbose=args.verbose)
 
 
 def _build_plane(args: argparse.Namespace) -> RawMesh:
+    from unsgran.geometry import paper  # gmsh: imported when a mesh is built
+
     _reject_options(args, "plane", "lx", "ly", "slope")
     return paper.plane(args.problem or "I", args.size, args.obelisk, verbose=args.verbose)
 
 
 def _build_rectangle(args: argparse.Namespace) -> RawMesh:
+    from unsgran.geometry import paper  # gmsh: imported when a mesh is built
+
     _reject_options(args, "rectangle", "problem", "obelisk")
     missing = [f"--{name}" for name in ("lx", "ly", "size") if getattr(args, name) is None]
     if missing:

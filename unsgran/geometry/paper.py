@@ -12,6 +12,7 @@ import gmsh
 import numpy as np
 
 from unsgran.geometry import _gmsh
+from unsgran.geometry._common import DEFAULT_FLUME_SIZE, DEFAULT_PLANE_SIZE
 from unsgran.geometry.chute import ChuteProfile, map_to_chute, profile_for
 from unsgran.geometry.obelisk import PAPER_OBELISK, Frustum
 from unsgran.geometry.structured import RECTANGLE_GROUPS
@@ -21,11 +22,7 @@ CHUTE_LENGTH = 2.2  # arclength of flume and plane [m]
 FLUME_HALF_WIDTH = 0.1  # [m]
 PLANE_HALF_WIDTH = 0.3  # [m]
 
-# The paper's grid has 400 × 100 cells; split in two, that is 80,000 triangles. Edge
-# lengths of equilateral triangles with the same mean area, calibrated against gmsh's
-# Frontal-Delaunay output (see tests/test_geometry.py::test_default_sizes_give_paper_resolution).
-DEFAULT_FLUME_SIZE = 0.0036  # [m]
-DEFAULT_PLANE_SIZE = 0.0062  # [m]
+# DEFAULT_FLUME_SIZE, DEFAULT_PLANE_SIZE: the paper's resolution (in _common, which does not import gmsh)
 
 # Around the obelisk bump the edge length is this fraction of ``size`` so the steep
 # side faces (11-12 mm wide) get several cells, growing back over RAMP_CELLS cells.

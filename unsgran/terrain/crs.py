@@ -9,17 +9,22 @@ centre (``reproject = true``) or any CRS the user names (``reproject = "EPSG:326
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pyproj import CRS, Transformer
-from pyproj.exceptions import CRSError
 
 from unsgran.errors import CaseError
 from unsgran.terrain.raster import Raster
 
+if TYPE_CHECKING:  # pyproj is imported on first use: runs without a CRS never need it
+    from pyproj import CRS, Transformer
+
 
 def parse_crs(text: str, where: str) -> CRS:
     """A CRS from "EPSG:32632", a WKT string, a PROJ string or an authority code."""
+    from pyproj import CRS
+    from pyproj.exceptions import CRSError
+
     try:
         return CRS.from_user_input(text)
     except CRSError as err:
@@ -31,6 +36,8 @@ def parse_crs(text: str, where: str) -> CRS:
 
 def describe(crs: CRS | str) -> str:
     """A short human name: 'EPSG:4326 (WGS 84)' or the CRS name."""
+    from pyproj import CRS
+
     crs = CRS.from_user_input(crs)
     code = crs.to_authority(min_confidence=70)
     return f"{code[0]}:{code[1]} ({crs.name})" if code else crs.name
@@ -44,16 +51,22 @@ def linear_unit_is_metre(crs: CRS) -> bool:
 
 def utm_crs_for(lon: float, lat: float) -> CRS:
     """The WGS 84 UTM zone CRS (EPSG:326xx north, 327xx south) containing (lon, lat)."""
+    from pyproj import CRS
+
     zone = int(np.floor((lon + 180.0) / 6.0)) % 60 + 1
     return CRS.from_epsg((32600 if lat >= 0 else 32700) + zone)
 
 
 def same_crs(a: CRS | str, b: CRS | str) -> bool:
+    from pyproj import CRS
+
     return CRS.from_user_input(a) == CRS.from_user_input(b)
 
 
 def transformer(src: CRS | str, dst: CRS | str) -> Transformer:
     """x/y (lon/lat) order transformer, whatever the CRS's axis order."""
+    from pyproj import CRS, Transformer
+
     return Transformer.from_crs(CRS.from_user_input(src), CRS.from_user_input(dst), always_xy=True)
 
 
@@ -71,6 +84,8 @@ def resolve_raster_crs(
         zone of the raster's centre) or a CRS to warp to.
     option : how the user sets these, for the messages (e.g. "[terrain] reproject").
     """
+    from pyproj import CRS
+
     crs_text = raster.crs_wkt
     if declared is not None:
         wanted = parse_crs(declared, _crs_option(option))

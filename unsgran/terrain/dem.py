@@ -10,14 +10,17 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from shapely.geometry.base import BaseGeometry
 
 from unsgran.errors import CaseError
 from unsgran.io.atomic import write_text_atomic
 from unsgran.terrain.crs import describe, parse_crs, resolve_raster_crs, same_crs
 from unsgran.terrain.raster import Raster, read_raster
+
+if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
 
 CASE_OPTION = "[terrain] reproject"
 
