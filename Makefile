@@ -6,20 +6,22 @@
 #   make test-fast               skip the tests marked slow
 #   make lint                    ruff check + ruff format --check
 #   make bench [ARGS=...]        triangle-updates/s (benchmarks/throughput.py --help)
+#   make bench-anuga [ARGS=...]  unsgran vs ANUGA (benchmarks/vs_anuga.py; ANUGA in its own .venv-bench)
 #   make clean                   outputs and caches; make distclean also removes .venv
 
 PYTHON ?= python3
 VENV   := .venv
+BENCH_VENV := .venv-bench
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 ARGS   ?=
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help venv demo test test-fast lint format bench clean distclean
+.PHONY: help venv demo test test-fast lint format bench bench-anuga clean distclean
 
 help:
-	@echo "make demo [ARGS=--quick] | test | test-fast | lint | bench [ARGS=...] | clean | distclean"
+	@echo "make demo [ARGS=--quick] | test | test-fast | lint | bench [ARGS=...] | bench-anuga [ARGS=...] | clean | distclean"
 
 venv: $(STAMP)
 
@@ -72,9 +74,18 @@ format: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/throughput.py $(ARGS)
 
+# ANUGA (the `bench` extra) goes into a venv of its own, never into .venv
+$(BENCH_VENV)/.installed: pyproject.toml
+	@test -x $(BENCH_VENV)/bin/python || $(PYTHON) -m venv $(BENCH_VENV)
+	$(BENCH_VENV)/bin/python -m pip install -e '.[bench]'
+	@touch $@
+
+bench-anuga: $(BENCH_VENV)/.installed
+	$(BENCH_VENV)/bin/python benchmarks/vs_anuga.py $(ARGS)
+
 clean:
 	rm -rf paper-out out build .pytest_cache .ruff_cache .hypothesis .cache
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
 
 distclean: clean
-	rm -rf $(VENV) *.egg-info
+	rm -rf $(VENV) $(BENCH_VENV) *.egg-info
