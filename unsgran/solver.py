@@ -119,10 +119,11 @@ class Simulation:
         self.h_max = np.zeros(n)
         self.speed_max = np.zeros(n)
         self._touched = np.zeros(8 * n + 16, dtype=np.int64)
-        self._q2 = np.zeros_like(self.q)  # Heun's second stage
-        self._prim2 = np.zeros_like(self.prim)
-        self._peak_scratch = np.zeros(n)  # peaks of intermediate stages are not recorded
         second = numerics.order == 2
+        # Heun's second stage (order 2 only: at order 1 a placeholder row saves 96 B per cell)
+        self._q2 = np.zeros((n if second else 1, L.N_STATE))
+        self._prim2 = np.zeros((n if second else 1, L.N_PRIM))
+        self._peak_scratch = np.zeros(n)  # peaks of intermediate stages are not recorded
         self.grad = np.zeros((n if second else 1, L.N_GRAD, 2))
         self.rgeo = reconstruction_geometry(mesh) if second else np.zeros((1, 3, L.N_RGEO))
         self.time = 0.0
