@@ -113,6 +113,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "earth_pressure": Key(
             (str,), "hydrostatic", "earth-pressure coefficient", _one_of("hydrostatic", "savage-hutter")
         ),
+        "earth_pressure_rate": Key(
+            NUM,
+            0.0,
+            "velocity divergence [1/s] at which the savage-hutter k reaches its active or "
+            "passive limit, blending from k = 1 at no deformation (0: sharp switch)",
+            _non_negative,
+        ),
         "density": Key(NUM, None, "bulk density [kg/m^3] (default 1600)", _positive),
         # Iverson-Denlinger only:
         "fluid_fraction": Key(NUM, None, "pore-fluid volume fraction v_f [-]", _fraction),
@@ -144,6 +151,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "cfl": Key(NUM, 0.9, "Courant number on the cell inradius", _cfl),
         "h_dry": Key(NUM, 1e-6, "thickness [m] below which cells carry no momentum", _positive),
         "rest_speed": Key(NUM, 0.0, "speed [m/s] counted as at rest", _non_negative),
+        "rest_thickness": Key(
+            NUM,
+            0.0,
+            "thickness [m] below which a cell is left out of the at-rest test (a thin residue "
+            "that goes on sliding on slopes steeper than the friction angle)",
+            _non_negative,
+        ),
     },
     "time": {
         "end": Key(NUM, REQUIRED, "end time [s]", _positive),
@@ -218,6 +232,11 @@ class Case:
         if not isinstance(data, dict):
             raise CaseError(f"{source}: a case is a table of sections")
         unknown = sorted(set(data) - set(SCHEMA))
+        if "ensemble" in unknown:
+            raise CaseError(
+                f"{source}: the [ensemble] section describes an ensemble of runs; run it with "
+                f"`unsgran ensemble {source}` (or remove the section to run the case once)"
+            )
         if unknown:
             raise CaseError(f"{source}: unknown section(s) {unknown}; known sections are {list(SCHEMA)}")
         sections = {name: _resolve_section(source, name, data.get(name, {})) for name in SCHEMA}
@@ -225,7 +244,10 @@ class Case:
         return cls(source=source, base_dir=Path(base_dir), sections=sections)
 
 
-def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
+def _resolve_section(
+    source: str, name: str, given: Any, keys: dict[str, Key] | None = None
+) -> dict[str, Any]:
+    """Check a section's keys against ``keys`` (default ``SCHEMA[name]``) and fill defaults."""
     if not isinstance(given, dict):
         raise CaseError(f"{source}: [{name}] must be a table, got {type(given).__name__}")
     if name == "boundaries":
@@ -235,7 +257,7 @@ def _resolve_section(source: str, name: str, given: Any) -> dict[str, Any]:
                 raise CaseError(f"{source}: [boundaries] {group} = {kind!r}; expected 'wall' or 'open'")
             out[group] = kind
         return out
-    keys = SCHEMA[name]
+    keys = SCHEMA[name] if keys is None else keys
     unknown = sorted(set(given) - set(keys))
     if unknown:
         raise CaseError(f"{source}: unknown key(s) {unknown} in [{name}]; known keys are {sorted(keys)}")
@@ -395,10 +417,13 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
-def schema_markdown() -> str:
-    """A Markdown reference of every case-file key (docs/case-file.md is generated from it)."""
+def schema_markdown(schema: dict[str, dict[str, Key]] | None = None) -> str:
+    """A Markdown reference of every case-file key (docs/case-file.md is generated from it).
+
+    ``schema`` defaults to :data:`SCHEMA`; other sections (``[ensemble]``) pass their own.
+    """
     lines = []
-    for name, keys in SCHEMA.items():
+    for name, keys in (SCHEMA if schema is None else schema).items():
         lines += [f"### [{name}]", ""]
         if not keys:
             lines += [

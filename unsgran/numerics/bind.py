@@ -64,6 +64,8 @@ def _module_source(binding: Binding) -> str:
     for seam in SEAMS:
         module, func = getattr(binding, seam).split(":")
         head.append(f"from {module} import {func} as {seam}")
+        if seam == "earth_pressure":  # every law comes with its range at rest
+            head.append(f"from {module} import {func}_range as earth_pressure_range")
     return "\n".join(head) + "\n\n\n" + "\n\n".join(_template_source(n) for n in kernels.TEMPLATES)
 
 
@@ -89,7 +91,16 @@ def kernels_for(binding: Binding) -> ModuleType:
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
         with os.fdopen(fd, "w") as fh:
             fh.write(source)
-        os.replace(tmp, path)
+        try:  # atomic create-if-absent: of processes racing here, exactly one file wins
+            os.link(tmp, path)
+        except FileExistsError:
+            pass
+        except OSError:  # a file system without hard links
+            if not path.exists():
+                os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
     if str(folder) not in sys.path:
         sys.path.append(str(folder))
     module = importlib.import_module(name)

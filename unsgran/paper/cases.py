@@ -45,11 +45,22 @@ def _cap(h0: float, sc: float) -> str:
     return f"{h0!r} * (1 - (s - {sc!r})**2 / 0.01 - y**2 / 0.0049)"
 
 
+# Not in the paper: k blends from 1 at no deformation to its active/passive limit at
+# |div u| = 1/s (a tenth of the flows' typical u / L), so that deposits settle instead of
+# flipping between the limits cell by cell (see docs/physics.md, "Earth pressure").
+EARTH_PRESSURE_RATE = 1.0
+# The paper's 1-mm isopach: thinner residues on the 31.4/40 degree slopes (steeper than
+# the 28/29 degree friction) must go on sliding and are left out of the at-rest test.
+REST_THICKNESS = 1e-3
+# Pore-fluid drag (problem V) slows a saturated deposit exponentially, never to exactly 0.
+REST_SPEED = 1e-3
+
 DRY = {  # Table 1, dry granular flow
     "model": "savage-hutter",
     "phi_bed": 29.0,
     "phi_int": 40.0,
     "earth_pressure": "savage-hutter",
+    "earth_pressure_rate": EARTH_PRESSURE_RATE,
     "density": 1600.0,
 }
 SATURATED = {  # Table 1, fluid-saturated granular flow
@@ -58,6 +69,7 @@ SATURATED = {  # Table 1, fluid-saturated granular flow
     "phi_bed": 28.0,
     "phi_int": 42.0,
     "earth_pressure": "savage-hutter",
+    "earth_pressure_rate": EARTH_PRESSURE_RATE,
     "density": 2000.0,
     "solid_density": 2700.0,
     "fluid_density": 1200.0,
@@ -138,7 +150,7 @@ PROBLEMS: dict[str, Problem] = {
         ),
         Problem(
             "V", "V", "saturated cap (λ0 = 0.9), 290 cm³, inclined plane, 31.4°", "plane", "I", None,
-            _cap(0.0265, 0.59), 290.0, material=dict(SATURATED),
+            _cap(0.0265, 0.59), 290.0, material=dict(SATURATED), end=8.0,
         ),
     )
 }  # fmt: skip
@@ -163,6 +175,7 @@ def case_dict(
     mesh_dir: str | Path,
     quick: bool = False,
     size: float | None = None,
+    order: int = 1,
 ) -> dict[str, dict[str, Any]]:
     """The case of one problem and scheme, for :meth:`unsgran.case.Case.from_dict`.
 
@@ -173,6 +186,7 @@ def case_dict(
     mesh_dir : folder of the mesh files (built there on first use).
     quick : coarse meshes (see ``QUICK_SIZE``) instead of the paper's resolution.
     size : explicit target edge length [m] (overrides ``quick``; the grid study).
+    order : 1, or 2 (limited linear reconstruction and Heun; the order comparison).
     """
     p = PROBLEMS[problem] if isinstance(problem, str) else problem
     if scheme not in SCHEMES:
@@ -185,7 +199,14 @@ def case_dict(
         "mesh": {"file": str(Path(mesh_dir) / f"{p.mesh_name}_{size:g}.msh"), "build": build},
         "release": {"expression": p.release},
         "material": dict(p.material),
-        "numerics": {"scheme": scheme, "riemann": "hllc", "cfl": 0.9},
+        "numerics": {
+            "scheme": scheme,
+            "riemann": "hllc",
+            "cfl": 0.9,
+            "rest_thickness": REST_THICKNESS,
+            "rest_speed": REST_SPEED,
+            **({"order": order} if order != 1 else {}),
+        },
         "time": {"end": p.end, "output_interval": p.output_interval, "stop_at_rest": True},
         "boundaries": boundaries(p),
     }
@@ -242,6 +263,8 @@ def example_path(root: str | Path, problem: Problem | str) -> Path:
     return Path(root) / "examples" / "paper" / f"problem_{key.replace('-', '_')}.toml"
 
 
+# Problems whose runs are repeated at second order (the first- vs second-order comparison).
+ORDER_PROBLEMS = ("I", "II")
 # Grid study of problem I: the edge length times these factors (1.0 is the main run).
 GRID_FACTORS = (2.0, math.sqrt(2.0), 1.0)
 # Structured-diagonal flume of the orientation check: quads along s × across (the paper's
