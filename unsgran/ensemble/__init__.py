@@ -9,6 +9,14 @@ the members into ``ensemble.nc``. Modules: :mod:`~unsgran.ensemble.spec` (what t
 See docs/ensembles.md.
 """
 
-from unsgran.ensemble.workflow import Ensemble, EnsembleResult, load_ensemble, run_ensemble
-
 __all__ = ["Ensemble", "EnsembleResult", "load_ensemble", "run_ensemble"]
+
+
+def __getattr__(name: str):
+    # The workflow (xarray, dask) is imported on first use, so that registering the
+    # `unsgran ensemble` sub-command does not slow down `unsgran run` (benchmarks/startup.py).
+    if name in __all__:
+        from unsgran.ensemble import workflow
+
+        return getattr(workflow, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
