@@ -30,10 +30,12 @@ def active_passive(div, params):
     """
     limit = params[0] if div >= 0.0 else params[1]
     rate = params[2]
-    if rate <= 0.0:
-        return params[0] if div >= 0.0 else params[1]
-    w = min(1.0, abs(div) / rate)
-    return 1.0 + (limit - 1.0) * w
+    # One assignment under the branch (not an early return with the division after it):
+    # the same values, but the cell pass, which calls this twice per cell, ran 1.6x slower
+    # with the early-return form even at rate = 0.
+    if rate > 0.0:
+        limit = 1.0 + (limit - 1.0) * min(1.0, abs(div) / rate)
+    return limit
 
 
 @njit(cache=True, inline="always")
