@@ -7,16 +7,10 @@ import sys
 import time
 from pathlib import Path
 
+from unsgran.argtypes import number_list
 from unsgran.errors import UnsgranError
 
-
-def _numbers(text: str) -> list[float]:
-    try:
-        return [float(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r}: expected comma-separated numbers, e.g. 0.1,0.5,1"
-        ) from None
+_numbers = number_list("numbers", "0.1,0.5,1")
 
 
 def register_cli(subparsers) -> argparse.ArgumentParser:

@@ -5,14 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from unsgran.argtypes import number_list
 
-def _times(text: str) -> list[float]:
-    try:
-        return [float(t) for t in text.split(",") if t.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"--times takes comma-separated seconds, e.g. 0,10,30, not {text!r}"
-        ) from None
+_times = number_list("seconds", "0,10,30")
 
 
 def register_cli(subparsers) -> argparse.ArgumentParser:
