@@ -55,6 +55,10 @@ from pathlib import Path
 import numba
 import numpy as np
 
+# The sibling script (benchmarks/ is the script's folder, first on sys.path): gmsh's
+# triangles per size**2 and the comma-separated integer option type.
+from throughput import MESH_K, int_list
+
 from unsgran import exact
 from unsgran.geometry import rectangle
 from unsgran.io.meshfile import read_mesh, write_mesh
@@ -63,7 +67,6 @@ from unsgran.numerics import layout as L
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 
-MESH_K = 2.3213  # gmsh gives about MESH_K / size**2 triangles on the unit square (throughput.py)
 H_LEFT = 1.0  # reservoir depth [m]
 X_DAM = 0.75  # dam position [m]: the rarefaction reaches x = 0 after 0.24 s, the front x = 1 after 0.04 s
 G = 9.8  # ANUGA's g (anuga.config.g); unsgran is given the same
@@ -419,10 +422,6 @@ def memory(n_target: int, configs, cache: Path, renumber: str) -> list[dict]:
 
 
 # -- main ---------------------------------------------------------------------------------------
-
-
-def int_list(text: str) -> list[int]:
-    return [int(float(t)) for t in text.split(",") if t.strip()]
 
 
 def main(argv: list[str] | None = None) -> int:

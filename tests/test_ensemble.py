@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
+from reliability_helpers import CASE as SLOPE_CASE
 from reliability_helpers import write_slope_mesh
 
 from unsgran.case import Case, schema_markdown
@@ -24,25 +25,8 @@ from unsgran.ensemble.members import grid_points, lhs_points
 from unsgran.ensemble.spec import ENSEMBLE_SCHEMA, ensemble_spec
 from unsgran.errors import CaseError
 
-CASE = """
-[mesh]
-file = "slope.msh"
-
-[release]
-expression = "where((x - 0.25)**2 + (y - 0.2)**2 < 0.1**2, 0.03, 0.0)"
-thickness = "vertical"
-
-[material]
-phi_bed = 25.0
-phi_int = 30.0
-
-[time]
-end = 0.6
-output_interval = 0.2
-
-[boundaries]
-east = "open"
-"""
+# The reliability tests' slope case; checkpoint_interval at its default (60 s of wall clock).
+CASE = SLOPE_CASE.format(end=0.6, interval=0.2, checkpoint=60.0)
 THRESHOLDS = [0.001, 0.01, 0.02]  # [m]: the release is 0.03 m thick
 PERCENTILES = [10.0, 50.0, 90.0]
 

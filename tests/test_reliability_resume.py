@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 import xarray as xr
 from reliability_helpers import (
+    CASE,
     assert_same_result,
     patch_step,
     single_thread,
@@ -232,28 +233,7 @@ def test_second_signal_stops_at_once():
 
 # -- the command line, for real -------------------------------------------------------------
 
-LONG_CASE = """
-[mesh]
-file = "slope.msh"
-
-[release]
-expression = "where((x - 0.25)**2 + (y - 0.2)**2 < 0.1**2, 0.03, 0.0)"
-thickness = "vertical"
-
-[material]
-phi_bed = 25.0
-phi_int = 30.0
-
-[time]
-end = 3.0
-output_interval = 0.1
-
-[output]
-checkpoint_interval = 0
-
-[boundaries]
-east = "open"
-"""
+LONG_CASE = CASE.format(end=3.0, interval=0.1, checkpoint=0)
 
 
 def unsgran(*args: str) -> list[str]:
