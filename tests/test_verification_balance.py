@@ -27,7 +27,7 @@ from conftest import G, simulation, with_bed_offset
 
 from unsgran.geometry import rectangle, structured_rectangle
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import P_U1, P_U2, H
+from unsgran.numerics.layout import HU, HV, P_U1, P_U2, H
 
 N_STEPS = 2000
 
@@ -165,3 +165,53 @@ def test_control_pile_on_a_slope_steeper_than_phi_bed_moves(kind):
     r = run_steps(sim, 100)
     assert r["speed"] > 0.05, r
     assert not r["identical"]
+
+
+STRIP_HOLD_DEFECT = pytest.mark.xfail(
+    strict=True,
+    reason="known defect: the static hold tests each edge's strip on its own, and an edge oblique to the "
+    "slope sees only part of the downslope force, so most of the layer is held (measured median speed 0; "
+    "structured order 1 passes, its mean carried by a few fast cells). A cell-level test is on branch "
+    "rest-vector-wip; see docs/numerics.md",
+)
+
+
+@pytest.mark.parametrize(
+    "kind, order",
+    [
+        pytest.param("gmsh", 1, marks=STRIP_HOLD_DEFECT),
+        pytest.param("gmsh", 2, marks=STRIP_HOLD_DEFECT),
+        ("structured", 1),
+        pytest.param("structured", 2, marks=STRIP_HOLD_DEFECT),
+    ],
+)
+def test_a_layer_on_a_slope_just_steeper_than_phi_bed_starts_to_slide(kind, order):
+    """A uniform 1 cm layer released at rest on a 33-degree slope (tan 33 = 0.65 > tan 30 =
+    0.58) must slide everywhere and, away from the walls, accelerate at g (sin - tan(phi)
+    cos). Each edge's strip alone sees only the part of the downslope force along its
+    centroid line (cos 45 of it on a diagonal), which tan(phi) can hold: the rest test must
+    weigh each cell's force as a vector, or the layer never starts.
+
+    Order 2 feels each cell's own gravity (half-cell sources): every inner cell must be at
+    the exact speed (1 %; measured 1.000 with the cell-level test of branch
+    rest-vector-wip). Order 1 folds the centroid-to-centroid potential drop, whose share
+    per triangle differs from the triangle's own gravity (only the sum over the cells is
+    exact), so the speeds scatter from cell to cell and friction clips the cells pushed
+    least: the mean runs ahead (measured there +3 % gmsh, +8 % structured at 0.3 s).
+    """
+    theta = math.radians(33.0)
+    mesh = pile_mesh(kind, 33.0)
+    sim = simulation(mesh, phi_bed_deg=PHI_BED, order=order)
+    sim.set_state(np.full(mesh.n_cell, 0.01))
+    t = 0.3
+    sim.run(np.array([t]))
+    c = mesh.cell_centroid[:, :2] / np.array([math.cos(theta), 1.0])  # plan -> along the slope
+    inner = (c[:, 0] > 0.25) & (c[:, 0] < 0.95) & (c[:, 1] > 0.2) & (c[:, 1] < 0.8)
+    exact = G * (math.sin(theta) - math.tan(math.radians(PHI_BED)) * math.cos(theta)) * t  # 0.178 m/s
+    speed = np.hypot(sim.q[:, HU], sim.q[:, HV]) / sim.q[:, H]
+    assert speed[inner].min() > 0.0, "part of the layer never started"
+    if order == 2:
+        np.testing.assert_allclose(speed[inner], exact, rtol=0.01)
+    else:
+        w = sim.q[inner, H] * mesh.cell_area[inner]
+        np.testing.assert_allclose(speed[inner] @ w / w.sum(), exact, rtol=0.15)
