@@ -30,7 +30,7 @@ sum |h - h_exact| A / sum h_exact A, against the wall time of the run.
 Memory per triangle: with ``--memory`` each code is built in a fresh subprocess on the
 largest mesh and stepped a few times; reported are the bytes of the numpy arrays the
 solver object holds (unsgran: Simulation + Mesh; ANUGA: Domain, its quantities and
-mesh) and the growth of the resident set, per triangle.
+mesh) and the growth of the resident set, per triangle, with the bytes of each array.
 
     pip install -e '.[bench]'                      # ANUGA, in a separate venv
     python benchmarks/vs_anuga.py                  # 50k and 200k, 1 and 2 threads
@@ -147,27 +147,32 @@ class UnsgranCase:
         wall = time.perf_counter() - t0
         return sim.steps, wall, sim.q[:, L.H].copy()
 
-    def array_bytes(self) -> int:
-        return _buffer_bytes(_arrays_in(self.sim, depth=0) + _arrays_in(self.mesh))
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The numpy arrays the solver holds: the Simulation's and the Mesh's (with its topology)."""
+        return named_arrays(self.sim, "sim", depth=0) | named_arrays(self.mesh, "mesh")
 
 
-def _buffer_bytes(arrays: list[np.ndarray]) -> int:
-    """Bytes of the distinct buffers behind ``arrays`` (views count once, with their base)."""
-    roots = {}
-    for a in arrays:
+def buffer_breakdown(arrays: dict[str, np.ndarray]) -> dict[str, int]:
+    """Bytes of each distinct buffer behind ``arrays`` (name -> array), largest first; a view
+    counts once, under the first name that reaches its base."""
+    roots: dict[int, tuple[str, np.ndarray]] = {}
+    for name, a in arrays.items():
         while isinstance(a.base, np.ndarray):
             a = a.base
-        roots[id(a)] = a
-    return sum(a.nbytes for a in roots.values())
+        roots.setdefault(id(a), (name, a))
+    sizes = {name: a.nbytes for name, a in roots.values()}
+    return dict(sorted(sizes.items(), key=lambda kv: -kv[1]))
 
 
-def _arrays_in(obj, depth: int = 2) -> list[np.ndarray]:
-    out = []
-    for v in getattr(obj, "__dict__", {}).values():
+def named_arrays(obj, prefix: str, depth: int = 2) -> dict[str, np.ndarray]:
+    """The numpy arrays in ``obj.__dict__`` (and, to ``depth`` levels, in its attributes'),
+    by dotted name."""
+    out = {}
+    for k, v in getattr(obj, "__dict__", {}).items():
         if isinstance(v, np.ndarray):
-            out.append(v)
+            out[f"{prefix}.{k}"] = v
         elif depth > 0 and hasattr(v, "__dict__") and not isinstance(v, type):
-            out += _arrays_in(v, depth - 1)
+            out |= named_arrays(v, f"{prefix}.{k}", depth - 1)
     return out
 
 
@@ -382,26 +387,30 @@ def memory_child(name: str, n_target: int, cache: Path, renumber: str) -> dict:
     if code == "unsgran":
         case = UnsgranCase(raw, setting)
         case.run(2e-4, 1)
-        held = case.array_bytes()
+        breakdown = buffer_breakdown(case.arrays())
     else:
         case = AnugaCase(raw, setting)
         d = case.domain()
         for _ in d.evolve(yieldstep=2e-4, finaltime=2e-4):
             pass
-        arrays = _arrays_in(d, depth=1)
-        for q in d.quantities.values():
-            arrays += _arrays_in(q, depth=0)
-        arrays += _arrays_in(d.mesh, depth=0) if hasattr(d, "mesh") else []
-        held = _buffer_bytes(arrays)
+        arrays = named_arrays(d, "domain", depth=1)
+        for quantity, q in d.quantities.items():
+            arrays |= named_arrays(q, f"quantity.{quantity}", depth=0)
+        arrays |= named_arrays(d.mesh, "mesh", depth=0) if hasattr(d, "mesh") else {}
+        breakdown = buffer_breakdown(arrays)
     gc.collect()
     after = _rss()
     n = len(raw.triangles)
     return {
         "config": name,
         "n_cell": n,
-        "array_bytes_per_triangle": held / n,
+        "array_bytes_per_triangle": sum(breakdown.values()) / n,
         "rss_bytes_per_triangle": (after - before) / n,
+        "array_bytes_per_triangle_by_array": {k: b / n for k, b in breakdown.items()},
     }
+
+
+SHOWN = 24  # largest arrays printed per configuration (the JSON has them all)
 
 
 def memory(n_target: int, configs, cache: Path, renumber: str) -> list[dict]:
@@ -418,6 +427,11 @@ def memory(n_target: int, configs, cache: Path, renumber: str) -> list[dict]:
         m = out[-1]
         print(f"  memory {name:16} {m['n_cell']} tri: arrays {m['array_bytes_per_triangle']:.0f} B/tri,"
               f" RSS growth {m['rss_bytes_per_triangle']:.0f} B/tri")  # fmt: skip
+        parts = [f"{k} {b:.0f}" for k, b in m["array_bytes_per_triangle_by_array"].items()]
+        rest = sum(list(m["array_bytes_per_triangle_by_array"].values())[SHOWN:])
+        parts = parts[:SHOWN] + ([f"{len(parts) - SHOWN} more {rest:.0f}"] if len(parts) > SHOWN else [])
+        for row in range(0, len(parts), 4):
+            print("    " + ", ".join(parts[row : row + 4]))
     return out
 
 
