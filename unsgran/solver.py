@@ -17,6 +17,8 @@ import numpy as np
 
 from unsgran.errors import CaseError, NumericalError
 from unsgran.mesh import Mesh
+from unsgran.mesh.geometry import cell_perimeters, inradii
+from unsgran.mesh.mesh import EdgeGeometry
 from unsgran.mesh.reconstruction import reconstruction_geometry
 from unsgran.numerics import layout as L
 from unsgran.numerics.bind import Binding, kernels_for
@@ -113,8 +115,10 @@ class Simulation:
         self.phys[L.PH_SOURCE] = source_weight
         self.kernels = kernels_for(self.binding)
         self._edge_kernel = getattr(self.kernels, edge_kernel)
-        self._order_edges()
-        self.cgeo = _cell_geometry(mesh, model.gravity, model.switches.curvature)
+        normal = mesh.cell_normal  # derived geometry, computed on access: once here
+        edges = mesh.edge_geometry(normal)
+        self._order_edges(edges)
+        self.cgeo = _cell_geometry(mesh, normal, edges.length, model.gravity, model.switches.curvature)
         n = mesh.n_cell
         self.q = np.zeros((n, L.N_STATE))
         self._q_new = np.zeros_like(self.q)
@@ -144,8 +148,9 @@ class Simulation:
         self._compile()
 
     # -- set-up -----------------------------------------------------------------------
-    def _order_edges(self) -> None:
-        """Renumber edges: interior first, then wall, then open, so each pass is a range."""
+    def _order_edges(self, edges: EdgeGeometry) -> None:
+        """Renumber edges: interior first, then wall, then open, so each pass is a range;
+        pack their geometry ``edges`` (the mesh's) in that order."""
         m = self.mesh
         kinds = np.full(m.topology.n_edge, 0)
         for gi, name in enumerate(m.group_names):
@@ -160,11 +165,11 @@ class Simulation:
         self.cell_edges = np.ascontiguousarray(inverse[m.topology.cell_edges])
         self.cell_edge_side = np.ascontiguousarray(m.topology.cell_edge_side)
         egeo = np.empty((len(perm), L.N_EGEO))
-        egeo[:, L.E_LEN] = m.edge_length
-        egeo[:, L.E_NL1 : L.E_NL2 + 1] = m.edge_nu_left
-        egeo[:, L.E_NR1 : L.E_NR2 + 1] = m.edge_nu_right
-        egeo[:, L.E_DIST] = m.edge_dist_left + m.edge_dist_right
-        egeo[:, L.E_PHI] = self.model.gravity * m.edge_midpoint[:, 2]
+        egeo[:, L.E_LEN] = edges.length
+        egeo[:, L.E_NL1 : L.E_NL2 + 1] = edges.nu_left
+        egeo[:, L.E_NR1 : L.E_NR2 + 1] = edges.nu_right
+        egeo[:, L.E_DIST] = edges.dist_left + edges.dist_right
+        egeo[:, L.E_PHI] = self.model.gravity * edges.midpoint[:, 2]
         egeo[:, L.E_B] = m.node_bed_offset[m.topology.edge_nodes].mean(axis=1)
         self.egeo = np.ascontiguousarray(egeo[perm])
         # local index (0..2) of each edge in its left and right cell
@@ -442,20 +447,25 @@ def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
     return kinds
 
 
-def _cell_geometry(mesh: Mesh, g: float, curvature: bool = True) -> np.ndarray:
+def _cell_geometry(
+    mesh: Mesh, normal: np.ndarray, edge_length: np.ndarray, g: float, curvature: bool = True
+) -> np.ndarray:
+    """(n_cell, N_CGEO) packed cell geometry for the kernels, from the mesh and its cell
+    normals and edge lengths [m] (computed once by the caller); gravity g [m/s^2]."""
     cg = np.zeros((mesh.n_cell, L.N_CGEO))
     gvec = np.array([0.0, 0.0, -g])
+    perimeter = cell_perimeters(edge_length, mesh.topology.cell_edges)
     cg[:, L.C_AREA] = mesh.cell_area
-    cg[:, L.C_INRAD] = mesh.cell_inradius
-    cg[:, L.C_GN] = g * mesh.cell_normal[:, 2]
+    cg[:, L.C_INRAD] = inradii(mesh.cell_area, perimeter)
+    cg[:, L.C_GN] = g * normal[:, 2]
     cg[:, L.C_GT1] = mesh.cell_t1 @ gvec
     cg[:, L.C_GT2] = mesh.cell_t2 @ gvec
     cg[:, L.C_PHI] = g * mesh.cell_centroid[:, 2]
     cg[:, L.C_B] = mesh.cell_bed_offset
     cg[:, L.C_DB1 : L.C_DB2 + 1] = mesh.cell_bed_offset_grad
     if curvature:
-        cg[:, L.C_K11 : L.C_K22 + 1] = mesh.cell_curvature
-    cg[:, L.C_AOP] = mesh.cell_area / mesh.cell_perimeter
+        cg[:, L.C_K11 : L.C_K22 + 1] = mesh.curvature(normal)
+    cg[:, L.C_AOP] = mesh.cell_area / perimeter
     return np.ascontiguousarray(cg)
 
 

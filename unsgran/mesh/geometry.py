@@ -80,6 +80,19 @@ def edge_geometry(nodes, edge_nodes, edge_cells, centroid, normal, t1, t2):
     return length, midpoint, nu_left, nu_right, dist_left, dist_right
 
 
+def cell_perimeters(edge_length: np.ndarray, cell_edges: np.ndarray) -> np.ndarray:
+    """(n_cell,) perimeter [m] of each cell: the lengths [m] of its edges ``cell_edges`` summed."""
+    perimeter = np.zeros(len(cell_edges))
+    for k in range(3):
+        perimeter += edge_length[cell_edges[:, k]]
+    return perimeter
+
+
+def inradii(area: np.ndarray, perimeter: np.ndarray) -> np.ndarray:
+    """Inradius [m] of triangles of ``area`` [m^2] and ``perimeter`` [m]: 2 A / P."""
+    return 2.0 * area / perimeter
+
+
 def node_normals(n_node: int, triangles: np.ndarray, normal: np.ndarray, area: np.ndarray):
     """Area-weighted average of the normals of the cells around each node."""
     acc = np.zeros((n_node, 3))

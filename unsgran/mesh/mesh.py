@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -15,6 +16,22 @@ from unsgran.mesh.topology import Topology, build_topology, check_indices, check
 UNTAGGED_GROUP = "boundary"  # name of the single group of a mesh that has no boundary groups
 
 
+class EdgeGeometry(NamedTuple):
+    """Geometry of every edge (see :func:`unsgran.mesh.geometry.edge_geometry`).
+
+    length (n_edge,) [m]; midpoint (n_edge, 3) [m]; nu_left, nu_right (n_edge, 2) frame
+    components of the left -> right in-plane normal in each side's cell; dist_left,
+    dist_right (n_edge,) [m] normal distances from the centroids to the edge.
+    """
+
+    length: np.ndarray
+    midpoint: np.ndarray
+    nu_left: np.ndarray
+    nu_right: np.ndarray
+    dist_left: np.ndarray
+    dist_right: np.ndarray
+
+
 @dataclass(frozen=True)
 class Mesh:
     """A triangulated surface ready for the solver. Lengths [m], areas [m^2].
@@ -22,6 +39,14 @@ class Mesh:
     Cell arrays have one row per triangle, edge arrays one row per edge (see
     :mod:`unsgran.mesh.geometry` for the frame conventions). ``edge_group`` is -1 on
     interior edges and otherwise an index into ``group_names``.
+
+    The mesh keeps its nodes, topology and the cell arrays that outputs use at every
+    output (area, centroid, tangent frame); the rest of the geometry (normals,
+    perimeters, inradii, curvature, bed-offset fields, edge geometry) is computed from
+    the nodes on each access by the same functions as always, so it is bit for bit what
+    the solver uses but held only by the :class:`unsgran.solver.Simulation`'s packed
+    copies. Keep the result when you need it repeatedly; use :meth:`edge_geometry` for
+    several edge arrays at once.
     """
 
     source: str
@@ -30,21 +55,9 @@ class Mesh:
     topology: Topology
     cell_area: np.ndarray
     cell_centroid: np.ndarray
-    cell_normal: np.ndarray
     cell_t1: np.ndarray
     cell_t2: np.ndarray
-    cell_perimeter: np.ndarray
-    cell_inradius: np.ndarray
-    cell_curvature: np.ndarray
     node_bed_offset: np.ndarray
-    cell_bed_offset: np.ndarray
-    cell_bed_offset_grad: np.ndarray
-    edge_length: np.ndarray
-    edge_midpoint: np.ndarray
-    edge_nu_left: np.ndarray
-    edge_nu_right: np.ndarray
-    edge_dist_left: np.ndarray
-    edge_dist_right: np.ndarray
     edge_group: np.ndarray
     group_names: tuple[str, ...]
     node_data: dict[str, np.ndarray]
@@ -61,16 +74,98 @@ class Mesh:
     def edge_cells(self) -> np.ndarray:
         return self.topology.edge_cells
 
+    # -- geometry computed on access ----------------------------------------------------
+    @property
+    def cell_normal(self) -> np.ndarray:
+        """(n_cell, 3) unit normal of each cell, pointing away from the ground."""
+        return geo.cell_frames(self.nodes, self.triangles, self.source)[2]
+
+    def edge_geometry(self, normal: np.ndarray | None = None) -> EdgeGeometry:
+        """Length, midpoint, side normals and centroid distances of every edge (``normal``:
+        :attr:`cell_normal`, if the caller has it)."""
+        normal = self.cell_normal if normal is None else normal
+        topo, centroid, t1, t2 = self.topology, self.cell_centroid, self.cell_t1, self.cell_t2
+        return EdgeGeometry(
+            *geo.edge_geometry(self.nodes, topo.edge_nodes, topo.edge_cells, centroid, normal, t1, t2)
+        )
+
+    @property
+    def edge_length(self) -> np.ndarray:
+        """(n_edge,) length of each edge [m]."""
+        return self.edge_geometry().length
+
+    @property
+    def edge_midpoint(self) -> np.ndarray:
+        """(n_edge, 3) midpoint of each edge [m]."""
+        return self.edge_geometry().midpoint
+
+    @property
+    def edge_nu_left(self) -> np.ndarray:
+        """(n_edge, 2) left -> right normal in the left cell's frame."""
+        return self.edge_geometry().nu_left
+
+    @property
+    def edge_nu_right(self) -> np.ndarray:
+        """(n_edge, 2) left -> right normal in the right cell's frame (0 on the boundary)."""
+        return self.edge_geometry().nu_right
+
+    @property
+    def edge_dist_left(self) -> np.ndarray:
+        """(n_edge,) normal distance [m] from the left centroid to the edge."""
+        return self.edge_geometry().dist_left
+
+    @property
+    def edge_dist_right(self) -> np.ndarray:
+        """(n_edge,) normal distance [m] from the edge to the right centroid (mirrored on the boundary)."""
+        return self.edge_geometry().dist_right
+
+    @property
+    def cell_perimeter(self) -> np.ndarray:
+        """(n_cell,) perimeter of each cell [m]."""
+        return geo.cell_perimeters(self.edge_length, self.topology.cell_edges)
+
+    @property
+    def cell_inradius(self) -> np.ndarray:
+        """(n_cell,) inradius of each cell [m]."""
+        return geo.inradii(self.cell_area, self.cell_perimeter)
+
+    def curvature(self, normal: np.ndarray | None = None) -> np.ndarray:
+        """(n_cell, 3) curvature tensor (K11, K12, K22) of each cell in its frame [1/m]
+        (``normal``: :attr:`cell_normal`, if the caller has it)."""
+        return geo.curvature_tensor(
+            self.nodes, self.triangles, self.cell_centroid, self.cell_normal if normal is None else normal,
+            self.cell_t1, self.cell_t2, self.cell_area,
+        )  # fmt: skip
+
+    @property
+    def cell_curvature(self) -> np.ndarray:
+        """(n_cell, 3) curvature tensor (K11, K12, K22) of each cell in its frame [1/m]."""
+        return self.curvature()
+
+    @property
+    def cell_bed_offset(self) -> np.ndarray:
+        """(n_cell,) bed offset at each centroid [m] (mean of its nodes')."""
+        return self.node_bed_offset[self.triangles].mean(axis=1)
+
+    @property
+    def cell_bed_offset_grad(self) -> np.ndarray:
+        """(n_cell, 2) gradient of the bed offset in each cell's frame [m/m]."""
+        return geo.p1_gradients(
+            self.nodes, self.triangles, self.cell_centroid, self.cell_t1, self.cell_t2, self.cell_area,
+            self.node_bed_offset,
+        )  # fmt: skip
+
     def edges_in_group(self, name: str) -> np.ndarray:
         """Edge indices of boundary group ``name``."""
         return np.flatnonzero(self.edge_group == self.group_names.index(name))
 
     def summary(self) -> str:
         angles = geo.min_angles_deg(self.nodes, self.triangles)
+        inradius = self.cell_inradius
         return (
             f"{self.n_cell} triangles, {self.n_node} nodes, {self.topology.n_edge} edges; "
             f"area {self.cell_area.sum():.6g} m^2; min angle {angles.min():.1f} deg; "
-            f"inradius {self.cell_inradius.min():.3g}..{self.cell_inradius.max():.3g} m; "
+            f"inradius {inradius.min():.3g}..{inradius.max():.3g} m; "
             f"boundary groups {list(self.group_names)}"
         )
 
@@ -122,12 +217,6 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
         topo = build_topology(tri, len(nodes), src)
         area, centroid, normal, t1, t2 = geo.cell_frames(nodes, tri, src)
 
-    length, midpoint, nu_l, nu_r, d_l, d_r = geo.edge_geometry(
-        nodes, topo.edge_nodes, topo.edge_cells, centroid, normal, t1, t2
-    )
-    perimeter = np.zeros(len(tri))
-    for k in range(3):
-        perimeter += length[topo.cell_edges[:, k]]
     offset = np.ascontiguousarray(raw.node_data.get("bed_offset", np.zeros(len(nodes))), dtype=float)
     if offset.shape != (len(nodes),) or not np.isfinite(offset).all():
         raise MeshError(f"{src}: node data 'bed_offset' must be one finite value per node")
@@ -139,21 +228,9 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
         topology=topo,
         cell_area=area,
         cell_centroid=centroid,
-        cell_normal=normal,
         cell_t1=t1,
         cell_t2=t2,
-        cell_perimeter=perimeter,
-        cell_inradius=2.0 * area / perimeter,
-        cell_curvature=geo.curvature_tensor(nodes, tri, centroid, normal, t1, t2, area),
         node_bed_offset=offset,
-        cell_bed_offset=offset[tri].mean(axis=1),
-        cell_bed_offset_grad=geo.p1_gradients(nodes, tri, centroid, t1, t2, area, offset),
-        edge_length=length,
-        edge_midpoint=midpoint,
-        edge_nu_left=np.ascontiguousarray(nu_l),
-        edge_nu_right=np.ascontiguousarray(nu_r),
-        edge_dist_left=d_l,
-        edge_dist_right=d_r,
         edge_group=edge_group,
         group_names=names,
         node_data={k: np.asarray(v, dtype=float) for k, v in raw.node_data.items()},

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from unsgran.mesh.geometry import frame_components
-from unsgran.mesh.mesh import Mesh
+from unsgran.mesh.mesh import EdgeGeometry, Mesh
 
 
-def reconstruction_geometry(mesh: Mesh) -> np.ndarray:
+def reconstruction_geometry(mesh: Mesh, edges: EdgeGeometry | None = None) -> np.ndarray:
     """(n_cell, 3, 4): least-squares gradient weights and centroid -> edge-midpoint offsets.
 
     For local edge k of cell c the "neighbour point" is the centroid across the edge,
@@ -16,25 +16,26 @@ def reconstruction_geometry(mesh: Mesh) -> np.ndarray:
     mirror image (and the neighbour value the cell's own), which makes the gradient normal
     to a boundary zero. The weights W_k solve the 2 x 2 normal equations once, so that the
     gradient of any field is ``sum_k W_k (f_k - f_c)`` — exact for linear fields on flat
-    patches.
+    patches. ``edges``: the mesh's :meth:`Mesh.edge_geometry`, if the caller has it.
     """
     topo = mesh.topology
     n = mesh.n_cell
     c = mesh.cell_centroid
+    edges = mesh.edge_geometry() if edges is None else edges
     out = np.zeros((n, 3, 4))
     offsets = np.zeros((n, 3, 2))
     for k in range(3):
         e = topo.cell_edges[:, k]
         side = topo.cell_edge_side[:, k]
         other = topo.edge_cells[e, 1 - side]
-        mid = mesh.edge_midpoint[e]
+        mid = edges.midpoint[e]
         to_mid = frame_components(mid - c, mesh.cell_t1, mesh.cell_t2)
         out[:, k, 2:] = to_mid
         inside = other >= 0
         d = np.empty((n, 2))
         d[inside] = frame_components(c[other[inside]] - c[inside], mesh.cell_t1[inside], mesh.cell_t2[inside])
         # mirror of the centroid across the boundary edge: twice its offset along the normal
-        nu = np.where(side[:, None] == 0, mesh.edge_nu_left[e], -mesh.edge_nu_right[e])
+        nu = np.where(side[:, None] == 0, edges.nu_left[e], -edges.nu_right[e])
         along = np.einsum("ij,ij->i", to_mid, nu)
         d[~inside] = 2.0 * along[~inside, None] * nu[~inside]
         offsets[:, k] = d
