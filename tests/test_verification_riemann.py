@@ -127,6 +127,28 @@ def test_thin_random_layers_on_a_steep_slope_stay_non_negative():
     assert abs(sim.volume() + sim.outflow_volume - v0) <= 1e-12 * v0
 
 
+def test_a_draining_work_list_that_grows_gives_the_same_bits(monkeypatch):
+    """The draining work list starts short; when a drain fills it every cell is advanced
+    again and the list grows. A list of one entry (every drain fills it) gives the bits of
+    a list of 8 n + 16 entries (its old, fixed length) on the thin layers of the test above."""
+    mesh = build_mesh(strip(4.0, 0.05, 80, n_across=1, jitter=0.2, seed=4, z=lambda x, y: -x))
+    rng = np.random.default_rng(6)
+    h0 = rng.uniform(1e-4, 0.01, mesh.n_cell) * (rng.uniform(size=mesh.n_cell) > 0.33)
+    vel = rng.uniform(-1.0, 1.0, (mesh.n_cell, 2))
+    runs = []
+    for start in (1, 8 * mesh.n_cell + 16):
+        monkeypatch.setattr(Simulation, "touched_start", start)
+        sim = Simulation(mesh, Model(SavageHutter(20.0, 20.0)), Numerics(), boundaries={"east": "open"})
+        sim.set_state(h0, vel)
+        for _ in range(100):
+            sim.step(np.inf)
+        runs.append(sim)
+    short, full = runs
+    assert short.drain_events > 0 and len(short._touched) > 1  # it drained, and the list grew
+    assert np.array_equal(short.q, full.q) and np.array_equal(short.prim, full.prim)
+    assert short.outflow_volume == full.outflow_volume
+
+
 @pytest.mark.parametrize("scheme", ["wave-propagation", "fractional-step"])
 def test_strip_with_random_states_stays_non_negative(scheme):
     """A 1-D strip (triangulated) with random thickness (a quarter of the cells dry) and

@@ -105,6 +105,10 @@ class Simulation:
     boundaries : boundary group name -> "wall" | "open"; groups not named are walls.
     """
 
+    #: First length of the draining work list (entries); it grows when a drain fills it
+    #: (see :meth:`_drain`).
+    touched_start = 4096
+
     def __init__(self, mesh: Mesh, model: Model, numerics: Numerics, boundaries: dict[str, str]):
         self.mesh = mesh
         self.model = model
@@ -129,16 +133,19 @@ class Simulation:
         self.h_max = np.zeros(n)
         self.speed_max = np.zeros(n)
         self.entraining = model.entrainment is not None
-        self.erodible = np.zeros(n)  # erodible depth of the bed [m] (set_erodible)
-        self.eroded = np.zeros(n)  # depth eroded so far [m], at most erodible
-        self._touched = np.zeros(8 * n + 16, dtype=np.int64)
+        # erodible depth of the bed [m] (set_erodible) and depth eroded so far [m], at most
+        # erodible: with an entrainment law only (see the properties)
+        self._erodible = np.zeros(n) if self.entraining else None
+        self._eroded = np.zeros(n) if self.entraining else None
+        self._touched = np.zeros(min(self.touched_start, _touched_cap(n)), dtype=np.int64)
         second = numerics.order == 2
         # Heun's second stage (order 2 only: at order 1 a placeholder row saves 96 B per cell)
         self._q2 = np.zeros((n if second else 1, L.N_STATE))
         self._prim2 = np.zeros((n if second else 1, L.N_PRIM))
-        self._peak_scratch = np.zeros(n)  # peaks of intermediate stages are not recorded
+        # peaks of intermediate stages, not recorded (order 2 only)
+        self._peak_scratch = np.zeros(n) if second else None
         self.grad = np.zeros((n if second else 1, L.N_GRAD, 2))
-        self.rgeo = reconstruction_geometry(mesh) if second else np.zeros((1, 3, L.N_RGEO))
+        self.rgeo = reconstruction_geometry(mesh, edges) if second else np.zeros((1, 3, L.N_RGEO))
         self.time = 0.0
         self.steps = 0
         self.outflow_volume = 0.0
@@ -181,9 +188,8 @@ class Simulation:
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
         self._edges(self.prim)
-        self._cell(
-            0.0, self.q, self.prim, self._q_new, self._prim_new, self._peak_scratch, self._peak_scratch
-        )
+        scratch = np.zeros(self.mesh.n_cell)  # the peaks of this dt = 0 pass are dropped
+        self._cell(0.0, self.q, self.prim, self._q_new, self._prim_new, scratch, scratch)
         self._drain(1.0, self.q, self.prim, self._q_new, self._prim_new)
         m = self.model
         if self.numerics.order == 2:
@@ -233,8 +239,23 @@ class Simulation:
         d = np.broadcast_to(np.asarray(depth, dtype=float), (self.mesh.n_cell,))
         if not np.isfinite(d).all() or (d < 0).any():
             raise CaseError("the erodible depth must be finite and >= 0 m in every cell")
-        self.erodible[:] = d
-        self.eroded[:] = 0.0
+        self._erodible[:] = d
+        self._eroded[:] = 0.0
+
+    @property
+    def erodible(self) -> np.ndarray:
+        """(n_cell,) erodible depth of the bed [m] (:meth:`set_erodible`); without an
+        entrainment law read-only zeros, held by no array."""
+        return self._erodible if self._erodible is not None else self._no_bed()
+
+    @property
+    def eroded(self) -> np.ndarray:
+        """(n_cell,) depth eroded so far [m], at most :attr:`erodible`; without an
+        entrainment law read-only zeros, held by no array."""
+        return self._eroded if self._eroded is not None else self._no_bed()
+
+    def _no_bed(self) -> np.ndarray:
+        return np.broadcast_to(np.zeros(1), (self.mesh.n_cell,))
 
     # -- one step -------------------------------------------------------------------------
     def _entrain(self, dt: float) -> None:
@@ -271,16 +292,27 @@ class Simulation:
         )  # fmt: skip
 
     def _drain(self, dt, q, prim, q_new, prim_new) -> int:
-        """Drain overdrawn cells and advance the cells whose fluxes changed again."""
+        """Drain overdrawn cells and advance the cells whose fluxes changed again.
+
+        The drain records those cells in the work list ``_touched``, which starts short
+        (:attr:`touched_start` entries). When a drain fills it, cells may be missing from
+        it, so every cell is advanced again instead (the cells whose fluxes did not
+        change get the values they have), and the list is made four times as long, up to
+        8 n_cell + 16 entries. So the list costs memory only in runs whose drains need it.
+        """
         k, m = self.kernels, self.model
         n = k.drain_outflows(
             q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.eflux, dt, q_new,
             self._touched,
         )  # fmt: skip
+        cells = self._touched[:n]
+        if n == len(self._touched):
+            cells = np.arange(self.mesh.n_cell, dtype=self._touched.dtype)
+            self._touched = np.zeros(min(4 * n, _touched_cap(self.mesh.n_cell)), dtype=self._touched.dtype)
         return k.recompute_cells(
-            self._touched[:n], q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side,
-            self.eflux, self.rate, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
-            m.pore_params, self.phys, q_new, prim_new,
+            cells, q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, self.rate,
+            dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
+            q_new, prim_new,
         )  # fmt: skip
 
     def _stage(self, dt: float, q, prim, q_new, prim_new, h_max, speed_max) -> None:
@@ -429,6 +461,11 @@ class Simulation:
         if self.entraining:
             rec.eroded.append(self.eroded.copy())
             rec.entrained.append(self.entrained_volume())
+
+
+def _touched_cap(n_cell: int) -> int:
+    """Longest the draining work list grows (its fixed length before it grew on demand)."""
+    return 8 * n_cell + 16
 
 
 def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:

@@ -195,6 +195,10 @@ def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> None:
         target = getattr(sim, name)
         if saved.shape != target.shape:
             raise CheckpointError(f"{where}: {name} has shape {saved.shape}, the simulation {target.shape}")
+        if not target.flags.writeable:  # state this run does not carry (eroded, no entrainment)
+            if not np.array_equal(saved, target):
+                raise CheckpointError(f"{where}: {name} is not what this simulation can hold")
+            continue
         np.copyto(target, saved)
     for name, value in ckpt.counters.items():
         if name not in ("next_output", "retried_steps"):
