@@ -159,15 +159,12 @@ class Simulation:
         """Renumber edges: interior first, then wall, then open, so each pass is a range;
         pack their geometry ``edges`` (the mesh's) in that order."""
         m = self.mesh
-        kinds = np.full(m.topology.n_edge, 0)
-        for gi, name in enumerate(m.group_names):
-            kinds[m.edge_group == gi] = 1 if self.boundary_kinds[name] == "wall" else 2
+        kinds = _edge_kinds(m, self.boundary_kinds)
         perm = np.argsort(kinds, kind="stable")
         inverse = np.empty_like(perm)
         inverse[perm] = np.arange(len(perm))
         self.n_interior = int(np.count_nonzero(kinds == 0))
         self.n_wall_end = self.n_interior + int(np.count_nonzero(kinds == 1))
-        self.edge_perm = perm
         self.edge_cells = np.ascontiguousarray(m.edge_cells[perm])
         self.cell_edges = np.ascontiguousarray(inverse[m.topology.cell_edges])
         self.cell_edge_side = np.ascontiguousarray(m.topology.cell_edge_side)
@@ -184,6 +181,11 @@ class Simulation:
         for k in range(3):
             local[self.cell_edges[:, k], self.cell_edge_side[:, k]] = k
         self.edge_local = local
+
+    @property
+    def edge_perm(self) -> np.ndarray:
+        """(n_edge,) the mesh's index of each of the solver's edges (computed on access)."""
+        return np.argsort(_edge_kinds(self.mesh, self.boundary_kinds), kind="stable")
 
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
@@ -401,7 +403,7 @@ class Simulation:
     def _diagnose(self, dt: float, q: np.ndarray, qn: np.ndarray) -> str:
         bad = np.flatnonzero(~np.isfinite(qn).all(axis=1) | (qn[:, L.H] < 0))
         c = int(bad[0])
-        nbrs = self.mesh.topology.edge_cells[self.edge_perm[self.cell_edges[c]]].ravel()
+        nbrs = self.edge_cells[self.cell_edges[c]].ravel()
         nbrs = sorted({int(x) for x in nbrs if x >= 0 and x != c})
         return (
             f"numerical fault at t = {self.time:.6g} s, step {self.steps + 1}, dt = {dt:.3g} s: "
@@ -466,6 +468,14 @@ class Simulation:
 def _touched_cap(n_cell: int) -> int:
     """Longest the draining work list grows (its fixed length before it grew on demand)."""
     return 8 * n_cell + 16
+
+
+def _edge_kinds(mesh: Mesh, boundary_kinds: dict[str, str]) -> np.ndarray:
+    """(n_edge,) kind of each mesh edge: 0 interior, 1 wall, 2 open."""
+    kinds = np.full(mesh.topology.n_edge, 0)
+    for gi, name in enumerate(mesh.group_names):
+        kinds[mesh.edge_group == gi] = 1 if boundary_kinds[name] == "wall" else 2
+    return kinds
 
 
 def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
