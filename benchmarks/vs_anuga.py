@@ -30,7 +30,9 @@ sum |h - h_exact| A / sum h_exact A, against the wall time of the run.
 Memory per triangle: with ``--memory`` each code is built in a fresh subprocess on the
 largest mesh and stepped a few times; reported are the bytes of the numpy arrays the
 solver object holds (unsgran: Simulation + Mesh; ANUGA: Domain, its quantities and
-mesh) and the growth of the resident set, per triangle, with the bytes of each array.
+mesh) and the growth of the resident set, per triangle, with the bytes of each array;
+and the growth once glibc's ``malloc_trim`` has handed back the freed temporaries the
+allocator keeps (the same trim is done before the first sample).
 
     pip install -e '.[bench]'                      # ANUGA, in a separate venv
     python benchmarks/vs_anuga.py                  # 50k and 200k, 1 and 2 threads
@@ -40,6 +42,7 @@ mesh) and the growth of the resident set, per triangle, with the bytes of each a
 from __future__ import annotations
 
 import argparse
+import ctypes
 import gc
 import json
 import math
@@ -376,6 +379,16 @@ def _rss() -> int:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
+def _trimmed_rss() -> int:
+    """Resident set after glibc's malloc_trim has returned the free heap to the system
+    (freed temporaries the allocator keeps); the plain RSS where that is not available."""
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except OSError:
+        pass
+    return _rss()
+
+
 def memory_child(name: str, n_target: int, cache: Path, renumber: str) -> dict:
     raw = shared_mesh(n_target, cache, renumber)
     code, setting = CONFIGS[name]
@@ -383,7 +396,7 @@ def memory_child(name: str, n_target: int, cache: Path, renumber: str) -> dict:
     small.run(2e-4, 1)
     del small
     gc.collect()
-    before = _rss()
+    before = _trimmed_rss()
     if code == "unsgran":
         case = UnsgranCase(raw, setting)
         case.run(2e-4, 1)
@@ -400,12 +413,14 @@ def memory_child(name: str, n_target: int, cache: Path, renumber: str) -> dict:
         breakdown = buffer_breakdown(arrays)
     gc.collect()
     after = _rss()
+    after_trim = _trimmed_rss()
     n = len(raw.triangles)
     return {
         "config": name,
         "n_cell": n,
         "array_bytes_per_triangle": sum(breakdown.values()) / n,
         "rss_bytes_per_triangle": (after - before) / n,
+        "trimmed_rss_bytes_per_triangle": (after_trim - before) / n,
         "array_bytes_per_triangle_by_array": {k: b / n for k, b in breakdown.items()},
     }
 
@@ -426,7 +441,8 @@ def memory(n_target: int, configs, cache: Path, renumber: str) -> list[dict]:
         out.append(json.loads(line[-1]))
         m = out[-1]
         print(f"  memory {name:16} {m['n_cell']} tri: arrays {m['array_bytes_per_triangle']:.0f} B/tri,"
-              f" RSS growth {m['rss_bytes_per_triangle']:.0f} B/tri")  # fmt: skip
+              f" RSS growth {m['rss_bytes_per_triangle']:.0f} B/tri"
+              f" ({m['trimmed_rss_bytes_per_triangle']:.0f} after malloc_trim)")  # fmt: skip
         parts = [f"{k} {b:.0f}" for k, b in m["array_bytes_per_triangle_by_array"].items()]
         rest = sum(list(m["array_bytes_per_triangle_by_array"].values())[SHOWN:])
         parts = parts[:SHOWN] + ([f"{len(parts) - SHOWN} more {rest:.0f}"] if len(parts) > SHOWN else [])
