@@ -17,6 +17,8 @@ import numpy as np
 
 from unsgran.errors import CaseError, NumericalError
 from unsgran.mesh import Mesh
+from unsgran.mesh.geometry import cell_perimeters, inradii
+from unsgran.mesh.mesh import EdgeGeometry
 from unsgran.mesh.reconstruction import reconstruction_geometry
 from unsgran.numerics import layout as L
 from unsgran.numerics.bind import Binding, kernels_for
@@ -103,6 +105,10 @@ class Simulation:
     boundaries : boundary group name -> "wall" | "open"; groups not named are walls.
     """
 
+    #: First length of the draining work list (entries); it grows when a drain fills it
+    #: (see :meth:`_drain`).
+    touched_start = 4096
+
     def __init__(self, mesh: Mesh, model: Model, numerics: Numerics, boundaries: dict[str, str]):
         self.mesh = mesh
         self.model = model
@@ -113,8 +119,10 @@ class Simulation:
         self.phys[L.PH_SOURCE] = source_weight
         self.kernels = kernels_for(self.binding)
         self._edge_kernel = getattr(self.kernels, edge_kernel)
-        self._order_edges()
-        self.cgeo = _cell_geometry(mesh, model.gravity, model.switches.curvature)
+        normal = mesh.cell_normal  # derived geometry, computed on access: once here
+        edges = mesh.edge_geometry(normal)
+        self._order_edges(edges)
+        self.cgeo = _cell_geometry(mesh, normal, edges.length, model.gravity, model.switches.curvature)
         n = mesh.n_cell
         self.q = np.zeros((n, L.N_STATE))
         self._q_new = np.zeros_like(self.q)
@@ -125,16 +133,19 @@ class Simulation:
         self.h_max = np.zeros(n)
         self.speed_max = np.zeros(n)
         self.entraining = model.entrainment is not None
-        self.erodible = np.zeros(n)  # erodible depth of the bed [m] (set_erodible)
-        self.eroded = np.zeros(n)  # depth eroded so far [m], at most erodible
-        self._touched = np.zeros(8 * n + 16, dtype=np.int64)
+        # erodible depth of the bed [m] (set_erodible) and depth eroded so far [m], at most
+        # erodible: with an entrainment law only (see the properties)
+        self._erodible = np.zeros(n) if self.entraining else None
+        self._eroded = np.zeros(n) if self.entraining else None
+        self._touched = np.zeros(min(self.touched_start, _touched_cap(n)), dtype=np.int64)
         second = numerics.order == 2
         # Heun's second stage (order 2 only: at order 1 a placeholder row saves 96 B per cell)
         self._q2 = np.zeros((n if second else 1, L.N_STATE))
         self._prim2 = np.zeros((n if second else 1, L.N_PRIM))
-        self._peak_scratch = np.zeros(n)  # peaks of intermediate stages are not recorded
+        # peaks of intermediate stages, not recorded (order 2 only)
+        self._peak_scratch = np.zeros(n) if second else None
         self.grad = np.zeros((n if second else 1, L.N_GRAD, 2))
-        self.rgeo = reconstruction_geometry(mesh) if second else np.zeros((1, 3, L.N_RGEO))
+        self.rgeo = reconstruction_geometry(mesh, edges) if second else np.zeros((1, 3, L.N_RGEO))
         self.time = 0.0
         self.steps = 0
         self.outflow_volume = 0.0
@@ -144,27 +155,25 @@ class Simulation:
         self._compile()
 
     # -- set-up -----------------------------------------------------------------------
-    def _order_edges(self) -> None:
-        """Renumber edges: interior first, then wall, then open, so each pass is a range."""
+    def _order_edges(self, edges: EdgeGeometry) -> None:
+        """Renumber edges: interior first, then wall, then open, so each pass is a range;
+        pack their geometry ``edges`` (the mesh's) in that order."""
         m = self.mesh
-        kinds = np.full(m.topology.n_edge, 0)
-        for gi, name in enumerate(m.group_names):
-            kinds[m.edge_group == gi] = 1 if self.boundary_kinds[name] == "wall" else 2
+        kinds = _edge_kinds(m, self.boundary_kinds)
         perm = np.argsort(kinds, kind="stable")
         inverse = np.empty_like(perm)
         inverse[perm] = np.arange(len(perm))
         self.n_interior = int(np.count_nonzero(kinds == 0))
         self.n_wall_end = self.n_interior + int(np.count_nonzero(kinds == 1))
-        self.edge_perm = perm
         self.edge_cells = np.ascontiguousarray(m.edge_cells[perm])
         self.cell_edges = np.ascontiguousarray(inverse[m.topology.cell_edges])
         self.cell_edge_side = np.ascontiguousarray(m.topology.cell_edge_side)
         egeo = np.empty((len(perm), L.N_EGEO))
-        egeo[:, L.E_LEN] = m.edge_length
-        egeo[:, L.E_NL1 : L.E_NL2 + 1] = m.edge_nu_left
-        egeo[:, L.E_NR1 : L.E_NR2 + 1] = m.edge_nu_right
-        egeo[:, L.E_DIST] = m.edge_dist_left + m.edge_dist_right
-        egeo[:, L.E_PHI] = self.model.gravity * m.edge_midpoint[:, 2]
+        egeo[:, L.E_LEN] = edges.length
+        egeo[:, L.E_NL1 : L.E_NL2 + 1] = edges.nu_left
+        egeo[:, L.E_NR1 : L.E_NR2 + 1] = edges.nu_right
+        egeo[:, L.E_DIST] = edges.dist_left + edges.dist_right
+        egeo[:, L.E_PHI] = self.model.gravity * edges.midpoint[:, 2]
         egeo[:, L.E_B] = m.node_bed_offset[m.topology.edge_nodes].mean(axis=1)
         self.egeo = np.ascontiguousarray(egeo[perm])
         # local index (0..2) of each edge in its left and right cell
@@ -173,12 +182,16 @@ class Simulation:
             local[self.cell_edges[:, k], self.cell_edge_side[:, k]] = k
         self.edge_local = local
 
+    @property
+    def edge_perm(self) -> np.ndarray:
+        """(n_edge,) the mesh's index of each of the solver's edges (computed on access)."""
+        return np.argsort(_edge_kinds(self.mesh, self.boundary_kinds), kind="stable")
+
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
         self._edges(self.prim)
-        self._cell(
-            0.0, self.q, self.prim, self._q_new, self._prim_new, self._peak_scratch, self._peak_scratch
-        )
+        scratch = np.zeros(self.mesh.n_cell)  # the peaks of this dt = 0 pass are dropped
+        self._cell(0.0, self.q, self.prim, self._q_new, self._prim_new, scratch, scratch)
         self._drain(1.0, self.q, self.prim, self._q_new, self._prim_new)
         m = self.model
         if self.numerics.order == 2:
@@ -228,8 +241,23 @@ class Simulation:
         d = np.broadcast_to(np.asarray(depth, dtype=float), (self.mesh.n_cell,))
         if not np.isfinite(d).all() or (d < 0).any():
             raise CaseError("the erodible depth must be finite and >= 0 m in every cell")
-        self.erodible[:] = d
-        self.eroded[:] = 0.0
+        self._erodible[:] = d
+        self._eroded[:] = 0.0
+
+    @property
+    def erodible(self) -> np.ndarray:
+        """(n_cell,) erodible depth of the bed [m] (:meth:`set_erodible`); without an
+        entrainment law read-only zeros, held by no array."""
+        return self._erodible if self._erodible is not None else self._no_bed()
+
+    @property
+    def eroded(self) -> np.ndarray:
+        """(n_cell,) depth eroded so far [m], at most :attr:`erodible`; without an
+        entrainment law read-only zeros, held by no array."""
+        return self._eroded if self._eroded is not None else self._no_bed()
+
+    def _no_bed(self) -> np.ndarray:
+        return np.broadcast_to(np.zeros(1), (self.mesh.n_cell,))
 
     # -- one step -------------------------------------------------------------------------
     def _entrain(self, dt: float) -> None:
@@ -266,16 +294,27 @@ class Simulation:
         )  # fmt: skip
 
     def _drain(self, dt, q, prim, q_new, prim_new) -> int:
-        """Drain overdrawn cells and advance the cells whose fluxes changed again."""
+        """Drain overdrawn cells and advance the cells whose fluxes changed again.
+
+        The drain records those cells in the work list ``_touched``, which starts short
+        (:attr:`touched_start` entries). When a drain fills it, cells may be missing from
+        it, so every cell is advanced again instead (the cells whose fluxes did not
+        change get the values they have), and the list is made four times as long, up to
+        8 n_cell + 16 entries. So the list costs memory only in runs whose drains need it.
+        """
         k, m = self.kernels, self.model
         n = k.drain_outflows(
             q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.eflux, dt, q_new,
             self._touched,
         )  # fmt: skip
+        cells = self._touched[:n]
+        if n == len(self._touched):
+            cells = np.arange(self.mesh.n_cell, dtype=self._touched.dtype)
+            self._touched = np.zeros(min(4 * n, _touched_cap(self.mesh.n_cell)), dtype=self._touched.dtype)
         return k.recompute_cells(
-            self._touched[:n], q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side,
-            self.eflux, self.rate, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
-            m.pore_params, self.phys, q_new, prim_new,
+            cells, q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, self.rate,
+            dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
+            q_new, prim_new,
         )  # fmt: skip
 
     def _stage(self, dt: float, q, prim, q_new, prim_new, h_max, speed_max) -> None:
@@ -364,7 +403,7 @@ class Simulation:
     def _diagnose(self, dt: float, q: np.ndarray, qn: np.ndarray) -> str:
         bad = np.flatnonzero(~np.isfinite(qn).all(axis=1) | (qn[:, L.H] < 0))
         c = int(bad[0])
-        nbrs = self.mesh.topology.edge_cells[self.edge_perm[self.cell_edges[c]]].ravel()
+        nbrs = self.edge_cells[self.cell_edges[c]].ravel()
         nbrs = sorted({int(x) for x in nbrs if x >= 0 and x != c})
         return (
             f"numerical fault at t = {self.time:.6g} s, step {self.steps + 1}, dt = {dt:.3g} s: "
@@ -426,6 +465,19 @@ class Simulation:
             rec.entrained.append(self.entrained_volume())
 
 
+def _touched_cap(n_cell: int) -> int:
+    """Longest the draining work list grows (its fixed length before it grew on demand)."""
+    return 8 * n_cell + 16
+
+
+def _edge_kinds(mesh: Mesh, boundary_kinds: dict[str, str]) -> np.ndarray:
+    """(n_edge,) kind of each mesh edge: 0 interior, 1 wall, 2 open."""
+    kinds = np.full(mesh.topology.n_edge, 0)
+    for gi, name in enumerate(mesh.group_names):
+        kinds[mesh.edge_group == gi] = 1 if boundary_kinds[name] == "wall" else 2
+    return kinds
+
+
 def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
     unknown = sorted(set(boundaries) - set(mesh.group_names))
     if unknown:
@@ -442,20 +494,25 @@ def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
     return kinds
 
 
-def _cell_geometry(mesh: Mesh, g: float, curvature: bool = True) -> np.ndarray:
+def _cell_geometry(
+    mesh: Mesh, normal: np.ndarray, edge_length: np.ndarray, g: float, curvature: bool = True
+) -> np.ndarray:
+    """(n_cell, N_CGEO) packed cell geometry for the kernels, from the mesh and its cell
+    normals and edge lengths [m] (computed once by the caller); gravity g [m/s^2]."""
     cg = np.zeros((mesh.n_cell, L.N_CGEO))
     gvec = np.array([0.0, 0.0, -g])
+    perimeter = cell_perimeters(edge_length, mesh.topology.cell_edges)
     cg[:, L.C_AREA] = mesh.cell_area
-    cg[:, L.C_INRAD] = mesh.cell_inradius
-    cg[:, L.C_GN] = g * mesh.cell_normal[:, 2]
+    cg[:, L.C_INRAD] = inradii(mesh.cell_area, perimeter)
+    cg[:, L.C_GN] = g * normal[:, 2]
     cg[:, L.C_GT1] = mesh.cell_t1 @ gvec
     cg[:, L.C_GT2] = mesh.cell_t2 @ gvec
     cg[:, L.C_PHI] = g * mesh.cell_centroid[:, 2]
     cg[:, L.C_B] = mesh.cell_bed_offset
     cg[:, L.C_DB1 : L.C_DB2 + 1] = mesh.cell_bed_offset_grad
     if curvature:
-        cg[:, L.C_K11 : L.C_K22 + 1] = mesh.cell_curvature
-    cg[:, L.C_AOP] = mesh.cell_area / mesh.cell_perimeter
+        cg[:, L.C_K11 : L.C_K22 + 1] = mesh.curvature(normal)
+    cg[:, L.C_AOP] = mesh.cell_area / perimeter
     return np.ascontiguousarray(cg)
 
 
