@@ -38,9 +38,9 @@ MU_I = MuI(mu_s=math.tan(math.radians(20.9)), mu_2=math.tan(math.radians(32.76))
            grain_diameter=0.5e-3)  # fmt: skip
 
 
-def simulation(mesh, rheology, boundaries, scheme: str = "wave-propagation") -> Simulation:
+def simulation(mesh, rheology, boundaries, scheme: str = "wave-propagation", order: int = 1) -> Simulation:
     material = SavageHutter(phi_bed_deg=30.0, phi_int_deg=30.0, rheology=rheology)
-    return Simulation(mesh, Model(material, gravity=G), Numerics(scheme=scheme), boundaries)
+    return Simulation(mesh, Model(material, gravity=G), Numerics(scheme=scheme, order=order), boundaries)
 
 
 def quad_means(sim: Simulation, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -52,18 +52,19 @@ def quad_means(sim: Simulation, order: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return (h * area).sum(1) / area.sum(1), (m * area).sum(1) / (h * area).sum(1)
 
 
-def steady_layer(rheology, theta_deg, h0, length, n_along, t_end, scheme):
+def steady_layer(rheology, theta_deg, h0, length, n_along, t_end, scheme, order=1):
     """Run a uniform layer released at rest; returns (speeds of the quads still at h0 at
     t_end, their speeds 0.5 s earlier, the fraction of quads still at h0).
 
-    The fractional-step scheme keeps the uniform layer cell by cell. The wave-propagation
-    scheme does not on this triangulation: the two triangles of each quad take thicknesses
-    apart (the folded gravity source is split differently through their differently
-    oriented edges; 2.7 % at Froude 2 for the Voellmy case, 18 % at Froude 1.5 for the mu(I)
-    case) while their mean stays h0 exactly. So the comparison is per quad.
+    The fractional-step scheme, and wave propagation at second order (half-cell sources,
+    walls included), keep the uniform layer cell by cell. First-order wave propagation
+    does not on this triangulation: the two triangles of each quad take thicknesses apart
+    (the folded centroid-to-centroid gravity source is shared differently through their
+    differently oriented edges; 2.7 % at Froude 2 for the Voellmy case, 15 % at Froude 1.5
+    for the mu(I) case) while their mean stays h0 exactly. So the comparison is per quad.
     """
     strip = chute_strip(length, n_along, uniform_slope(theta_deg, length))
-    sim = simulation(strip.mesh, rheology, {"east": "open"}, scheme)
+    sim = simulation(strip.mesh, rheology, {"east": "open"}, scheme, order)
     sim.set_state(np.full(strip.mesh.n_cell, h0))
     order = np.argsort(strip.s)  # consecutive pairs are the quads
     sim.run(np.array([t_end - 0.5]))
@@ -88,24 +89,26 @@ def test_voellmy_reaches_the_steady_uniform_speed(scheme):
 
 
 MU_I_SCHEMES = [
-    "fractional-step",
+    ("fractional-step", 1),
+    ("wave-propagation", 2),
     pytest.param(
         "wave-propagation",
+        1,
         marks=pytest.mark.xfail(
             strict=True,
-            reason="the scheme's per-triangle thickness pattern in uniform flow on a slope (18 % at "
-            "Froude 1.5) biases the quad-mean steady speed of the strongly h-dependent mu(I) law by "
-            "+3.4 % (measured); see docs/rheology.md",
+            reason="first-order wave propagation's per-triangle thickness pattern in uniform flow on a "
+            "slope (15 % at Froude 1.5) biases the quad-mean steady speed of the strongly h-dependent "
+            "mu(I) law by +3.4 % (measured); second order has none (0.14 %); see docs/rheology.md",
         ),
     ),
 ]
 
 
-@pytest.mark.parametrize("scheme", MU_I_SCHEMES)
-def test_mu_i_reaches_the_steady_uniform_speed(scheme):
+@pytest.mark.parametrize("scheme, order", MU_I_SCHEMES)
+def test_mu_i_reaches_the_steady_uniform_speed(scheme, order):
     theta, h0 = 26.0, 0.01
     exact = MU_I.steady_speed(h0, math.radians(theta), G)  # 0.45 m/s; relaxation time ~0.8 s
-    speed, before, share = steady_layer(MU_I, theta, h0, 8.0, 160, 5.0, scheme)
+    speed, before, share = steady_layer(MU_I, theta, h0, 8.0, 160, 5.0, scheme, order)
     assert share > 0.1, "too few cells left untouched by the waves from the ends"
     error = np.abs(speed / exact - 1.0).max()
     assert error < 1e-2, f"mu(I) steady speed off by {error:.2e} (exact {exact:.4f} m/s)"
@@ -121,10 +124,12 @@ def test_below_the_static_friction_a_moving_layer_stops_and_stays_at_rest(rheolo
     n = strip.mesh.n_cell
     h0 = np.where((strip.s > 0.5) & (strip.s < 1.5), 0.01, 0.0)
     sim.set_state(h0, velocity=np.column_stack([np.where(h0 > 0, 0.3, 0.0), np.zeros(n)]))
-    sim.run(np.array([3.0]))
+    # The layer spreads until its thickness gradients are within the friction margin
+    # (Voellmy: tan(theta) = 0.17 against mu = 0.2, k = 1.67): stopped by 6-8 s (measured).
+    sim.run(np.array([10.0]))
     assert np.hypot(sim.prim[:, P_U1], sim.prim[:, P_U2]).max() == 0.0, "did not stop"
     h_stopped, steps = sim.q[:, H].copy(), sim.steps
-    sim.run(np.array([6.0]))
+    sim.run(np.array([14.0]))
     assert np.hypot(sim.prim[:, P_U1], sim.prim[:, P_U2]).max() == 0.0
     np.testing.assert_array_equal(sim.q[:, H], h_stopped)
     assert sim.steps > steps  # it did step (a deposit at rest takes whole output intervals)

@@ -167,24 +167,8 @@ def test_control_pile_on_a_slope_steeper_than_phi_bed_moves(kind):
     assert not r["identical"]
 
 
-STRIP_HOLD_DEFECT = pytest.mark.xfail(
-    strict=True,
-    reason="known defect: the static hold tests each edge's strip on its own, and an edge oblique to the "
-    "slope sees only part of the downslope force, so most of the layer is held (measured median speed 0; "
-    "structured order 1 passes, its mean carried by a few fast cells). A cell-level test is on branch "
-    "rest-vector-wip; see docs/numerics.md",
-)
-
-
-@pytest.mark.parametrize(
-    "kind, order",
-    [
-        pytest.param("gmsh", 1, marks=STRIP_HOLD_DEFECT),
-        pytest.param("gmsh", 2, marks=STRIP_HOLD_DEFECT),
-        ("structured", 1),
-        pytest.param("structured", 2, marks=STRIP_HOLD_DEFECT),
-    ],
-)
+@pytest.mark.parametrize("order", [1, 2])
+@pytest.mark.parametrize("kind", ["gmsh", "structured"])
 def test_a_layer_on_a_slope_just_steeper_than_phi_bed_starts_to_slide(kind, order):
     """A uniform 1 cm layer released at rest on a 33-degree slope (tan 33 = 0.65 > tan 30 =
     0.58) must slide everywhere and, away from the walls, accelerate at g (sin - tan(phi)
@@ -193,11 +177,11 @@ def test_a_layer_on_a_slope_just_steeper_than_phi_bed_starts_to_slide(kind, orde
     weigh each cell's force as a vector, or the layer never starts.
 
     Order 2 feels each cell's own gravity (half-cell sources): every inner cell must be at
-    the exact speed (1 %; measured 1.000 with the cell-level test of branch
-    rest-vector-wip). Order 1 folds the centroid-to-centroid potential drop, whose share
+    the exact speed (1 %; measured 1.000). Before the cell-level test (``rest_pass``) the
+    median speed was 0 at both orders on the gmsh mesh. Order 1 folds the centroid-to-centroid potential drop, whose share
     per triangle differs from the triangle's own gravity (only the sum over the cells is
     exact), so the speeds scatter from cell to cell and friction clips the cells pushed
-    least: the mean runs ahead (measured there +3 % gmsh, +8 % structured at 0.3 s).
+    least: the mean runs ahead (measured +3 % gmsh, +8 % structured at 0.3 s).
     """
     theta = math.radians(33.0)
     mesh = pile_mesh(kind, 33.0)

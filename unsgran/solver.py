@@ -144,6 +144,7 @@ class Simulation:
         self._prim2 = np.zeros((n if second else 1, L.N_PRIM))
         # peaks of intermediate stages, not recorded (order 2 only)
         self._peak_scratch = np.zeros(n) if second else None
+        self._held = np.zeros(n, dtype=np.uint8)  # resting cells their friction holds (rest_pass)
         self.grad = np.zeros((n if second else 1, L.N_GRAD, 2))
         self.rgeo = reconstruction_geometry(mesh, edges) if second else np.zeros((1, 3, L.N_RGEO))
         self.time = 0.0
@@ -190,6 +191,8 @@ class Simulation:
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
         self._edges(self.prim)
+        if self.numerics.scheme == "wave-propagation":
+            self._release(self.prim, self.numerics.order == 2)
         scratch = np.zeros(self.mesh.n_cell)  # the peaks of this dt = 0 pass are dropped
         self._cell(0.0, self.q, self.prim, self._q_new, self._prim_new, scratch, scratch)
         self._drain(1.0, self.q, self.prim, self._q_new, self._prim_new)
@@ -277,13 +280,32 @@ class Simulation:
                 self.numerics.h_dry, 1.0 - self.phys[L.PH_SOURCE], self.grad,
             )  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
-        self._edge_kernel(
+        held_edges = self._edge_kernel(
             *args, self.n_interior, self.numerics.h_dry, self.phys, self.model.earth_pressure_params,
             self.grad, self.rgeo, self.edge_local, second, self.eflux, self.rate,
         )  # fmt: skip
-        k.wall_pass(*args, self.n_interior, self.n_wall_end, self.eflux, self.rate)
         fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
+        k.wall_pass(
+            *args, self.n_interior, self.n_wall_end, self.grad, self.rgeo, self.edge_local, second, fold,
+            self.eflux, self.rate,
+        )  # fmt: skip
         k.open_pass(*args, self.n_wall_end, len(self.rate), fold, self.eflux, self.rate)
+        if held_edges:
+            self._release(prim, second)
+
+    def _release(self, prim: np.ndarray, second: bool) -> None:
+        """Give the resting cells whose friction cannot hold them as a whole the force of
+        their held edges (momentum only; see ``rest_pass`` and ``release_pass``)."""
+        k, epress = self.kernels, self.model.earth_pressure_params
+        k.rest_pass(
+            prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
+            self.edge_local, self.n_interior, self.n_wall_end, self.numerics.h_dry, epress, second,
+            self.grad, self.rgeo, self.eflux, self.rate, self._held,
+        )  # fmt: skip
+        k.release_pass(
+            prim, self.cgeo, self.egeo, self.edge_cells, self.edge_local, self.n_interior,
+            self.numerics.h_dry, epress, second, self.grad, self.rgeo, self._held, self.eflux, self.rate,
+        )  # fmt: skip
 
     def _cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
         m = self.model

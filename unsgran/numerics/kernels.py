@@ -129,11 +129,15 @@ def edge_pass_wp(
     prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux,
     rate,
 ):  # fmt: skip
-    """Wave-propagation edge pass over interior edges (see :func:`wp_edge`)."""
+    """Wave-propagation edge pass over interior edges (see :func:`wp_edge`); returns the
+    number of edges held at rest (for :func:`rest_pass`)."""
+    held = 0
     for e in prange(n_interior):
-        wp_edge(
-            e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux, rate
-        )
+        held += wp_edge(
+            e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, True,
+            eflux, rate,
+        )  # fmt: skip
+    return held
 
 
 @template(parallel=True)
@@ -141,7 +145,8 @@ def edge_pass_fs(
     prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux,
     rate,
 ):  # fmt: skip
-    """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux."""
+    """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux.
+    Returns 0 (no edge is held at rest: the explicit friction of the cell pass holds)."""
     for e in prange(n_interior):
         left = edge_cells[e, 0]
         right = edge_cells[e, 1]
@@ -154,12 +159,14 @@ def edge_pass_fs(
             ):
                 continue
         plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, 0.0, 0.0, eflux, rate)
+    return 0
 
 
 @template(parallel=False, inline=True)
 def wp_edge(
-    e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux, rate
-):
+    e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, hold, eflux,
+    rate,
+):  # fmt: skip
     """One interior edge of the wave-propagation scheme: f(q_R) - f(q_L) - dx S split in waves.
 
     The source dx S folded in is the gravity and bed-bump potential drop between the two
@@ -167,8 +174,10 @@ def wp_edge(
     rest (g_n h + g z + g_n b constant) produces no wave. Where both cells are at rest and
     the remaining normal force is within the static basal friction of the strip between
     the centroids, the friction takes the value that balances it and the edge produces no
-    wave (DESIGN.md 2.3). At second order, edges between two wet cells use the reconstructed
-    states (:func:`reconstructed_edge`); dry or drying edges stay first order.
+    wave (DESIGN.md 2.3); with ``hold`` False that test is skipped (:func:`release_pass`).
+    Returns 1 if the edge was held, else 0. At second order, edges between two wet cells use
+    the reconstructed states (:func:`reconstructed_edge`); dry or drying edges stay first
+    order.
     """
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
@@ -176,7 +185,7 @@ def wp_edge(
     hr = prim[right, P_H]
     if hl <= H_EPS and hr <= H_EPS:
         zero_edge(eflux, rate, e)
-        return
+        return 0
     # A dry neighbour whose bed the wet side cannot reach acts as a wall (emerged bed).
     if hr <= h_dry or hl <= h_dry:
         rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
@@ -187,39 +196,202 @@ def wp_edge(
                 sig = driving_stress(prim, cgeo, left)
                 wall_edge(eflux, rate, e, hl, unl, utl, prim[left, P_P], prim[left, P_KG], sig, length,
                           egeo[e, E_NL1], egeo[e, E_NL2], rate_scale, 0)  # fmt: skip
-                return
+                return 0
         if hl <= h_dry:
             unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
             if blocked(hr, -unr, right, left, cgeo):
                 sig = driving_stress(prim, cgeo, right)
                 wall_edge(eflux, rate, e, hr, -unr, -utr, prim[right, P_P], prim[right, P_KG], sig, length,
                           egeo[e, E_NR1], egeo[e, E_NR2], rate_scale, 1)  # fmt: skip
-                return
+                return 0
+    dphi, gn_mean = potential_drop(cgeo, left, right)
+    if hold and both_at_rest(prim, left, right):
+        z_min, z_max = rest_force_range(prim, cgeo, left, right, dphi, epress)
+        friction = 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]
+        if z_min <= friction and z_max >= -friction:
+            zero_edge(eflux, rate, e)
+            return 1
+    if second and hl > h_dry and hr > h_dry:
+        if reconstructed_edge(
+            e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, 1.0, eflux, rate
+        ):
+            return 0
+    plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate)
+    return 0
+
+
+@njit(cache=True, inline="always")
+def potential_drop(cgeo, left, right):
+    """(dphi, gn_mean): the drop of g z + g_n b [m^2/s^2] from the left to the right
+    centroid, and the mean normal gravity [m/s^2]."""
     gn_mean = 0.5 * (cgeo[left, C_GN] + cgeo[right, C_GN])
-    dphi = cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B])
-    at_rest = (
+    return cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B]), gn_mean
+
+
+@njit(cache=True, inline="always")
+def both_at_rest(prim, left, right):
+    return (
         prim[left, P_U1] == 0.0
         and prim[left, P_U2] == 0.0
         and prim[right, P_U1] == 0.0
         and prim[right, P_U2] == 0.0
     )
-    if at_rest:  # net normal force on the strip between the centroids vs static friction
-        k_min, k_max = earth_pressure_range(epress)
-        lo_l, hi_l = rest_pressure_range(prim, cgeo, left, k_min, k_max)
-        lo_r, hi_r = rest_pressure_range(prim, cgeo, right, k_min, k_max)
-        gravity = 0.5 * (hl + hr) * dphi
-        z_min = 0.5 * (lo_r * hr * hr - hi_l * hl * hl) + gravity
-        z_max = 0.5 * (hi_r * hr * hr - lo_l * hl * hl) + gravity
-        hold = 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]
-        if z_min <= hold and z_max >= -hold:
-            zero_edge(eflux, rate, e)
-            return
-    if second and hl > h_dry and hr > h_dry:
-        if reconstructed_edge(
-            e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, 1.0, eflux, rate
-        ):
-            return
-    plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate)
+
+
+@template(parallel=False, inline=True)
+def rest_force_range(prim, cgeo, left, right, dphi, epress):
+    """(z_min, z_max) [m^3/s^2]: the net normal force per unit edge length on the strip
+    between two resting centroids, f(q_R) - f(q_L) - dx S, over the earth-pressure
+    coefficients admitted at rest (the stress of a Coulomb material at rest is
+    indeterminate between the active and the passive value)."""
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    k_min, k_max = earth_pressure_range(epress)
+    lo_l, hi_l = rest_pressure_range(prim, cgeo, left, k_min, k_max)
+    lo_r, hi_r = rest_pressure_range(prim, cgeo, right, k_min, k_max)
+    gravity = 0.5 * (hl + hr) * dphi
+    z_min = 0.5 * (lo_r * hr * hr - hi_l * hl * hl) + gravity
+    z_max = 0.5 * (hi_r * hr * hr - lo_l * hl * hl) + gravity
+    return z_min, z_max
+
+
+# Resting layers up to this many times h_dry are held by the edge test alone (rest_pass).
+FILM = 100.0
+
+
+@template(parallel=True)
+def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, edge_local, n_interior, n_wall_end,
+              h_dry, epress, second, grad, rgeo, eflux, rate, held):  # fmt: skip
+    """Which resting cells the static friction holds as a whole (``held``, 1 or 0).
+
+    The edge test of :func:`wp_edge` weighs each edge's strip on its own, along the line
+    between the centroids, against the full friction of that strip: an edge oblique to
+    the slope sees only part of the downslope force, so every edge of a cell can pass
+    while the cell, whose friction bounds the force in all directions together, cannot
+    hold (a layer on a slope just steeper than the friction angle would never start).
+    So per resting wet cell the force of all its edges is summed as a vector: what the
+    passes stored, and for each held edge the force it would put on the cell
+    (:func:`rest_force`), less what the walls take (their normal reaction, where the
+    force pushes into them); the cell is held if that force is within its static
+    friction times its area. Moving cells: 0. Films up to FILM times the dry thickness
+    (10 um by default, far below a grain): 1, as the edge test alone decides (a micron
+    residue left on a slope steeper than the friction angle would otherwise stop and
+    start without end instead of freezing; its volume is negligible).
+    """
+    for c in prange(prim.shape[0]):
+        if prim[c, P_H] <= FILM * h_dry:
+            held[c] = 1
+            continue
+        if prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
+            held[c] = 0
+            continue
+        f1 = 0.0
+        f2 = 0.0
+        for k in range(3):
+            e = cell_edges[c, k]
+            side = cell_edge_side[c, k]
+            if is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
+                g1, g2 = rest_force(prim, cgeo, egeo, edge_cells, edge_local, epress, second, grad, rgeo, e,
+                                    side)  # fmt: skip
+                f1 += g1
+                f2 += g2
+            elif side == 0:  # what the passes stored (the cell pass subtracts fluctuations)
+                f1 -= eflux[e, F_ML1]
+                f2 -= eflux[e, F_ML2]
+            else:
+                f1 -= eflux[e, F_MR1]
+                f2 -= eflux[e, F_MR2]
+        for k in range(3):  # walls take the part of the force that pushes into them
+            e = cell_edges[c, k]
+            if n_interior <= e < n_wall_end:
+                into = f1 * egeo[e, E_NL1] + f2 * egeo[e, E_NL2]
+                if into > 0.0:
+                    f1 -= into * egeo[e, E_NL1]
+                    f2 -= into * egeo[e, E_NL2]
+        held[c] = 1 if f1 * f1 + f2 * f2 <= (prim[c, P_TAUS] * cgeo[c, C_AREA]) ** 2 else 0
+
+
+@template(parallel=True)
+def release_pass(prim, cgeo, egeo, edge_cells, edge_local, n_interior, h_dry, epress, second, grad, rgeo,
+                 held, eflux, rate):  # fmt: skip
+    """Give the resting cells :func:`rest_pass` does not hold the force of their held edges,
+    as momentum only: the edges stay without waves and mass flux, the cell pass weighs
+    the force against the friction, and the material moves from the next step on (were
+    the edges recomputed instead, a cell the friction still stops would pass mass on
+    while at rest, and a deposit would creep). Returns the number of edges."""
+    released = 0
+    for e in prange(n_interior):
+        if not is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
+            continue
+        for side in range(2):
+            c = edge_cells[e, side]
+            if held[c] == 1:
+                continue
+            f1, f2 = rest_force(prim, cgeo, egeo, edge_cells, edge_local, epress, second, grad, rgeo, e, side)
+            if side == 0:
+                eflux[e, F_ML1] = -f1  # the cell pass subtracts fluctuations
+                eflux[e, F_ML2] = -f2
+            else:
+                eflux[e, F_MR1] = -f1
+                eflux[e, F_MR2] = -f2
+            released += 1
+    return released
+
+
+@njit(cache=True, inline="always")
+def is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
+    """True for an interior edge between two wet cells that the rest test of
+    :func:`wp_edge` held (no wave). Held edges to a dry cell (a front at rest) are left
+    out of the cell-level test: once the cell moves, the dry-bed waves of the edge take
+    over; a front pressure given as momentum without the mass the waves would let go
+    threw the front cell forward."""
+    if e >= n_interior or rate[e] != 0.0:
+        return False
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    return both_at_rest(prim, left, right) and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry
+
+
+@template(parallel=False, inline=True)
+def rest_force(prim, cgeo, egeo, edge_cells, edge_local, epress, second, grad, rgeo, e, side):
+    """Force per density [m^4/s^2] of held edge e on the resting cell on ``side``, in its
+    frame, as the scheme would apply it.
+
+    Order 2 (:func:`reconstructed_edge`): the pressure of the cell's reconstructed
+    midpoint state against its own plus the source of its half cell, (kg/2)(h_e^2 - h_c^2)
+    + (h_c + h_e)/2 (Phi_e - Phi_c), along the outward normal (zero for a lake at rest,
+    the half cell's own gravity for a uniform layer). Order 1: the edge's strip force
+    f(q_R) - f(q_L) - dx S, at the earth-pressure coefficient closest to balance, shared
+    between the two cells in proportion to their static friction (half each in a uniform
+    layer, as the waves of a resting pair split it; a thin residue next to a thick
+    deposit takes little)."""
+    c = edge_cells[e, side]
+    if side == 0:
+        n1 = egeo[e, E_NL1]
+        n2 = egeo[e, E_NL2]
+    else:
+        n1 = egeo[e, E_NR1]
+        n2 = egeo[e, E_NR2]
+    if second:
+        h = prim[c, P_H]
+        k = edge_local[e, side]
+        h_e, un, ut, p, source = reconstruct(c, k, e, prim, cgeo, egeo, grad, rgeo, 1.0, n1, n2)
+        if h_e < 0.0:  # as the edge would: first order, the half cell's drop at h
+            h_e = h
+            gn = cgeo[c, C_GN]
+            source = h * (egeo[e, E_PHI] + gn * egeo[e, E_B] - cgeo[c, C_PHI] - gn * cgeo[c, C_B])
+        z = egeo[e, E_LEN] * (0.5 * prim[c, P_KG] * (h_e * h_e - h * h) + source)
+        if side == 0:  # outward normal: n for the left cell, -n for the right
+            return -z * n1, -z * n2
+        return z * n1, z * n2
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    dphi, gn_mean = potential_drop(cgeo, left, right)
+    z_min, z_max = rest_force_range(prim, cgeo, left, right, dphi, epress)
+    capacity = prim[left, P_TAUS] + prim[right, P_TAUS]
+    share = prim[c, P_TAUS] / capacity if capacity > 0.0 else 0.5
+    z = share * egeo[e, E_LEN] * min(max(0.0, z_min), z_max)
+    return -z * n1, -z * n2
 
 
 @template(parallel=False, inline=True)
@@ -524,8 +696,17 @@ def wall_edge(eflux, rate, e, h, un, ut, p, kg, sig, length, n1, n2, rate_scale,
 
 
 @template(parallel=False)  # few edges: a parallel section would cost more than it saves
-def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
-    """Reflective (wall) boundary edges."""
+def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, grad, rgeo, edge_local, second, fold, eflux, rate):
+    """Reflective (wall) boundary edges.
+
+    At second order the wall reflects the cell's reconstructed midpoint state, and the
+    cell's fluctuation is that of the reflection plus f(q_e) - f(q_c) and, with ``fold``
+    = 1 (wave propagation), the source of the half cell between the centroid and the
+    wall, as at an interior edge (:func:`reconstructed_edge`): a lake at rest against the
+    wall stays balanced, and a uniform layer flowing along a wall feels its whole
+    gravity (without the half cell's share the cells along the wall are pushed sideways
+    and the layer takes a thickness pattern).
+    """
     for e in prange(start, stop):
         c = edge_cells[e, 0]
         h = prim[c, P_H]
@@ -535,10 +716,23 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, eflux, rate):
         n1 = egeo[e, E_NL1]
         n2 = egeo[e, E_NL2]
         un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
-        wall_edge(
-            eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], driving_stress(prim, cgeo, c),
-            egeo[e, E_LEN], n1, n2, 1.0 / cgeo[c, C_INRAD], 0,
-        )  # fmt: skip
+        kg = prim[c, P_KG]
+        length = egeo[e, E_LEN]
+        sig = driving_stress(prim, cgeo, c)
+        scale = 1.0 / cgeo[c, C_INRAD]
+        if second and h > H_EPS:
+            h_e, un_e, ut_e, p_e, source = reconstruct(
+                c, edge_local[e, 0], e, prim, cgeo, egeo, grad, rgeo, fold, n1, n2
+            )
+            if h_e >= 0.0:
+                wall_edge(eflux, rate, e, h_e, un_e, ut_e, p_e, kg, sig, length, n1, n2, scale, 0)
+                fe0, fe1, fe2, fe3 = physical_flux(h_e, un_e, ut_e, p_e, kg)
+                fc0, fc1, fc2, fc3 = physical_flux(h, un, ut, prim[c, P_P], kg)
+                d1, d2 = from_edge(fe1 - fc1 + source, fe2 - fc2, n1, n2)
+                eflux[e, F_ML1] += length * d1
+                eflux[e, F_ML2] += length * d2
+                continue
+        wall_edge(eflux, rate, e, h, un, ut, prim[c, P_P], kg, sig, length, n1, n2, scale, 0)
 
 
 @template(parallel=False)  # few edges: a parallel section would cost more than it saves
