@@ -133,7 +133,7 @@ class Simulation:
         self._q2 = np.zeros((n if second else 1, L.N_STATE))
         self._prim2 = np.zeros((n if second else 1, L.N_PRIM))
         self._peak_scratch = np.zeros(n)  # peaks of intermediate stages are not recorded
-        self.grad = np.zeros((n if second else 1, L.N_GRAD, 2))
+        self.recon = np.zeros((mesh.topology.n_edge if second else 1, 2, L.N_RECON))
         self.rgeo = reconstruction_geometry(mesh) if second else np.zeros((1, 3, L.N_RGEO))
         self.time = 0.0
         self.steps = 0
@@ -240,18 +240,18 @@ class Simulation:
         )  # fmt: skip
 
     def _edges(self, prim: np.ndarray) -> None:
-        """All edge passes on the state ``prim`` (with its limited gradients at order 2)."""
+        """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)."""
         k = self.kernels
         second = self.numerics.order == 2
         if second:
             k.gradient_pass(
                 prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.egeo, self.rgeo,
-                self.numerics.h_dry, 1.0 - self.phys[L.PH_SOURCE], self.grad,
+                self.numerics.h_dry, 1.0 - self.phys[L.PH_SOURCE], self.recon,
             )  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         self._edge_kernel(
             *args, self.n_interior, self.numerics.h_dry, self.phys, self.model.earth_pressure_params,
-            self.grad, self.rgeo, self.edge_local, second, self.eflux, self.rate,
+            self.recon, second, self.eflux, self.rate,
         )  # fmt: skip
         k.wall_pass(*args, self.n_interior, self.n_wall_end, self.eflux, self.rate)
         fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges

@@ -60,10 +60,6 @@ from unsgran.numerics.layout import (
     F_PORE,
     F_SIG,
     F_UT,
-    G_ETA,
-    G_P,
-    G_U1,
-    G_U2,
     HP,
     HU,
     HV,
@@ -83,6 +79,10 @@ from unsgran.numerics.layout import (
     R_C2,
     R_D1,
     R_D2,
+    RE_H,
+    RE_P,
+    RE_UN,
+    RE_UT,
     H,
 )
 from unsgran.numerics.riemann import H_EPS, physical_flux
@@ -125,22 +125,14 @@ def zero_edge(eflux, rate, e):
 
 
 @template(parallel=True)
-def edge_pass_wp(
-    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux,
-    rate,
-):  # fmt: skip
+def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
     """Wave-propagation edge pass over interior edges (see :func:`wp_edge`)."""
     for e in prange(n_interior):
-        wp_edge(
-            e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux, rate
-        )
+        wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second, eflux, rate)
 
 
 @template(parallel=True)
-def edge_pass_fs(
-    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux,
-    rate,
-):  # fmt: skip
+def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
     """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux."""
     for e in prange(n_interior):
         left = edge_cells[e, 0]
@@ -149,17 +141,13 @@ def edge_pass_fs(
             zero_edge(eflux, rate, e)
             continue
         if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry:
-            if reconstructed_edge(
-                e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, 0.0, eflux, rate
-            ):
+            if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 0.0, eflux, rate):
                 continue
         plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, 0.0, 0.0, eflux, rate)
 
 
 @template(parallel=False, inline=True)
-def wp_edge(
-    e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux, rate
-):
+def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second, eflux, rate):
     """One interior edge of the wave-propagation scheme: f(q_R) - f(q_L) - dx S split in waves.
 
     The source dx S folded in is the gravity and bed-bump potential drop between the two
@@ -215,9 +203,7 @@ def wp_edge(
             zero_edge(eflux, rate, e)
             return
     if second and hl > h_dry and hr > h_dry:
-        if reconstructed_edge(
-            e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, 1.0, eflux, rate
-        ):
+        if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 1.0, eflux, rate):
             return
     plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate)
 
@@ -252,59 +238,46 @@ def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflu
 
 
 @njit(cache=True, inline="always")
-def reconstruct(c, k, e, prim, cgeo, egeo, grad, rgeo, fold, n1, n2):
-    """Edge-midpoint state of cell c across its local edge k (edge e), in the edge frame.
-
-    Returns ``(h_e, un_e, ut_e, p_e, s)`` with s the source of the half cell from the
-    centroid to the edge, (h_c + h_e)/2 (Phi_e - Phi_c), along the outward normal. The
-    free-surface head eta = h + Phi/kg is extrapolated (``fold`` = 1, wave propagation; so
-    a lake at rest, eta constant, gives equal states on both sides), or h itself (fold =
-    0, fractional step). A negative h_e returns -1 (the caller falls back to first order).
-    """
-    d1 = rgeo[c, k, R_D1]
-    d2 = rgeo[c, k, R_D2]
-    h = prim[c, P_H]
-    kg = prim[c, P_KG]
+def half_cell_source(c, e, h, h_e, cgeo, egeo, fold):
+    """Source of the half cell from the centroid of c to the midpoint of edge e, along the
+    edge normal: (h_c + h_e)/2 (Phi_e - Phi_c) [m^3/s^2], Phi = g z + g_n b (0 if fold = 0)."""
     gn = cgeo[c, C_GN]
     phi_c = fold * (cgeo[c, C_PHI] + gn * cgeo[c, C_B])
     phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
-    eta_e = h + phi_c / kg + grad[c, G_ETA, 0] * d1 + grad[c, G_ETA, 1] * d2
-    h_e = eta_e - phi_e / kg
-    if h_e < 0.0:
-        return -1.0, 0.0, 0.0, 0.0, 0.0
-    u1 = prim[c, P_U1] + grad[c, G_U1, 0] * d1 + grad[c, G_U1, 1] * d2
-    u2 = prim[c, P_U2] + grad[c, G_U2, 0] * d1 + grad[c, G_U2, 1] * d2
-    p = prim[c, P_P] + grad[c, G_P, 0] * d1 + grad[c, G_P, 1] * d2
-    un, ut = to_edge(u1, u2, n1, n2)
-    return h_e, un, ut, p, 0.5 * (h + h_e) * (phi_e - phi_c)
+    return 0.5 * (h + h_e) * (phi_e - phi_c)
 
 
 @template(parallel=False, inline=True)
-def reconstructed_edge(
-    e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, fold, eflux, rate
-):
+def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold, eflux, rate):
     """Second-order edge between the reconstructed midpoint states; False if either side's
     reconstruction is not admissible (negative thickness), for a first-order fallback.
 
+    The midpoint states come from the gradient pass (``recon``, see :func:`gradient_pass`).
     Per edge the fluctuations are F - f(q_c) + s_c on each side (outward normals), with F
     the Riemann flux between the two midpoint states at the same point (no potential drop
     between them) and s_c the source of the half cell between centroid and edge midpoint:
     a lake at rest gives zero on every edge.
     """
+    hle = recon[e, 0, RE_H]
+    hre = recon[e, 1, RE_H]
+    if hle < 0.0 or hre < 0.0:
+        return False
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     nl1 = egeo[e, E_NL1]
     nl2 = egeo[e, E_NL2]
     nr1 = egeo[e, E_NR1]
     nr2 = egeo[e, E_NR2]
-    hle, unle, utle, ple, sl = reconstruct(
-        left, edge_local[e, 0], e, prim, cgeo, egeo, grad, rgeo, fold, nl1, nl2
-    )
-    hre, unre, utre, pre, sr = reconstruct(
-        right, edge_local[e, 1], e, prim, cgeo, egeo, grad, rgeo, fold, nr1, nr2
-    )
-    if hle < 0.0 or hre < 0.0:
-        return False
+    unle = recon[e, 0, RE_UN]
+    utle = recon[e, 0, RE_UT]
+    ple = recon[e, 0, RE_P]
+    unre = recon[e, 1, RE_UN]
+    utre = recon[e, 1, RE_UT]
+    pre = recon[e, 1, RE_P]
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    sl = half_cell_source(left, e, hl, hle, cgeo, egeo, fold)
+    sr = half_cell_source(right, e, hr, hre, cgeo, egeo, fold)
     kgl = prim[left, P_KG]
     kgr = prim[right, P_KG]
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
@@ -313,8 +286,6 @@ def reconstructed_edge(
     fe0, fe1, fe2, fe3 = physical_flux(hle, unle, utle, ple, kgl)
     flux_n = fe1 + am_n
     flux_t = fe2 + am_t
-    hl = prim[left, P_H]
-    hr = prim[right, P_H]
     unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
     unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
     fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, prim[left, P_P], kgl)
@@ -333,17 +304,22 @@ def reconstructed_edge(
 
 
 @template(parallel=True)
-def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, grad):
-    """Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell.
+def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, recon):
+    """Limited linear reconstruction of every wet cell at the midpoints of its edges.
 
-    Neighbour velocities are carried into the cell's frame through the shared edge frame.
+    Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell;
+    neighbour velocities are carried into the cell's frame through the shared edge frame.
     The limiter keeps every edge-midpoint value within the range of the cell and its
-    neighbours (no new extrema); dry cells get zero gradients.
+    neighbours (no new extrema). Writes, per edge and side (0: the edge's left cell, 1:
+    its right cell), the midpoint state in the edge frame (``recon``, see ``RE_*`` in
+    :mod:`unsgran.numerics.layout`): the thickness h_e = eta_e - Phi_e / kg [m] (negative
+    where the reconstruction is not admissible; the edge then stays first order), the
+    normal (left -> right) and tangential velocity [m/s] and the pore variable. The free-
+    surface head eta = h + Phi/kg is reconstructed (``fold`` = 1, wave propagation; a lake
+    at rest, eta constant, gives equal states on both sides), or h itself (fold = 0,
+    fractional step). Dry cells write nothing (their edges stay first order).
     """
     for c in prange(prim.shape[0]):
-        for v in range(4):
-            grad[c, v, 0] = 0.0
-            grad[c, v, 1] = 0.0
         if prim[c, P_H] <= h_dry:
             continue
         kg = prim[c, P_KG]  # one kg for the cell and its neighbours: theirs may differ (k_act/k_pass)
@@ -392,14 +368,31 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
         a1 = barth_jespersen(c, rgeo, g10, g11, own1, lo1, hi1)
         a2 = barth_jespersen(c, rgeo, g20, g21, own2, lo2, hi2)
         a3 = barth_jespersen(c, rgeo, g30, g31, own3, lo3, hi3)
-        grad[c, G_ETA, 0] = a0 * g00
-        grad[c, G_ETA, 1] = a0 * g01
-        grad[c, G_U1, 0] = a1 * g10
-        grad[c, G_U1, 1] = a1 * g11
-        grad[c, G_U2, 0] = a2 * g20
-        grad[c, G_U2, 1] = a2 * g21
-        grad[c, G_P, 0] = a3 * g30
-        grad[c, G_P, 1] = a3 * g31
+        g00 *= a0
+        g01 *= a0
+        g10 *= a1
+        g11 *= a1
+        g20 *= a2
+        g21 *= a2
+        g30 *= a3
+        g31 *= a3
+        gn = cgeo[c, C_GN]
+        for k in range(3):
+            e = cell_edges[c, k]
+            side = cell_edge_side[c, k]
+            d1 = rgeo[c, k, R_D1]
+            d2 = rgeo[c, k, R_D2]
+            phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
+            recon[e, side, RE_H] = own0 + g00 * d1 + g01 * d2 - phi_e / kg
+            u1 = own1 + g10 * d1 + g11 * d2
+            u2 = own2 + g20 * d1 + g21 * d2
+            if side == 0:
+                un, ut = to_edge(u1, u2, egeo[e, E_NL1], egeo[e, E_NL2])
+            else:
+                un, ut = to_edge(u1, u2, egeo[e, E_NR1], egeo[e, E_NR2])
+            recon[e, side, RE_UN] = un
+            recon[e, side, RE_UT] = ut
+            recon[e, side, RE_P] = own3 + g30 * d1 + g31 * d2
 
 
 @njit(cache=True, inline="always")

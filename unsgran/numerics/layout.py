@@ -68,11 +68,13 @@ N_EGEO = 8
 #   R_D1, R_D2  offset of the edge midpoint from the centroid, in the cell frame [m]
 R_C1, R_C2, R_D1, R_D2 = 0, 1, 2, 3
 N_RGEO = 4
-# Limited gradients ``grad`` (n_cell, 4, 2) of the reconstructed variables, cell frame:
-#   G_ETA  the free-surface head h + Phi / kg (Phi = g z + g_n b) [m] (h itself for the
-#          fractional-step scheme), G_U1, G_U2 velocity, G_P the pore variable
-G_ETA, G_U1, G_U2, G_P = 0, 1, 2, 3
-N_GRAD = 4
+# Reconstructed edge-midpoint states ``recon`` (n_edge, 2, 4) of the second-order scheme,
+# written by the gradient pass for side 0 (the edge's left cell) and 1 (its right cell),
+# in the edge frame (normal left -> right):
+#   RE_H   thickness h_e [m] (negative: not admissible, the edge stays first order)
+#   RE_UN, RE_UT  normal and tangential velocity [m/s], RE_P the pore variable
+RE_H, RE_UN, RE_UT, RE_P = 0, 1, 2, 3
+N_RECON = 4
 
 # Per-edge results of the edge pass ``eflux`` (n_edge, 9):
 (
