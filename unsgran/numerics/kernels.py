@@ -117,6 +117,36 @@ def from_edge(vn, vt, n1, n2):
     return vn * n1 - vt * n2, vn * n2 + vt * n1
 
 
+# Load-balanced parallel loops: items (edges or cells) per block, and blocks per group.
+BLOCK = 256
+SPREAD = 16
+
+
+@njit(cache=True, inline="always")
+def n_blocks(n):
+    """Iterations of a load-balanced parallel loop over n items: ``for b in prange(n_blocks(n))``,
+    each iteration covering the items :func:`block` gives it.
+
+    Numba's ``prange`` hands each thread one contiguous run of iterations. Where the work
+    per item varies along the numbering (dry cells and edges take shortcuts, and the
+    space-filling-curve numbering keeps a wet region together), a contiguous split gives
+    one thread most of the work. Here the items form groups of SPREAD blocks of BLOCK
+    items, and consecutive iterations run through one block of every group: with a thread
+    count that divides SPREAD, each thread gets an equal share of every group of
+    SPREAD * BLOCK items, wherever the work is.
+    """
+    return SPREAD * ((n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK))
+
+
+@njit(cache=True, inline="always")
+def block(b, n):
+    """Items [start, stop) of iteration b of a loop over ``n_blocks(n)`` blocks of n items."""
+    groups = (n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK)
+    j = (b % groups) * SPREAD + b // groups  # a permutation of the blocks
+    start = min(j * BLOCK, n)
+    return start, min(start + BLOCK, n)
+
+
 @njit(cache=True, inline="always")
 def zero_edge(eflux, rate, e):
     for j in range(eflux.shape[1]):
@@ -127,23 +157,27 @@ def zero_edge(eflux, rate, e):
 @template(parallel=True)
 def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
     """Wave-propagation edge pass over interior edges (see :func:`wp_edge`)."""
-    for e in prange(n_interior):
-        wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second, eflux, rate)
+    for b in prange(n_blocks(n_interior)):
+        start, stop = block(b, n_interior)
+        for e in range(start, stop):
+            wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second, eflux, rate)
 
 
 @template(parallel=True)
 def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
     """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux."""
-    for e in prange(n_interior):
-        left = edge_cells[e, 0]
-        right = edge_cells[e, 1]
-        if prim[left, P_H] <= H_EPS and prim[right, P_H] <= H_EPS:
-            zero_edge(eflux, rate, e)
-            continue
-        if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry:
-            if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 0.0, eflux, rate):
+    for b in prange(n_blocks(n_interior)):
+        start, stop = block(b, n_interior)
+        for e in range(start, stop):
+            left = edge_cells[e, 0]
+            right = edge_cells[e, 1]
+            if prim[left, P_H] <= H_EPS and prim[right, P_H] <= H_EPS:
+                zero_edge(eflux, rate, e)
                 continue
-        plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, 0.0, 0.0, eflux, rate)
+            if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry:
+                if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 0.0, eflux, rate):
+                    continue
+            plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, 0.0, 0.0, eflux, rate)
 
 
 @template(parallel=False, inline=True)
@@ -319,80 +353,90 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
     at rest, eta constant, gives equal states on both sides), or h itself (fold = 0,
     fractional step). Dry cells write nothing (their edges stay first order).
     """
-    for c in prange(prim.shape[0]):
-        if prim[c, P_H] <= h_dry:
-            continue
-        kg = prim[c, P_KG]  # one kg for the cell and its neighbours: theirs may differ (k_act/k_pass)
-        own0 = head(prim, cgeo, c, fold, kg)
-        own1 = prim[c, P_U1]
-        own2 = prim[c, P_U2]
-        own3 = prim[c, P_P]
-        lo0 = hi0 = own0
-        lo1 = hi1 = own1
-        lo2 = hi2 = own2
-        lo3 = hi3 = own3
-        g00 = g01 = g10 = g11 = g20 = g21 = g30 = g31 = 0.0
-        for k in range(3):
-            e = cell_edges[c, k]
-            side = cell_edge_side[c, k]
-            o = edge_cells[e, 1 - side]
-            if o < 0:
-                continue  # mirror ghost with the cell's own values: no difference
-            v0 = head(prim, cgeo, o, fold, kg)
-            if side == 0:
-                un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
-                v1, v2 = from_edge(un, ut, egeo[e, E_NL1], egeo[e, E_NL2])
-            else:
-                un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
-                v1, v2 = from_edge(un, ut, egeo[e, E_NR1], egeo[e, E_NR2])
-            v3 = prim[o, P_P]
-            w1 = rgeo[c, k, R_C1]
-            w2 = rgeo[c, k, R_C2]
-            g00 += w1 * (v0 - own0)
-            g01 += w2 * (v0 - own0)
-            g10 += w1 * (v1 - own1)
-            g11 += w2 * (v1 - own1)
-            g20 += w1 * (v2 - own2)
-            g21 += w2 * (v2 - own2)
-            g30 += w1 * (v3 - own3)
-            g31 += w2 * (v3 - own3)
-            lo0 = min(lo0, v0)
-            hi0 = max(hi0, v0)
-            lo1 = min(lo1, v1)
-            hi1 = max(hi1, v1)
-            lo2 = min(lo2, v2)
-            hi2 = max(hi2, v2)
-            lo3 = min(lo3, v3)
-            hi3 = max(hi3, v3)
-        a0 = barth_jespersen(c, rgeo, g00, g01, own0, lo0, hi0)
-        a1 = barth_jespersen(c, rgeo, g10, g11, own1, lo1, hi1)
-        a2 = barth_jespersen(c, rgeo, g20, g21, own2, lo2, hi2)
-        a3 = barth_jespersen(c, rgeo, g30, g31, own3, lo3, hi3)
-        g00 *= a0
-        g01 *= a0
-        g10 *= a1
-        g11 *= a1
-        g20 *= a2
-        g21 *= a2
-        g30 *= a3
-        g31 *= a3
-        gn = cgeo[c, C_GN]
-        for k in range(3):
-            e = cell_edges[c, k]
-            side = cell_edge_side[c, k]
-            d1 = rgeo[c, k, R_D1]
-            d2 = rgeo[c, k, R_D2]
-            phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
-            recon[e, side, RE_H] = own0 + g00 * d1 + g01 * d2 - phi_e / kg
-            u1 = own1 + g10 * d1 + g11 * d2
-            u2 = own2 + g20 * d1 + g21 * d2
-            if side == 0:
-                un, ut = to_edge(u1, u2, egeo[e, E_NL1], egeo[e, E_NL2])
-            else:
-                un, ut = to_edge(u1, u2, egeo[e, E_NR1], egeo[e, E_NR2])
-            recon[e, side, RE_UN] = un
-            recon[e, side, RE_UT] = ut
-            recon[e, side, RE_P] = own3 + g30 * d1 + g31 * d2
+    n_cell = prim.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if prim[c, P_H] > h_dry:
+                reconstruct_cell(
+                    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, fold, recon
+                )
+
+
+@njit(cache=True, inline="always")
+def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, fold, recon):
+    """The limited reconstruction of one wet cell c at its three edges (see :func:`gradient_pass`)."""
+    kg = prim[c, P_KG]  # one kg for the cell and its neighbours: theirs may differ (k_act/k_pass)
+    own0 = head(prim, cgeo, c, fold, kg)
+    own1 = prim[c, P_U1]
+    own2 = prim[c, P_U2]
+    own3 = prim[c, P_P]
+    lo0 = hi0 = own0
+    lo1 = hi1 = own1
+    lo2 = hi2 = own2
+    lo3 = hi3 = own3
+    g00 = g01 = g10 = g11 = g20 = g21 = g30 = g31 = 0.0
+    for k in range(3):
+        e = cell_edges[c, k]
+        side = cell_edge_side[c, k]
+        o = edge_cells[e, 1 - side]
+        if o < 0:
+            continue  # mirror ghost with the cell's own values: no difference
+        v0 = head(prim, cgeo, o, fold, kg)
+        if side == 0:
+            un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
+            v1, v2 = from_edge(un, ut, egeo[e, E_NL1], egeo[e, E_NL2])
+        else:
+            un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
+            v1, v2 = from_edge(un, ut, egeo[e, E_NR1], egeo[e, E_NR2])
+        v3 = prim[o, P_P]
+        w1 = rgeo[c, k, R_C1]
+        w2 = rgeo[c, k, R_C2]
+        g00 += w1 * (v0 - own0)
+        g01 += w2 * (v0 - own0)
+        g10 += w1 * (v1 - own1)
+        g11 += w2 * (v1 - own1)
+        g20 += w1 * (v2 - own2)
+        g21 += w2 * (v2 - own2)
+        g30 += w1 * (v3 - own3)
+        g31 += w2 * (v3 - own3)
+        lo0 = min(lo0, v0)
+        hi0 = max(hi0, v0)
+        lo1 = min(lo1, v1)
+        hi1 = max(hi1, v1)
+        lo2 = min(lo2, v2)
+        hi2 = max(hi2, v2)
+        lo3 = min(lo3, v3)
+        hi3 = max(hi3, v3)
+    a0 = barth_jespersen(c, rgeo, g00, g01, own0, lo0, hi0)
+    a1 = barth_jespersen(c, rgeo, g10, g11, own1, lo1, hi1)
+    a2 = barth_jespersen(c, rgeo, g20, g21, own2, lo2, hi2)
+    a3 = barth_jespersen(c, rgeo, g30, g31, own3, lo3, hi3)
+    g00 *= a0
+    g01 *= a0
+    g10 *= a1
+    g11 *= a1
+    g20 *= a2
+    g21 *= a2
+    g30 *= a3
+    g31 *= a3
+    gn = cgeo[c, C_GN]
+    for k in range(3):
+        e = cell_edges[c, k]
+        side = cell_edge_side[c, k]
+        d1 = rgeo[c, k, R_D1]
+        d2 = rgeo[c, k, R_D2]
+        phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
+        recon[e, side, RE_H] = own0 + g00 * d1 + g01 * d2 - phi_e / kg
+        u1 = own1 + g10 * d1 + g11 * d2
+        u2 = own2 + g20 * d1 + g21 * d2
+        if side == 0:
+            un, ut = to_edge(u1, u2, egeo[e, E_NL1], egeo[e, E_NL2])
+        else:
+            un, ut = to_edge(u1, u2, egeo[e, E_NR1], egeo[e, E_NR2])
+        recon[e, side, RE_UN] = un
+        recon[e, side, RE_UT] = ut
+        recon[e, side, RE_P] = own3 + g30 * d1 + g31 * d2
 
 
 @njit(cache=True, inline="always")
@@ -587,16 +631,18 @@ def cell_pass(
     """
     n_cell = q.shape[0]
     bad = 0
-    for c in prange(n_cell):
-        if q[c, H] > h_max[c]:
-            h_max[c] = q[c, H]
-        speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
-        if speed > speed_max[c]:
-            speed_max[c] = speed
-        bad += update_cell(
-            c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore,
-            phys, q_new, prim_new,
-        )  # fmt: skip
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if q[c, H] > h_max[c]:
+                h_max[c] = q[c, H]
+            speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
+            if speed > speed_max[c]:
+                speed_max[c] = speed
+            bad += update_cell(
+                c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress,
+                pore, phys, q_new, prim_new,
+            )  # fmt: skip
     return bad
 
 
@@ -761,19 +807,23 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
 @template(parallel=True)
 def average_states(q, q2, prim2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new):
     """Heun's final stage: q_new = (q + q2) / 2, with primitives (divergence from stage 2)."""
-    for c in prange(q.shape[0]):
-        h = 0.5 * (q[c, H] + q2[c, H])
-        m1 = 0.5 * (q[c, HU] + q2[c, HU])
-        m2 = 0.5 * (q[c, HV] + q2[c, HV])
-        hp = 0.5 * (q[c, HP] + q2[c, HP])
-        if h <= h_dry:
-            m1 = 0.0
-            m2 = 0.0
-        q_new[c, H] = h
-        q_new[c, HU] = m1
-        q_new[c, HV] = m2
-        q_new[c, HP] = hp
-        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, prim2[c, P_DIV], cgeo[c, C_GN], rheo, epress, pore)
+    n_cell = q.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            h = 0.5 * (q[c, H] + q2[c, H])
+            m1 = 0.5 * (q[c, HU] + q2[c, HU])
+            m2 = 0.5 * (q[c, HV] + q2[c, HV])
+            hp = 0.5 * (q[c, HP] + q2[c, HP])
+            if h <= h_dry:
+                m1 = 0.0
+                m2 = 0.0
+            q_new[c, H] = h
+            q_new[c, HU] = m1
+            q_new[c, HV] = m2
+            q_new[c, HP] = hp
+            div = prim2[c, P_DIV]
+            set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, cgeo[c, C_GN], rheo, epress, pore)
 
 
 @template(parallel=True)
@@ -807,32 +857,36 @@ def entrain_pass(q, prim, cgeo, dt, h_dry, rheo, epress, pore, ero, erodible, er
     pore variable keeps its specific value. The bed itself does not move
     (docs/entrainment.md). Runs after a whole step, on an accepted state.
     """
-    for c in prange(q.shape[0]):
-        h = q[c, H]
-        left = erodible[c] - eroded[c]
-        if h <= h_dry or left <= 0.0:
-            continue
-        u1 = prim[c, P_U1]
-        u2 = prim[c, P_U2]
-        speed = math.sqrt(u1 * u1 + u2 * u2)
-        if speed == 0.0:
-            continue
-        gn = cgeo[c, C_GN]
-        centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
-        sigma = (1.0 - prim[c, P_LAM]) * h * max(gn + centripetal, 0.0)
-        depth = dt * erosion_rate(basal_stress(h, speed, sigma, rheo), speed, ero)
-        if depth <= 0.0:
-            continue
-        if depth >= left:
-            depth = left
-            eroded[c] = erodible[c]
-        else:
-            eroded[c] = min(eroded[c] + depth, erodible[c])
-        h_new = h + depth
-        hp = q[c, HP] * (h_new / h)
-        q[c, H] = h_new
-        q[c, HP] = hp
-        set_primitives(prim, c, h_new, q[c, HU], q[c, HV], hp, h_dry, prim[c, P_DIV], gn, rheo, epress, pore)
+    n_cell = q.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            h = q[c, H]
+            left = erodible[c] - eroded[c]
+            if h <= h_dry or left <= 0.0:
+                continue
+            u1 = prim[c, P_U1]
+            u2 = prim[c, P_U2]
+            speed = math.sqrt(u1 * u1 + u2 * u2)
+            if speed == 0.0:
+                continue
+            gn = cgeo[c, C_GN]
+            centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
+            sigma = (1.0 - prim[c, P_LAM]) * h * max(gn + centripetal, 0.0)
+            depth = dt * erosion_rate(basal_stress(h, speed, sigma, rheo), speed, ero)
+            if depth <= 0.0:
+                continue
+            if depth >= left:
+                depth = left
+                eroded[c] = erodible[c]
+            else:
+                eroded[c] = min(eroded[c] + depth, erodible[c])
+            h_new = h + depth
+            hp = q[c, HP] * (h_new / h)
+            q[c, H] = h_new
+            q[c, HP] = hp
+            div = prim[c, P_DIV]
+            set_primitives(prim, c, h_new, q[c, HU], q[c, HV], hp, h_dry, div, gn, rheo, epress, pore)
 
 
 @template(parallel=False)
