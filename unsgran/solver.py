@@ -134,7 +134,7 @@ class Simulation:
         self._prim2 = np.zeros((n if second else 1, L.N_PRIM))
         self._peak_scratch = np.zeros(n)  # peaks of intermediate stages are not recorded
         self.recon = np.zeros((mesh.topology.n_edge if second else 1, 2, L.N_RECON))
-        self.rgeo = reconstruction_geometry(mesh) if second else np.zeros((1, 3, L.N_RGEO))
+        self.rgeo = reconstruction_geometry(mesh, model.gravity) if second else np.zeros((1, 3, L.N_RGEO))
         self.time = 0.0
         self.steps = 0
         self.outflow_volume = 0.0

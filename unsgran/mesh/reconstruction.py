@@ -8,20 +8,27 @@ from unsgran.mesh.geometry import frame_components
 from unsgran.mesh.mesh import Mesh
 
 
-def reconstruction_geometry(mesh: Mesh) -> np.ndarray:
-    """(n_cell, 3, 4): least-squares gradient weights and centroid -> edge-midpoint offsets.
+def reconstruction_geometry(mesh: Mesh, g: float) -> np.ndarray:
+    """(n_cell, 3, 6): least-squares gradient weights, centroid -> edge-midpoint offsets, and
+    the potentials the reconstruction of the free-surface head needs (g [m/s^2] gravity).
 
     For local edge k of cell c the "neighbour point" is the centroid across the edge,
     projected on the cell's tangent plane; across a boundary edge it is the centroid's
     mirror image (and the neighbour value the cell's own), which makes the gradient normal
     to a boundary zero. The weights W_k solve the 2 x 2 normal equations once, so that the
     gradient of any field is ``sum_k W_k (f_k - f_c)`` — exact for linear fields on flat
-    patches.
+    patches. The potential Phi = g z + g_n b [m^2/s^2] of the neighbour across edge k (0
+    across a boundary edge, where it is not used) and that of the edge midpoint with the
+    cell's own g_n are stored so that the gradient pass need not gather them (the same
+    expressions as from the solver's cell and edge geometry, to the last bit).
     """
     topo = mesh.topology
     n = mesh.n_cell
     c = mesh.cell_centroid
-    out = np.zeros((n, 3, 4))
+    out = np.zeros((n, 3, 6))
+    gn = g * mesh.cell_normal[:, 2]
+    phi_cell = g * c[:, 2] + gn * mesh.cell_bed_offset  # as cgeo: C_PHI + C_GN * C_B
+    edge_b = mesh.node_bed_offset[topo.edge_nodes].mean(axis=1)  # as egeo: E_B
     offsets = np.zeros((n, 3, 2))
     for k in range(3):
         e = topo.cell_edges[:, k]
@@ -29,8 +36,10 @@ def reconstruction_geometry(mesh: Mesh) -> np.ndarray:
         other = topo.edge_cells[e, 1 - side]
         mid = mesh.edge_midpoint[e]
         to_mid = frame_components(mid - c, mesh.cell_t1, mesh.cell_t2)
-        out[:, k, 2:] = to_mid
+        out[:, k, 2:4] = to_mid
         inside = other >= 0
+        out[inside, k, 4] = phi_cell[other[inside]]
+        out[:, k, 5] = g * mid[:, 2] + gn * edge_b[e]  # as egeo: E_PHI + C_GN * E_B
         d = np.empty((n, 2))
         d[inside] = frame_components(c[other[inside]] - c[inside], mesh.cell_t1[inside], mesh.cell_t2[inside])
         # mirror of the centroid across the boundary edge: twice its offset along the normal

@@ -79,6 +79,8 @@ from unsgran.numerics.layout import (
     R_C2,
     R_D1,
     R_D2,
+    R_PHI_EDGE,
+    R_PHI_NBR,
     RE_H,
     RE_P,
     RE_UN,
@@ -382,7 +384,7 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         o = edge_cells[e, 1 - side]
         if o < 0:
             continue  # mirror ghost with the cell's own values: no difference
-        v0 = head(prim, cgeo, o, fold, kg)
+        v0 = prim[o, P_H] + fold * rgeo[c, k, R_PHI_NBR] / kg  # the head of o (see head)
         if side == 0:
             un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
             v1, v2 = from_edge(un, ut, egeo[e, E_NL1], egeo[e, E_NL2])
@@ -420,13 +422,12 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
     g21 *= a2
     g30 *= a3
     g31 *= a3
-    gn = cgeo[c, C_GN]
     for k in range(3):
         e = cell_edges[c, k]
         side = cell_edge_side[c, k]
         d1 = rgeo[c, k, R_D1]
         d2 = rgeo[c, k, R_D2]
-        phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
+        phi_e = fold * rgeo[c, k, R_PHI_EDGE]
         recon[e, side, RE_H] = own0 + g00 * d1 + g01 * d2 - phi_e / kg
         u1 = own1 + g10 * d1 + g11 * d2
         u2 = own2 + g20 * d1 + g21 * d2
