@@ -455,6 +455,8 @@ def head(prim, cgeo, c, fold, kg):
 @njit(cache=True, inline="always")
 def barth_jespersen(c, rgeo, g1, g2, own, lo, hi):
     """Largest factor in [0, 1] keeping own + factor * g.d_k within [lo, hi] at every edge k."""
+    if g1 == 0.0 and g2 == 0.0:
+        return 1.0  # a uniform field (the pore variable of a dry material, a lake at rest)
     alpha = 1.0
     up = hi - own
     down = lo - own
