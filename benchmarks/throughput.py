@@ -14,6 +14,9 @@ wet or dry, so the cases are set up with (nearly) every cell wet and moving:
   0.1 m beyond (wet everywhere), with 2 % ripples (5 cm wavelength) on the depths so
   that every cell moves from the first step: water exactly at rest takes a shortcut in
   the wave-propagation edge pass.
+- ``pile`` (for the 1 -> 2 thread scaling only, not the targets): the ``sh`` material
+  released in a 0.15 m circle centred at (0.25, 0.75), about 7 % of the plane, so most
+  cells and edges are dry and cheap and the wet ones sit together in the numbering.
 
 Both run on gmsh-meshed unstructured 1 m x 1 m rectangles with walls all round. Per
 case the simulation is built (kernels compiled or loaded from the cache), stepped a few
@@ -65,8 +68,9 @@ MESH_K = 2.3213
 CASES = {
     "sh": "dry Savage-Hutter, Coulomb phi_bed=20, 30 deg slope",
     "water": "frictionless dam break 1 m / 0.1 m with 2 % ripples, flat",
+    "pile": "the sh material released in a 0.15 m circle in one quadrant: mostly dry (scaling only)",
 }
-CASE_SLOPE = {"sh": 30.0, "water": 0.0}
+CASE_SLOPE = {"sh": 30.0, "water": 0.0, "pile": 30.0}
 RENUMBER = ("none", "hilbert")
 QUIET = 0.2  # a block counts as quiet when other processes used less than this many CPUs
 
@@ -136,6 +140,8 @@ def initial_thickness(case: str, mesh: Mesh) -> np.ndarray:
     if case == "sh":
         inside = (x > 0.02) & (x < 0.98) & (y > 0.02) & (y < 0.98)
         return np.where(inside, 0.1, 0.0)
+    if case == "pile":  # 7 % of the plane, all of it in one half of the Hilbert numbering
+        return np.where((x - 0.25) ** 2 + (y - 0.75) ** 2 < 0.15**2, 0.1, 0.0)
     # 2 % ripples: water exactly at rest (equal depths, zero velocity) takes a shortcut in
     # the wave-propagation edge pass, so without them most cells far from the dam would
     # cost almost nothing until the waves reach them.
@@ -144,7 +150,7 @@ def initial_thickness(case: str, mesh: Mesh) -> np.ndarray:
 
 
 def model_for(case: str) -> Model:
-    if case == "sh":
+    if case in ("sh", "pile"):
         return Model(SavageHutter(phi_bed_deg=20.0, phi_int_deg=30.0, earth_pressure="hydrostatic"))
     return Model(SavageHutter(phi_bed_deg=0.0, phi_int_deg=0.0, earth_pressure="hydrostatic"))
 
@@ -431,7 +437,8 @@ def print_table(results: list[Result]) -> None:
 
 def ratio_rows(results: list[Result]) -> list[dict[str, object]]:
     """Ratios between configurations timed alternately: cost of sh vs water, of order 2 vs
-    order 1 (same everything else), and cost per triangle-step vs the smallest mesh."""
+    order 1 (same everything else), the speed-up from 1 thread, and cost per triangle-step
+    vs the smallest mesh."""
     key = {(r.case, r.scheme, r.order, r.renumber, r.threads, r.n_cell): r for r in results}
     rows = []
     for (case, scheme, order, num, thr, n), r in key.items():
@@ -444,6 +451,11 @@ def ratio_rows(results: list[Result]) -> list[dict[str, object]]:
         if order == 2 and o1 is not None:
             rows.append({"what": "order2/order1 cost", "case": case, "scheme": scheme, "numbering": num,
                          "threads": thr, "cells": n, "ratio": o1.median / r.median})  # fmt: skip
+        t1 = key.get((case, scheme, order, num, 1, n))
+        if thr > 1 and t1 is not None:
+            rows.append({"what": f"speed-up 1 -> {thr} threads", "case": case, "scheme": scheme,
+                         "order": order, "numbering": num, "cells": n,
+                         "ratio": r.median / t1.median})  # fmt: skip
     sizes = sorted({r.n_cell for r in results})
     for r in results:
         if len(sizes) > 1 and r.n_cell != sizes[0]:
