@@ -167,11 +167,6 @@ class Simulation:
         egeo[:, L.E_PHI] = self.model.gravity * m.edge_midpoint[:, 2]
         egeo[:, L.E_B] = m.node_bed_offset[m.topology.edge_nodes].mean(axis=1)
         self.egeo = np.ascontiguousarray(egeo[perm])
-        # local index (0..2) of each edge in its left and right cell
-        local = np.full((len(perm), 2), -1, dtype=np.int64)
-        for k in range(3):
-            local[self.cell_edges[:, k], self.cell_edge_side[:, k]] = k
-        self.edge_local = local
 
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
