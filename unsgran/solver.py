@@ -330,15 +330,15 @@ class Simulation:
     # -- diagnostics --------------------------------------------------------------------
     def volume(self) -> float:
         """Volume of material in the domain [m^3] (thickness times true area)."""
-        return float(self.q[:, L.H] @ self.cgeo[:, L.C_AREA])
+        return _dot(self.q[:, L.H], self.cgeo[:, L.C_AREA])
 
     def entrained_volume(self) -> float:
         """Volume of bed material entrained so far [m^3] (eroded depth times true area)."""
-        return float(self.eroded @ self.cgeo[:, L.C_AREA])
+        return _dot(self.eroded, self.cgeo[:, L.C_AREA])
 
     def pore_total(self) -> float:
         """Integral of the pore variable h p over the domain (h p_b [Pa m^3] or h lambda [m^3])."""
-        return float(self.q[:, L.HP] @ self.cgeo[:, L.C_AREA])
+        return _dot(self.q[:, L.HP], self.cgeo[:, L.C_AREA])
 
     def at_rest(self) -> bool:
         """Every cell at least ``rest_thickness`` thick moves at most ``rest_speed``."""
@@ -349,7 +349,7 @@ class Simulation:
     def moving_volume(self) -> float:
         """Volume of the material that moves faster than ``rest_speed`` [m^3]."""
         moving = np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2]) > self.numerics.rest_speed
-        return float(self.q[moving, L.H] @ self.cgeo[moving, L.C_AREA])
+        return _dot(self.q[moving, L.H], self.cgeo[moving, L.C_AREA])
 
     def global_velocity(self) -> np.ndarray:
         """(n_cell, 3) velocity in global x, y, z [m/s]."""
@@ -419,6 +419,13 @@ class Simulation:
         if self.entraining:
             rec.eroded.append(self.eroded.copy())
             rec.entrained.append(self.entrained_volume())
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """sum(a * b) without BLAS: a BLAS dot of a mesh-sized vector (``a @ b``) wakes numpy's
+    OpenBLAS threads, which then spin for ~0.1 s and take a core from the solver's own
+    threads (on 2 cores, the whole first 0.1 s of the steps after every output)."""
+    return float(np.einsum("i,i->", a, b))
 
 
 def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
