@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from unsgran.numerics.layout import (
@@ -142,11 +143,16 @@ def n_blocks(n):
 
 @njit(cache=True, inline="always")
 def block(b, n):
-    """Items [start, stop) of iteration b of a loop over ``n_blocks(n)`` blocks of n items."""
+    """Items [start, stop) of iteration b of a loop over ``n_blocks(n)`` blocks of n items.
+
+    Unsigned, so that the item index of ``range(start, stop)`` is known to be >= 0: with a
+    signed index Numba handles negative indices at every array access in the loop body
+    (7-11 % of a pass; a ``prange`` index needs none).
+    """
     groups = (n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK)
     j = (b % groups) * SPREAD + b // groups  # a permutation of the blocks
     start = min(j * BLOCK, n)
-    return start, min(start + BLOCK, n)
+    return np.uint64(start), np.uint64(min(start + BLOCK, n))
 
 
 @njit(cache=True, inline="always")
