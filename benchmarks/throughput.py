@@ -403,7 +403,7 @@ def print_table(results: list[Result]) -> None:
         best = max(r.median for r in sh)
         verdict = "meets" if best >= TARGET else f"is {best / TARGET:.0%} of"
         print(f"\nbest dry-SH order-1 median {best / 1e6:.2f} M/s {verdict} the target {TARGET / 1e6:g} M/s")
-    second = [r for r in results if r.order == 2]
+    second = [r for r in results if r.order == 2 and r.case != "pile"]  # pile: mostly dry cells
     if second:
         best = max(r.median for r in second)
         verdict = "meets" if best >= TARGET_ORDER2 else f"is {best / TARGET_ORDER2:.0%} of"
