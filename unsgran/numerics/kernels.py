@@ -17,7 +17,10 @@ small module that imports the chosen functions under these names and compiles th
 templates with Numba there (``cache=True``, so a second run starts from the cache).
 Nothing is chosen by branching inside the loops.
 
-Passes of a step (all race-free):
+Passes of a step (all race-free; the parallel ones split their items into blocks that
+are spread over the threads, see :func:`n_blocks`):
+0. at order 2, the gradient pass (parallel over cells): the limited linear reconstruction
+   of every wet cell, written as midpoint states per edge and side (``recon``);
 1. edge passes (interior, wall, open; parallel over edges): per edge the mass and pore
    fluxes left -> right and the momentum fluctuations into each side, from the states
    rotated into the edge frame;
@@ -147,7 +150,7 @@ def block(b, n):
 
     Unsigned, so that the item index of ``range(start, stop)`` is known to be >= 0: with a
     signed index Numba handles negative indices at every array access in the loop body
-    (7-11 % of a pass; a ``prange`` index needs none).
+    (3-11 % of a pass on one thread; a ``prange`` index needs none).
     """
     groups = (n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK)
     j = (b % groups) * SPREAD + b // groups  # a permutation of the blocks
