@@ -178,10 +178,11 @@ def test_a_layer_on_a_slope_just_steeper_than_phi_bed_starts_to_slide(kind, orde
 
     Order 2 feels each cell's own gravity (half-cell sources): every inner cell must be at
     the exact speed (1 %; measured 1.000). Before the cell-level test (``rest_pass``) the
-    median speed was 0 at both orders on the gmsh mesh. Order 1 folds the centroid-to-centroid potential drop, whose share
-    per triangle differs from the triangle's own gravity (only the sum over the cells is
-    exact), so the speeds scatter from cell to cell and friction clips the cells pushed
-    least: the mean runs ahead (measured +3 % gmsh, +8 % structured at 0.3 s).
+    median speed was 0 at both orders on the gmsh mesh. Order 1 folds the centroid-to-
+    centroid potential drop, whose share per triangle differs from the triangle's own
+    gravity (only the sum over the cells is exact), so the speeds scatter from cell to
+    cell and friction clips the cells pushed least: the mean runs ahead (measured +3 %
+    gmsh, +8 % structured at 0.3 s).
     """
     theta = math.radians(33.0)
     mesh = pile_mesh(kind, 33.0)

@@ -145,8 +145,10 @@ class Simulation:
         # peaks of intermediate stages, not recorded (order 2 only)
         self._peak_scratch = np.zeros(n) if second else None
         self._held = np.zeros(n, dtype=np.uint8)  # resting cells their friction holds (rest_pass)
-        self.grad = np.zeros((n if second else 1, L.N_GRAD, 2))
-        self.rgeo = reconstruction_geometry(mesh, edges) if second else np.zeros((1, 3, L.N_RGEO))
+        self.recon = np.zeros((mesh.topology.n_edge if second else 1, 2, L.N_RECON))
+        self.rgeo = (
+            reconstruction_geometry(mesh, model.gravity, edges) if second else np.zeros((1, 3, L.N_RGEO))
+        )
         self.time = 0.0
         self.steps = 0
         self.outflow_volume = 0.0
@@ -177,11 +179,6 @@ class Simulation:
         egeo[:, L.E_PHI] = self.model.gravity * edges.midpoint[:, 2]
         egeo[:, L.E_B] = m.node_bed_offset[m.topology.edge_nodes].mean(axis=1)
         self.egeo = np.ascontiguousarray(egeo[perm])
-        # local index (0..2) of each edge in its left and right cell
-        local = np.full((len(perm), 2), -1, dtype=np.int64)
-        for k in range(3):
-            local[self.cell_edges[:, k], self.cell_edge_side[:, k]] = k
-        self.edge_local = local
 
     @property
     def edge_perm(self) -> np.ndarray:
@@ -271,22 +268,22 @@ class Simulation:
         )  # fmt: skip
 
     def _edges(self, prim: np.ndarray) -> None:
-        """All edge passes on the state ``prim`` (with its limited gradients at order 2)."""
+        """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)."""
         k = self.kernels
         second = self.numerics.order == 2
         if second:
             k.gradient_pass(
                 prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.egeo, self.rgeo,
-                self.numerics.h_dry, 1.0 - self.phys[L.PH_SOURCE], self.grad,
+                self.numerics.h_dry, 1.0 - self.phys[L.PH_SOURCE], self.recon,
             )  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         held_edges = self._edge_kernel(
             *args, self.n_interior, self.numerics.h_dry, self.phys, self.model.earth_pressure_params,
-            self.grad, self.rgeo, self.edge_local, second, self.eflux, self.rate,
+            self.recon, second, self.eflux, self.rate,
         )  # fmt: skip
         fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
         k.wall_pass(
-            *args, self.n_interior, self.n_wall_end, self.grad, self.rgeo, self.edge_local, second, fold,
+            *args, self.n_interior, self.n_wall_end, self.numerics.h_dry, self.recon, second, fold,
             self.eflux, self.rate,
         )  # fmt: skip
         k.open_pass(*args, self.n_wall_end, len(self.rate), fold, self.eflux, self.rate)
@@ -299,12 +296,12 @@ class Simulation:
         k, epress = self.kernels, self.model.earth_pressure_params
         k.rest_pass(
             prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
-            self.edge_local, self.n_interior, self.n_wall_end, self.numerics.h_dry, epress, second,
-            self.grad, self.rgeo, self.eflux, self.rate, self._held,
+            self.n_interior, self.n_wall_end, self.numerics.h_dry, epress, second, self.recon, self.eflux,
+            self.rate, self._held,
         )  # fmt: skip
         k.release_pass(
-            prim, self.cgeo, self.egeo, self.edge_cells, self.edge_local, self.n_interior,
-            self.numerics.h_dry, epress, second, self.grad, self.rgeo, self._held, self.eflux, self.rate,
+            prim, self.cgeo, self.egeo, self.edge_cells, self.n_interior, self.numerics.h_dry, epress,
+            second, self.recon, self._held, self.eflux, self.rate,
         )  # fmt: skip
 
     def _cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
@@ -396,15 +393,15 @@ class Simulation:
     # -- diagnostics --------------------------------------------------------------------
     def volume(self) -> float:
         """Volume of material in the domain [m^3] (thickness times true area)."""
-        return float(self.q[:, L.H] @ self.cgeo[:, L.C_AREA])
+        return _dot(self.q[:, L.H], self.cgeo[:, L.C_AREA])
 
     def entrained_volume(self) -> float:
         """Volume of bed material entrained so far [m^3] (eroded depth times true area)."""
-        return float(self.eroded @ self.cgeo[:, L.C_AREA])
+        return _dot(self.eroded, self.cgeo[:, L.C_AREA])
 
     def pore_total(self) -> float:
         """Integral of the pore variable h p over the domain (h p_b [Pa m^3] or h lambda [m^3])."""
-        return float(self.q[:, L.HP] @ self.cgeo[:, L.C_AREA])
+        return _dot(self.q[:, L.HP], self.cgeo[:, L.C_AREA])
 
     def at_rest(self) -> bool:
         """Every cell at least ``rest_thickness`` thick moves at most ``rest_speed``."""
@@ -415,7 +412,7 @@ class Simulation:
     def moving_volume(self) -> float:
         """Volume of the material that moves faster than ``rest_speed`` [m^3]."""
         moving = np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2]) > self.numerics.rest_speed
-        return float(self.q[moving, L.H] @ self.cgeo[moving, L.C_AREA])
+        return _dot(self.q[moving, L.H], self.cgeo[moving, L.C_AREA])
 
     def global_velocity(self) -> np.ndarray:
         """(n_cell, 3) velocity in global x, y, z [m/s]."""
@@ -498,6 +495,13 @@ def _edge_kinds(mesh: Mesh, boundary_kinds: dict[str, str]) -> np.ndarray:
     for gi, name in enumerate(mesh.group_names):
         kinds[mesh.edge_group == gi] = 1 if boundary_kinds[name] == "wall" else 2
     return kinds
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """sum(a * b) without BLAS: a BLAS dot of a mesh-sized vector (``a @ b``) wakes numpy's
+    OpenBLAS threads, which then spin for ~0.1 s and take a core from the solver's own
+    threads (on 2 cores, the whole first 0.1 s of the steps after every output)."""
+    return float(np.einsum("i,i->", a, b))
 
 
 def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:

@@ -17,7 +17,10 @@ small module that imports the chosen functions under these names and compiles th
 templates with Numba there (``cache=True``, so a second run starts from the cache).
 Nothing is chosen by branching inside the loops.
 
-Passes of a step (all race-free):
+Passes of a step (all race-free; the parallel ones split their items into blocks that
+are spread over the threads, see :func:`n_blocks`):
+0. at order 2, the gradient pass (parallel over cells): the limited linear reconstruction
+   of every wet cell, written as midpoint states per edge and side (``recon``);
 1. edge passes (interior, wall, open; parallel over edges): per edge the mass and pore
    fluxes left -> right and the momentum fluctuations into each side, from the states
    rotated into the edge frame;
@@ -32,6 +35,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from unsgran.numerics.layout import (
@@ -60,10 +64,6 @@ from unsgran.numerics.layout import (
     F_PORE,
     F_SIG,
     F_UT,
-    G_ETA,
-    G_P,
-    G_U1,
-    G_U2,
     HP,
     HU,
     HV,
@@ -83,6 +83,12 @@ from unsgran.numerics.layout import (
     R_C2,
     R_D1,
     R_D2,
+    R_PHI_EDGE,
+    R_PHI_NBR,
+    RE_H,
+    RE_P,
+    RE_UN,
+    RE_UT,
     H,
 )
 from unsgran.numerics.riemann import H_EPS, physical_flux
@@ -117,6 +123,41 @@ def from_edge(vn, vt, n1, n2):
     return vn * n1 - vt * n2, vn * n2 + vt * n1
 
 
+# Load-balanced parallel loops: items (edges or cells) per block, and blocks per group.
+BLOCK = 256
+SPREAD = 16
+
+
+@njit(cache=True, inline="always")
+def n_blocks(n):
+    """Iterations of a load-balanced parallel loop over n items: ``for b in prange(n_blocks(n))``,
+    each iteration covering the items :func:`block` gives it.
+
+    Numba's ``prange`` hands each thread one contiguous run of iterations. Where the work
+    per item varies along the numbering (dry cells and edges take shortcuts, and the
+    space-filling-curve numbering keeps a wet region together), a contiguous split gives
+    one thread most of the work. Here the items form groups of SPREAD blocks of BLOCK
+    items, and consecutive iterations run through one block of every group: with a thread
+    count that divides SPREAD, each thread gets an equal share of every group of
+    SPREAD * BLOCK items, wherever the work is.
+    """
+    return SPREAD * ((n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK))
+
+
+@njit(cache=True, inline="always")
+def block(b, n):
+    """Items [start, stop) of iteration b of a loop over ``n_blocks(n)`` blocks of n items.
+
+    Unsigned, so that the item index of ``range(start, stop)`` is known to be >= 0: with a
+    signed index Numba handles negative indices at every array access in the loop body
+    (3-11 % of a pass on one thread; a ``prange`` index needs none).
+    """
+    groups = (n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK)
+    j = (b % groups) * SPREAD + b // groups  # a permutation of the blocks
+    start = min(j * BLOCK, n)
+    return np.uint64(start), np.uint64(min(start + BLOCK, n))
+
+
 @njit(cache=True, inline="always")
 def zero_edge(eflux, rate, e):
     for j in range(eflux.shape[1]):
@@ -125,48 +166,41 @@ def zero_edge(eflux, rate, e):
 
 
 @template(parallel=True)
-def edge_pass_wp(
-    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux,
-    rate,
-):  # fmt: skip
+def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
     """Wave-propagation edge pass over interior edges (see :func:`wp_edge`); returns the
     number of edges held at rest (for :func:`rest_pass`)."""
     held = 0
-    for e in prange(n_interior):
-        held += wp_edge(
-            e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, True,
-            eflux, rate,
-        )  # fmt: skip
+    for b in prange(n_blocks(n_interior)):
+        start, stop = block(b, n_interior)
+        count = 0
+        for e in range(start, stop):
+            count += wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second, True, eflux,
+                             rate)  # fmt: skip
+        held += count
     return held
 
 
 @template(parallel=True)
-def edge_pass_fs(
-    prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, grad, rgeo, edge_local, second, eflux,
-    rate,
-):  # fmt: skip
+def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
     """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux.
     Returns 0 (no edge is held at rest: the explicit friction of the cell pass holds)."""
-    for e in prange(n_interior):
-        left = edge_cells[e, 0]
-        right = edge_cells[e, 1]
-        if prim[left, P_H] <= H_EPS and prim[right, P_H] <= H_EPS:
-            zero_edge(eflux, rate, e)
-            continue
-        if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry:
-            if reconstructed_edge(
-                e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, 0.0, eflux, rate
-            ):
+    for b in prange(n_blocks(n_interior)):
+        start, stop = block(b, n_interior)
+        for e in range(start, stop):
+            left = edge_cells[e, 0]
+            right = edge_cells[e, 1]
+            if prim[left, P_H] <= H_EPS and prim[right, P_H] <= H_EPS:
+                zero_edge(eflux, rate, e)
                 continue
-        plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, 0.0, 0.0, eflux, rate)
+            if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry:
+                if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 0.0, eflux, rate):
+                    continue
+            plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, 0.0, 0.0, eflux, rate)
     return 0
 
 
 @template(parallel=False, inline=True)
-def wp_edge(
-    e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, grad, rgeo, edge_local, second, hold, eflux,
-    rate,
-):  # fmt: skip
+def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second, hold, eflux, rate):
     """One interior edge of the wave-propagation scheme: f(q_R) - f(q_L) - dx S split in waves.
 
     The source dx S folded in is the gravity and bed-bump potential drop between the two
@@ -212,9 +246,7 @@ def wp_edge(
             zero_edge(eflux, rate, e)
             return 1
     if second and hl > h_dry and hr > h_dry:
-        if reconstructed_edge(
-            e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, 1.0, eflux, rate
-        ):
+        if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 1.0, eflux, rate):
             return 0
     plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate)
     return 0
@@ -260,8 +292,8 @@ FILM = 100.0
 
 
 @template(parallel=True)
-def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, edge_local, n_interior, n_wall_end,
-              h_dry, epress, second, grad, rgeo, eflux, rate, held):  # fmt: skip
+def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry,
+              epress, second, recon, eflux, rate, held):  # fmt: skip
     """Which resting cells the static friction holds as a whole (``held``, 1 or 0).
 
     The edge test of :func:`wp_edge` weighs each edge's strip on its own, along the line
@@ -291,8 +323,7 @@ def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, edge_loc
             e = cell_edges[c, k]
             side = cell_edge_side[c, k]
             if is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
-                g1, g2 = rest_force(prim, cgeo, egeo, edge_cells, edge_local, epress, second, grad, rgeo, e,
-                                    side)  # fmt: skip
+                g1, g2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side)
                 f1 += g1
                 f2 += g2
             elif side == 0:  # what the passes stored (the cell pass subtracts fluctuations)
@@ -312,8 +343,8 @@ def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, edge_loc
 
 
 @template(parallel=True)
-def release_pass(prim, cgeo, egeo, edge_cells, edge_local, n_interior, h_dry, epress, second, grad, rgeo,
-                 held, eflux, rate):  # fmt: skip
+def release_pass(prim, cgeo, egeo, edge_cells, n_interior, h_dry, epress, second, recon, held, eflux,
+                 rate):  # fmt: skip
     """Give the resting cells :func:`rest_pass` does not hold the force of their held edges,
     as momentum only: the edges stay without waves and mass flux, the cell pass weighs
     the force against the friction, and the material moves from the next step on (were
@@ -327,7 +358,7 @@ def release_pass(prim, cgeo, egeo, edge_cells, edge_local, n_interior, h_dry, ep
             c = edge_cells[e, side]
             if held[c] == 1:
                 continue
-            f1, f2 = rest_force(prim, cgeo, egeo, edge_cells, edge_local, epress, second, grad, rgeo, e, side)
+            f1, f2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side)
             if side == 0:
                 eflux[e, F_ML1] = -f1  # the cell pass subtracts fluctuations
                 eflux[e, F_ML2] = -f2
@@ -353,7 +384,7 @@ def is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
 
 
 @template(parallel=False, inline=True)
-def rest_force(prim, cgeo, egeo, edge_cells, edge_local, epress, second, grad, rgeo, e, side):
+def rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side):
     """Force per density [m^4/s^2] of held edge e on the resting cell on ``side``, in its
     frame, as the scheme would apply it.
 
@@ -374,12 +405,10 @@ def rest_force(prim, cgeo, egeo, edge_cells, edge_local, epress, second, grad, r
         n2 = egeo[e, E_NR2]
     if second:
         h = prim[c, P_H]
-        k = edge_local[e, side]
-        h_e, un, ut, p, source = reconstruct(c, k, e, prim, cgeo, egeo, grad, rgeo, 1.0, n1, n2)
+        h_e = recon[e, side, RE_H]
         if h_e < 0.0:  # as the edge would: first order, the half cell's drop at h
             h_e = h
-            gn = cgeo[c, C_GN]
-            source = h * (egeo[e, E_PHI] + gn * egeo[e, E_B] - cgeo[c, C_PHI] - gn * cgeo[c, C_B])
+        source = half_cell_source(c, e, h, h_e, cgeo, egeo, 1.0)
         z = egeo[e, E_LEN] * (0.5 * prim[c, P_KG] * (h_e * h_e - h * h) + source)
         if side == 0:  # outward normal: n for the left cell, -n for the right
             return -z * n1, -z * n2
@@ -424,59 +453,46 @@ def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflu
 
 
 @njit(cache=True, inline="always")
-def reconstruct(c, k, e, prim, cgeo, egeo, grad, rgeo, fold, n1, n2):
-    """Edge-midpoint state of cell c across its local edge k (edge e), in the edge frame.
-
-    Returns ``(h_e, un_e, ut_e, p_e, s)`` with s the source of the half cell from the
-    centroid to the edge, (h_c + h_e)/2 (Phi_e - Phi_c), along the outward normal. The
-    free-surface head eta = h + Phi/kg is extrapolated (``fold`` = 1, wave propagation; so
-    a lake at rest, eta constant, gives equal states on both sides), or h itself (fold =
-    0, fractional step). A negative h_e returns -1 (the caller falls back to first order).
-    """
-    d1 = rgeo[c, k, R_D1]
-    d2 = rgeo[c, k, R_D2]
-    h = prim[c, P_H]
-    kg = prim[c, P_KG]
+def half_cell_source(c, e, h, h_e, cgeo, egeo, fold):
+    """Source of the half cell from the centroid of c to the midpoint of edge e, along the
+    edge normal: (h_c + h_e)/2 (Phi_e - Phi_c) [m^3/s^2], Phi = g z + g_n b (0 if fold = 0)."""
     gn = cgeo[c, C_GN]
     phi_c = fold * (cgeo[c, C_PHI] + gn * cgeo[c, C_B])
     phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
-    eta_e = h + phi_c / kg + grad[c, G_ETA, 0] * d1 + grad[c, G_ETA, 1] * d2
-    h_e = eta_e - phi_e / kg
-    if h_e < 0.0:
-        return -1.0, 0.0, 0.0, 0.0, 0.0
-    u1 = prim[c, P_U1] + grad[c, G_U1, 0] * d1 + grad[c, G_U1, 1] * d2
-    u2 = prim[c, P_U2] + grad[c, G_U2, 0] * d1 + grad[c, G_U2, 1] * d2
-    p = prim[c, P_P] + grad[c, G_P, 0] * d1 + grad[c, G_P, 1] * d2
-    un, ut = to_edge(u1, u2, n1, n2)
-    return h_e, un, ut, p, 0.5 * (h + h_e) * (phi_e - phi_c)
+    return 0.5 * (h + h_e) * (phi_e - phi_c)
 
 
 @template(parallel=False, inline=True)
-def reconstructed_edge(
-    e, prim, cgeo, egeo, edge_cells, h_dry, phys, grad, rgeo, edge_local, fold, eflux, rate
-):
+def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold, eflux, rate):
     """Second-order edge between the reconstructed midpoint states; False if either side's
     reconstruction is not admissible (negative thickness), for a first-order fallback.
 
+    The midpoint states come from the gradient pass (``recon``, see :func:`gradient_pass`).
     Per edge the fluctuations are F - f(q_c) + s_c on each side (outward normals), with F
     the Riemann flux between the two midpoint states at the same point (no potential drop
     between them) and s_c the source of the half cell between centroid and edge midpoint:
     a lake at rest gives zero on every edge.
     """
+    hle = recon[e, 0, RE_H]
+    hre = recon[e, 1, RE_H]
+    if hle < 0.0 or hre < 0.0:
+        return False
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     nl1 = egeo[e, E_NL1]
     nl2 = egeo[e, E_NL2]
     nr1 = egeo[e, E_NR1]
     nr2 = egeo[e, E_NR2]
-    hle, unle, utle, ple, sl = reconstruct(
-        left, edge_local[e, 0], e, prim, cgeo, egeo, grad, rgeo, fold, nl1, nl2
-    )
-    hre, unre, utre, pre, sr = reconstruct(
-        right, edge_local[e, 1], e, prim, cgeo, egeo, grad, rgeo, fold, nr1, nr2
-    )
-    if hle < 0.0 or hre < 0.0:
-        return False
+    unle = recon[e, 0, RE_UN]
+    utle = recon[e, 0, RE_UT]
+    ple = recon[e, 0, RE_P]
+    unre = recon[e, 1, RE_UN]
+    utre = recon[e, 1, RE_UT]
+    pre = recon[e, 1, RE_P]
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    sl = half_cell_source(left, e, hl, hle, cgeo, egeo, fold)
+    sr = half_cell_source(right, e, hr, hre, cgeo, egeo, fold)
     kgl = prim[left, P_KG]
     kgr = prim[right, P_KG]
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
@@ -485,8 +501,6 @@ def reconstructed_edge(
     fe0, fe1, fe2, fe3 = physical_flux(hle, unle, utle, ple, kgl)
     flux_n = fe1 + am_n
     flux_t = fe2 + am_t
-    hl = prim[left, P_H]
-    hr = prim[right, P_H]
     unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
     unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
     fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, prim[left, P_P], kgl)
@@ -505,73 +519,104 @@ def reconstructed_edge(
 
 
 @template(parallel=True)
-def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, grad):
-    """Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell.
+def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, recon):
+    """Limited linear reconstruction of every wet cell at the midpoints of its edges.
 
-    Neighbour velocities are carried into the cell's frame through the shared edge frame.
+    Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell;
+    neighbour velocities are carried into the cell's frame through the shared edge frame.
     The limiter keeps every edge-midpoint value within the range of the cell and its
-    neighbours (no new extrema); dry cells get zero gradients.
+    neighbours (no new extrema). Writes, per edge and side (0: the edge's left cell, 1:
+    its right cell), the midpoint state in the edge frame (``recon``, see ``RE_*`` in
+    :mod:`unsgran.numerics.layout`): the thickness h_e = eta_e - Phi_e / kg [m] (negative
+    where the reconstruction is not admissible; the edge then stays first order), the
+    normal (left -> right) and tangential velocity [m/s] and the pore variable. The free-
+    surface head eta = h + Phi/kg is reconstructed (``fold`` = 1, wave propagation; a lake
+    at rest, eta constant, gives equal states on both sides), or h itself (fold = 0,
+    fractional step). Dry cells write nothing (their edges stay first order).
     """
-    for c in prange(prim.shape[0]):
-        for v in range(4):
-            grad[c, v, 0] = 0.0
-            grad[c, v, 1] = 0.0
-        if prim[c, P_H] <= h_dry:
-            continue
-        kg = prim[c, P_KG]  # one kg for the cell and its neighbours: theirs may differ (k_act/k_pass)
-        own0 = head(prim, cgeo, c, fold, kg)
-        own1 = prim[c, P_U1]
-        own2 = prim[c, P_U2]
-        own3 = prim[c, P_P]
-        lo0 = hi0 = own0
-        lo1 = hi1 = own1
-        lo2 = hi2 = own2
-        lo3 = hi3 = own3
-        g00 = g01 = g10 = g11 = g20 = g21 = g30 = g31 = 0.0
-        for k in range(3):
-            e = cell_edges[c, k]
-            side = cell_edge_side[c, k]
-            o = edge_cells[e, 1 - side]
-            if o < 0:
-                continue  # mirror ghost with the cell's own values: no difference
-            v0 = head(prim, cgeo, o, fold, kg)
-            if side == 0:
-                un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
-                v1, v2 = from_edge(un, ut, egeo[e, E_NL1], egeo[e, E_NL2])
-            else:
-                un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
-                v1, v2 = from_edge(un, ut, egeo[e, E_NR1], egeo[e, E_NR2])
-            v3 = prim[o, P_P]
-            w1 = rgeo[c, k, R_C1]
-            w2 = rgeo[c, k, R_C2]
-            g00 += w1 * (v0 - own0)
-            g01 += w2 * (v0 - own0)
-            g10 += w1 * (v1 - own1)
-            g11 += w2 * (v1 - own1)
-            g20 += w1 * (v2 - own2)
-            g21 += w2 * (v2 - own2)
-            g30 += w1 * (v3 - own3)
-            g31 += w2 * (v3 - own3)
-            lo0 = min(lo0, v0)
-            hi0 = max(hi0, v0)
-            lo1 = min(lo1, v1)
-            hi1 = max(hi1, v1)
-            lo2 = min(lo2, v2)
-            hi2 = max(hi2, v2)
-            lo3 = min(lo3, v3)
-            hi3 = max(hi3, v3)
-        a0 = barth_jespersen(c, rgeo, g00, g01, own0, lo0, hi0)
-        a1 = barth_jespersen(c, rgeo, g10, g11, own1, lo1, hi1)
-        a2 = barth_jespersen(c, rgeo, g20, g21, own2, lo2, hi2)
-        a3 = barth_jespersen(c, rgeo, g30, g31, own3, lo3, hi3)
-        grad[c, G_ETA, 0] = a0 * g00
-        grad[c, G_ETA, 1] = a0 * g01
-        grad[c, G_U1, 0] = a1 * g10
-        grad[c, G_U1, 1] = a1 * g11
-        grad[c, G_U2, 0] = a2 * g20
-        grad[c, G_U2, 1] = a2 * g21
-        grad[c, G_P, 0] = a3 * g30
-        grad[c, G_P, 1] = a3 * g31
+    n_cell = prim.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if prim[c, P_H] > h_dry:
+                reconstruct_cell(
+                    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, fold, recon
+                )
+
+
+@njit(cache=True, inline="always")
+def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, fold, recon):
+    """The limited reconstruction of one wet cell c at its three edges (see :func:`gradient_pass`)."""
+    kg = prim[c, P_KG]  # one kg for the cell and its neighbours: theirs may differ (k_act/k_pass)
+    own0 = head(prim, cgeo, c, fold, kg)
+    own1 = prim[c, P_U1]
+    own2 = prim[c, P_U2]
+    own3 = prim[c, P_P]
+    lo0 = hi0 = own0
+    lo1 = hi1 = own1
+    lo2 = hi2 = own2
+    lo3 = hi3 = own3
+    g00 = g01 = g10 = g11 = g20 = g21 = g30 = g31 = 0.0
+    for k in range(3):
+        e = cell_edges[c, k]
+        side = cell_edge_side[c, k]
+        o = edge_cells[e, 1 - side]
+        if o < 0:
+            continue  # mirror ghost with the cell's own values: no difference
+        v0 = prim[o, P_H] + fold * rgeo[c, k, R_PHI_NBR] / kg  # the head of o (see head)
+        if side == 0:
+            un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
+            v1, v2 = from_edge(un, ut, egeo[e, E_NL1], egeo[e, E_NL2])
+        else:
+            un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
+            v1, v2 = from_edge(un, ut, egeo[e, E_NR1], egeo[e, E_NR2])
+        v3 = prim[o, P_P]
+        w1 = rgeo[c, k, R_C1]
+        w2 = rgeo[c, k, R_C2]
+        g00 += w1 * (v0 - own0)
+        g01 += w2 * (v0 - own0)
+        g10 += w1 * (v1 - own1)
+        g11 += w2 * (v1 - own1)
+        g20 += w1 * (v2 - own2)
+        g21 += w2 * (v2 - own2)
+        g30 += w1 * (v3 - own3)
+        g31 += w2 * (v3 - own3)
+        lo0 = min(lo0, v0)
+        hi0 = max(hi0, v0)
+        lo1 = min(lo1, v1)
+        hi1 = max(hi1, v1)
+        lo2 = min(lo2, v2)
+        hi2 = max(hi2, v2)
+        lo3 = min(lo3, v3)
+        hi3 = max(hi3, v3)
+    a0 = barth_jespersen(c, rgeo, g00, g01, own0, lo0, hi0)
+    a1 = barth_jespersen(c, rgeo, g10, g11, own1, lo1, hi1)
+    a2 = barth_jespersen(c, rgeo, g20, g21, own2, lo2, hi2)
+    a3 = barth_jespersen(c, rgeo, g30, g31, own3, lo3, hi3)
+    g00 *= a0
+    g01 *= a0
+    g10 *= a1
+    g11 *= a1
+    g20 *= a2
+    g21 *= a2
+    g30 *= a3
+    g31 *= a3
+    for k in range(3):
+        e = cell_edges[c, k]
+        side = cell_edge_side[c, k]
+        d1 = rgeo[c, k, R_D1]
+        d2 = rgeo[c, k, R_D2]
+        phi_e = fold * rgeo[c, k, R_PHI_EDGE]
+        recon[e, side, RE_H] = own0 + g00 * d1 + g01 * d2 - phi_e / kg
+        u1 = own1 + g10 * d1 + g11 * d2
+        u2 = own2 + g20 * d1 + g21 * d2
+        if side == 0:
+            un, ut = to_edge(u1, u2, egeo[e, E_NL1], egeo[e, E_NL2])
+        else:
+            un, ut = to_edge(u1, u2, egeo[e, E_NR1], egeo[e, E_NR2])
+        recon[e, side, RE_UN] = un
+        recon[e, side, RE_UT] = ut
+        recon[e, side, RE_P] = own3 + g30 * d1 + g31 * d2
 
 
 @njit(cache=True, inline="always")
@@ -589,6 +634,8 @@ def head(prim, cgeo, c, fold, kg):
 @njit(cache=True, inline="always")
 def barth_jespersen(c, rgeo, g1, g2, own, lo, hi):
     """Largest factor in [0, 1] keeping own + factor * g.d_k within [lo, hi] at every edge k."""
+    if g1 == 0.0 and g2 == 0.0:
+        return 1.0  # a uniform field (the pore variable of a dry material, a lake at rest)
     alpha = 1.0
     up = hi - own
     down = lo - own
@@ -696,7 +743,7 @@ def wall_edge(eflux, rate, e, h, un, ut, p, kg, sig, length, n1, n2, rate_scale,
 
 
 @template(parallel=False)  # few edges: a parallel section would cost more than it saves
-def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, grad, rgeo, edge_local, second, fold, eflux, rate):
+def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, recon, second, fold, eflux, rate):
     """Reflective (wall) boundary edges.
 
     At second order the wall reflects the cell's reconstructed midpoint state, and the
@@ -707,7 +754,7 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, grad, rgeo, edge_local,
     gravity (without the half cell's share the cells along the wall are pushed sideways
     and the layer takes a thickness pattern).
     """
-    for e in prange(start, stop):
+    for e in range(start, stop):
         c = edge_cells[e, 0]
         h = prim[c, P_H]
         if h <= H_EPS:
@@ -720,19 +767,20 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, grad, rgeo, edge_local,
         length = egeo[e, E_LEN]
         sig = driving_stress(prim, cgeo, c)
         scale = 1.0 / cgeo[c, C_INRAD]
-        if second and h > H_EPS:
-            h_e, un_e, ut_e, p_e, source = reconstruct(
-                c, edge_local[e, 0], e, prim, cgeo, egeo, grad, rgeo, fold, n1, n2
-            )
-            if h_e >= 0.0:
-                wall_edge(eflux, rate, e, h_e, un_e, ut_e, p_e, kg, sig, length, n1, n2, scale, 0)
-                fe0, fe1, fe2, fe3 = physical_flux(h_e, un_e, ut_e, p_e, kg)
-                fc0, fc1, fc2, fc3 = physical_flux(h, un, ut, prim[c, P_P], kg)
-                d1, d2 = from_edge(fe1 - fc1 + source, fe2 - fc2, n1, n2)
-                eflux[e, F_ML1] += length * d1
-                eflux[e, F_ML2] += length * d2
-                continue
-        wall_edge(eflux, rate, e, h, un, ut, prim[c, P_P], kg, sig, length, n1, n2, scale, 0)
+        h_e = recon[e, 0, RE_H] if second and h > h_dry else -1.0  # the gradient pass wrote it
+        if h_e >= 0.0:
+            un_e = recon[e, 0, RE_UN]
+            ut_e = recon[e, 0, RE_UT]
+            p_e = recon[e, 0, RE_P]
+            wall_edge(eflux, rate, e, h_e, un_e, ut_e, p_e, kg, sig, length, n1, n2, scale, 0)
+            fe0, fe1, fe2, fe3 = physical_flux(h_e, un_e, ut_e, p_e, kg)
+            fc0, fc1, fc2, fc3 = physical_flux(h, un, ut, prim[c, P_P], kg)
+            source = half_cell_source(c, e, h, h_e, cgeo, egeo, fold)
+            d1, d2 = from_edge(fe1 - fc1 + source, fe2 - fc2, n1, n2)
+            eflux[e, F_ML1] += length * d1
+            eflux[e, F_ML2] += length * d2
+        else:
+            wall_edge(eflux, rate, e, h, un, ut, prim[c, P_P], kg, sig, length, n1, n2, scale, 0)
 
 
 @template(parallel=False)  # few edges: a parallel section would cost more than it saves
@@ -788,16 +836,18 @@ def cell_pass(
     """
     n_cell = q.shape[0]
     bad = 0
-    for c in prange(n_cell):
-        if q[c, H] > h_max[c]:
-            h_max[c] = q[c, H]
-        speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
-        if speed > speed_max[c]:
-            speed_max[c] = speed
-        bad += update_cell(
-            c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore,
-            phys, q_new, prim_new,
-        )  # fmt: skip
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if q[c, H] > h_max[c]:
+                h_max[c] = q[c, H]
+            speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
+            if speed > speed_max[c]:
+                speed_max[c] = speed
+            bad += update_cell(
+                c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress,
+                pore, phys, q_new, prim_new,
+            )  # fmt: skip
     return bad
 
 
@@ -962,19 +1012,23 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
 @template(parallel=True)
 def average_states(q, q2, prim2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new):
     """Heun's final stage: q_new = (q + q2) / 2, with primitives (divergence from stage 2)."""
-    for c in prange(q.shape[0]):
-        h = 0.5 * (q[c, H] + q2[c, H])
-        m1 = 0.5 * (q[c, HU] + q2[c, HU])
-        m2 = 0.5 * (q[c, HV] + q2[c, HV])
-        hp = 0.5 * (q[c, HP] + q2[c, HP])
-        if h <= h_dry:
-            m1 = 0.0
-            m2 = 0.0
-        q_new[c, H] = h
-        q_new[c, HU] = m1
-        q_new[c, HV] = m2
-        q_new[c, HP] = hp
-        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, prim2[c, P_DIV], cgeo[c, C_GN], rheo, epress, pore)
+    n_cell = q.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            h = 0.5 * (q[c, H] + q2[c, H])
+            m1 = 0.5 * (q[c, HU] + q2[c, HU])
+            m2 = 0.5 * (q[c, HV] + q2[c, HV])
+            hp = 0.5 * (q[c, HP] + q2[c, HP])
+            if h <= h_dry:
+                m1 = 0.0
+                m2 = 0.0
+            q_new[c, H] = h
+            q_new[c, HU] = m1
+            q_new[c, HV] = m2
+            q_new[c, HP] = hp
+            div = prim2[c, P_DIV]
+            set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, cgeo[c, C_GN], rheo, epress, pore)
 
 
 @template(parallel=True)
@@ -1008,32 +1062,36 @@ def entrain_pass(q, prim, cgeo, dt, h_dry, rheo, epress, pore, ero, erodible, er
     pore variable keeps its specific value. The bed itself does not move
     (docs/entrainment.md). Runs after a whole step, on an accepted state.
     """
-    for c in prange(q.shape[0]):
-        h = q[c, H]
-        left = erodible[c] - eroded[c]
-        if h <= h_dry or left <= 0.0:
-            continue
-        u1 = prim[c, P_U1]
-        u2 = prim[c, P_U2]
-        speed = math.sqrt(u1 * u1 + u2 * u2)
-        if speed == 0.0:
-            continue
-        gn = cgeo[c, C_GN]
-        centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
-        sigma = (1.0 - prim[c, P_LAM]) * h * max(gn + centripetal, 0.0)
-        depth = dt * erosion_rate(basal_stress(h, speed, sigma, rheo), speed, ero)
-        if depth <= 0.0:
-            continue
-        if depth >= left:
-            depth = left
-            eroded[c] = erodible[c]
-        else:
-            eroded[c] = min(eroded[c] + depth, erodible[c])
-        h_new = h + depth
-        hp = q[c, HP] * (h_new / h)
-        q[c, H] = h_new
-        q[c, HP] = hp
-        set_primitives(prim, c, h_new, q[c, HU], q[c, HV], hp, h_dry, prim[c, P_DIV], gn, rheo, epress, pore)
+    n_cell = q.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            h = q[c, H]
+            left = erodible[c] - eroded[c]
+            if h <= h_dry or left <= 0.0:
+                continue
+            u1 = prim[c, P_U1]
+            u2 = prim[c, P_U2]
+            speed = math.sqrt(u1 * u1 + u2 * u2)
+            if speed == 0.0:
+                continue
+            gn = cgeo[c, C_GN]
+            centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
+            sigma = (1.0 - prim[c, P_LAM]) * h * max(gn + centripetal, 0.0)
+            depth = dt * erosion_rate(basal_stress(h, speed, sigma, rheo), speed, ero)
+            if depth <= 0.0:
+                continue
+            if depth >= left:
+                depth = left
+                eroded[c] = erodible[c]
+            else:
+                eroded[c] = min(eroded[c] + depth, erodible[c])
+            h_new = h + depth
+            hp = q[c, HP] * (h_new / h)
+            q[c, H] = h_new
+            q[c, HP] = hp
+            div = prim[c, P_DIV]
+            set_primitives(prim, c, h_new, q[c, HU], q[c, HV], hp, h_dry, div, gn, rheo, epress, pore)
 
 
 @template(parallel=False)
