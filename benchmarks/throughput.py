@@ -108,22 +108,28 @@ class Result:
 # -- meshes -----------------------------------------------------------------------------
 
 
-def mesh_for(n_target: int, slope_deg: float, cache: Path, renumber: str) -> Mesh:
-    """An unstructured 1 m x 1 m rectangle of about n_target triangles (cached as .msh)."""
+def cached_rectangle(n_target: int, slope_deg: float, cache: Path) -> RawMesh:
+    """The unstructured gmsh 1 m x 1 m rectangle of about n_target triangles on a plane of
+    the given slope, read from the .msh cache or meshed once and cached."""
     size = round(math.sqrt(MESH_K / n_target), 6)
     cache.mkdir(parents=True, exist_ok=True)
     path = cache / f"rectangle_size{size:.6f}_slope{slope_deg:g}.msh"
     if path.is_file():
-        raw = read_mesh(path)
-    else:
-        t0 = time.perf_counter()
-        raw = rectangle(1.0, 1.0, size, slope_deg=slope_deg)
-        print(
-            f"  meshed {len(raw.triangles)} triangles (size {size} m, slope {slope_deg:g} deg) "
-            f"in {time.perf_counter() - t0:.1f} s -> {path}",
-            flush=True,
-        )
-        write_mesh(raw, path)
+        return read_mesh(path)
+    t0 = time.perf_counter()
+    raw = rectangle(1.0, 1.0, size, slope_deg=slope_deg)
+    print(
+        f"  meshed {len(raw.triangles)} triangles (size {size} m, slope {slope_deg:g} deg) "
+        f"in {time.perf_counter() - t0:.1f} s -> {path}",
+        flush=True,
+    )
+    write_mesh(raw, path)
+    return raw
+
+
+def mesh_for(n_target: int, slope_deg: float, cache: Path, renumber: str) -> Mesh:
+    """An unstructured 1 m x 1 m rectangle of about n_target triangles (cached as .msh)."""
+    raw = cached_rectangle(n_target, slope_deg, cache)
     if renumber == "hilbert":
         raw = hilbert_renumbered(raw)
     return build_mesh(raw)

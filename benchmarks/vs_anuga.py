@@ -58,13 +58,11 @@ from pathlib import Path
 import numba
 import numpy as np
 
-# The sibling script (benchmarks/ is the script's folder, first on sys.path): gmsh's
-# triangles per size**2 and the comma-separated integer option type.
-from throughput import MESH_K, int_list
+# The sibling script (benchmarks/ is the script's folder, first on sys.path): its cached
+# gmsh rectangle (the same .msh cache) and the comma-separated integer option type.
+from throughput import cached_rectangle, int_list
 
 from unsgran import exact
-from unsgran.geometry import rectangle
-from unsgran.io.meshfile import read_mesh, write_mesh
 from unsgran.mesh import RawMesh, build_mesh, ordering
 from unsgran.numerics import layout as L
 from unsgran.physics.model import Model, SavageHutter
@@ -90,16 +88,7 @@ TARGETS = {"order 1": 3.0, "order 2": 1.5}  # issue 7: unsgran / ANUGA throughpu
 def shared_mesh(n_target: int, cache: Path, renumber: str) -> RawMesh:
     """The unit-square gmsh mesh of about n_target triangles, counter-clockwise, optionally
     renumbered along a Hilbert curve: the one mesh both codes get."""
-    size = round(math.sqrt(MESH_K / n_target), 6)
-    cache.mkdir(parents=True, exist_ok=True)
-    path = cache / f"rectangle_size{size:.6f}_slope0.msh"
-    if path.is_file():
-        raw = read_mesh(path)
-    else:
-        t0 = time.perf_counter()
-        raw = rectangle(1.0, 1.0, size)
-        print(f"  meshed {len(raw.triangles)} triangles in {time.perf_counter() - t0:.1f} s -> {path}")
-        write_mesh(raw, path)
+    raw = cached_rectangle(n_target, 0.0, cache)
     nodes = np.ascontiguousarray(np.asarray(raw.nodes, float))
     tri = np.ascontiguousarray(np.asarray(raw.triangles, np.int64))
     a, b, c = nodes[tri[:, 0], :2], nodes[tri[:, 1], :2], nodes[tri[:, 2], :2]
