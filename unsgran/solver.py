@@ -271,17 +271,17 @@ class Simulation:
         """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)."""
         k = self.kernels
         second = self.numerics.order == 2
+        fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
         if second:
             k.gradient_pass(
                 prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.egeo, self.rgeo,
-                self.numerics.h_dry, 1.0 - self.phys[L.PH_SOURCE], self.recon,
+                self.numerics.h_dry, fold, self.recon,
             )  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         held_edges = self._edge_kernel(
             *args, self.n_interior, self.numerics.h_dry, self.phys, self.model.earth_pressure_params,
             self.recon, second, self.eflux, self.rate,
         )  # fmt: skip
-        fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
         k.wall_pass(
             *args, self.n_interior, self.n_wall_end, self.numerics.h_dry, self.recon, second, fold,
             self.eflux, self.rate,

@@ -306,40 +306,49 @@ def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
     (:func:`rest_force`), less what the walls take (their normal reaction, where the
     force pushes into them); the cell is held if that force is within its static
     friction times its area. Moving cells: 0. Films up to FILM times the dry thickness
-    (10 um by default, far below a grain): 1, as the edge test alone decides (a micron
+    (0.1 mm by default, below a grain): 1, as the edge test alone decides (a micron
     residue left on a slope steeper than the friction angle would otherwise stop and
     start without end instead of freezing; its volume is negligible).
     """
-    for c in prange(prim.shape[0]):
-        if prim[c, P_H] <= FILM * h_dry:
-            held[c] = 1
-            continue
-        if prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
-            held[c] = 0
-            continue
-        f1 = 0.0
-        f2 = 0.0
-        for k in range(3):
-            e = cell_edges[c, k]
-            side = cell_edge_side[c, k]
-            if is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
-                g1, g2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side)
-                f1 += g1
-                f2 += g2
-            elif side == 0:  # what the passes stored (the cell pass subtracts fluctuations)
-                f1 -= eflux[e, F_ML1]
-                f2 -= eflux[e, F_ML2]
-            else:
-                f1 -= eflux[e, F_MR1]
-                f2 -= eflux[e, F_MR2]
-        for k in range(3):  # walls take the part of the force that pushes into them
-            e = cell_edges[c, k]
-            if n_interior <= e < n_wall_end:
-                into = f1 * egeo[e, E_NL1] + f2 * egeo[e, E_NL2]
-                if into > 0.0:
-                    f1 -= into * egeo[e, E_NL1]
-                    f2 -= into * egeo[e, E_NL2]
-        held[c] = 1 if f1 * f1 + f2 * f2 <= (prim[c, P_TAUS] * cgeo[c, C_AREA]) ** 2 else 0
+    n_cell = prim.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            held[c] = rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior,
+                                n_wall_end, h_dry, epress, second, recon, eflux, rate, c)  # fmt: skip
+
+
+@template(parallel=False, inline=True)
+def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry,
+              epress, second, recon, eflux, rate, c):  # fmt: skip
+    """1 if the static friction holds cell c as a whole, else 0 (see :func:`rest_pass`)."""
+    if prim[c, P_H] <= FILM * h_dry:
+        return 1
+    if prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
+        return 0
+    f1 = 0.0
+    f2 = 0.0
+    for k in range(3):
+        e = cell_edges[c, k]
+        side = cell_edge_side[c, k]
+        if is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
+            g1, g2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side)
+            f1 += g1
+            f2 += g2
+        elif side == 0:  # what the passes stored (the cell pass subtracts fluctuations)
+            f1 -= eflux[e, F_ML1]
+            f2 -= eflux[e, F_ML2]
+        else:
+            f1 -= eflux[e, F_MR1]
+            f2 -= eflux[e, F_MR2]
+    for k in range(3):  # walls take the part of the force that pushes into them
+        e = cell_edges[c, k]
+        if n_interior <= e < n_wall_end:
+            into = f1 * egeo[e, E_NL1] + f2 * egeo[e, E_NL2]
+            if into > 0.0:
+                f1 -= into * egeo[e, E_NL1]
+                f2 -= into * egeo[e, E_NL2]
+    return 1 if f1 * f1 + f2 * f2 <= (prim[c, P_TAUS] * cgeo[c, C_AREA]) ** 2 else 0
 
 
 @template(parallel=True)
@@ -349,24 +358,23 @@ def release_pass(prim, cgeo, egeo, edge_cells, n_interior, h_dry, epress, second
     as momentum only: the edges stay without waves and mass flux, the cell pass weighs
     the force against the friction, and the material moves from the next step on (were
     the edges recomputed instead, a cell the friction still stops would pass mass on
-    while at rest, and a deposit would creep). Returns the number of edges."""
-    released = 0
-    for e in prange(n_interior):
-        if not is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
-            continue
-        for side in range(2):
-            c = edge_cells[e, side]
-            if held[c] == 1:
+    while at rest, and a deposit would creep)."""
+    for b in prange(n_blocks(n_interior)):
+        start, stop = block(b, n_interior)
+        for e in range(start, stop):
+            if not is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
                 continue
-            f1, f2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side)
-            if side == 0:
-                eflux[e, F_ML1] = -f1  # the cell pass subtracts fluctuations
-                eflux[e, F_ML2] = -f2
-            else:
-                eflux[e, F_MR1] = -f1
-                eflux[e, F_MR2] = -f2
-            released += 1
-    return released
+            for side in range(2):
+                c = edge_cells[e, side]
+                if held[c] == 1:
+                    continue
+                f1, f2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side)
+                if side == 0:
+                    eflux[e, F_ML1] = -f1  # the cell pass subtracts fluctuations
+                    eflux[e, F_ML2] = -f2
+                else:
+                    eflux[e, F_MR1] = -f1
+                    eflux[e, F_MR2] = -f2
 
 
 @njit(cache=True, inline="always")
