@@ -169,7 +169,7 @@ class Simulation:
         self.n_interior = int(np.count_nonzero(kinds == 0))
         self.n_wall_end = self.n_interior + int(np.count_nonzero(kinds == 1))
         self.edge_cells = np.ascontiguousarray(m.edge_cells[perm])
-        self.cell_edges = np.ascontiguousarray(inverse[m.topology.cell_edges])
+        self.cell_edges = inverse.astype(m.topology.cell_edges.dtype)[m.topology.cell_edges]
         self.cell_edge_side = np.ascontiguousarray(m.topology.cell_edge_side)
         egeo = np.empty((len(perm), L.N_EGEO))
         egeo[:, L.E_LEN] = edges.length

@@ -107,9 +107,12 @@ class Checkpoint:
 
 
 def mesh_digest(mesh: Mesh) -> str:
-    """SHA-256 of the mesh nodes, triangles and bed offset (what the solver computes on)."""
+    """SHA-256 of the mesh nodes, triangles and bed offset (what the solver computes on).
+
+    The triangles are hashed as int64 whatever dtype the mesh holds them in, so that a
+    checkpoint written before the mesh held int32 indices still matches."""
     h = hashlib.sha256()
-    for a in (mesh.nodes, mesh.triangles, mesh.node_bed_offset):
+    for a in (mesh.nodes, mesh.triangles.astype(np.int64), mesh.node_bed_offset):
         h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()
 

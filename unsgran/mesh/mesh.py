@@ -11,7 +11,7 @@ from unsgran.errors import MeshError
 from unsgran.mesh import geometry as geo
 from unsgran.mesh.ordering import hilbert_renumbered
 from unsgran.mesh.raw import RawMesh
-from unsgran.mesh.topology import Topology, build_topology, check_indices, check_nodes
+from unsgran.mesh.topology import INDEX, Topology, as_index, build_topology, check_indices, check_nodes
 
 UNTAGGED_GROUP = "boundary"  # name of the single group of a mesh that has no boundary groups
 
@@ -224,7 +224,7 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
     return Mesh(
         source=src,
         nodes=nodes,
-        triangles=tri,
+        triangles=as_index(tri, "node indices", src),
         topology=topo,
         cell_area=area,
         cell_centroid=centroid,
@@ -239,12 +239,12 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
 
 def _boundary_groups(raw: RawMesh, topo: Topology, n_node: int):
     """Group index of every edge (-1 interior) from the raw mesh's tagged segments."""
-    edge_group = np.full(topo.n_edge, -1, dtype=np.int64)
+    edge_group = np.full(topo.n_edge, -1, dtype=INDEX)
     boundary = topo.boundary_edges
     if len(raw.boundary_names) == 0 or len(raw.boundary_edges) == 0:
         edge_group[boundary] = 0
         return edge_group, (UNTAGGED_GROUP,)
-    en = topo.edge_nodes[boundary]
+    en = topo.edge_nodes[boundary].astype(np.int64)  # keys in int64: n_node^2 overflows int32
     bkey = np.minimum(en[:, 0], en[:, 1]) * n_node + np.maximum(en[:, 0], en[:, 1])
     seg = np.asarray(raw.boundary_edges, dtype=np.int64)
     skey = np.minimum(seg[:, 0], seg[:, 1]) * n_node + np.maximum(seg[:, 0], seg[:, 1])

@@ -15,6 +15,23 @@ from unsgran.errors import MeshError
 # Local edge k of a triangle joins local nodes EDGE_LOCAL_NODES[k].
 EDGE_LOCAL_NODES = np.array([[0, 1], [1, 2], [2, 0]])
 
+#: dtype of every node, cell and edge index the mesh and the solver hold: 4 bytes instead
+#: of 8 per index (about 70 B per triangle over the mesh's and the solver's connectivity).
+#: Arithmetic on indices (keys such as lo * n_node + hi) must be done in int64.
+INDEX = np.int32
+INDEX_MAX = np.iinfo(INDEX).max
+
+
+def as_index(a: np.ndarray, what: str, source: str) -> np.ndarray:
+    """``a`` as a C-contiguous :data:`INDEX` array; raises if an entry does not fit."""
+    a = np.asarray(a)
+    if a.size and max(int(a.max()), -int(a.min())) > INDEX_MAX:
+        raise MeshError(
+            f"{source}: {what} exceed {INDEX_MAX:,}, the largest index unsgran holds; "
+            "split the domain into smaller meshes"
+        )
+    return np.ascontiguousarray(a, dtype=INDEX)
+
 
 @dataclass(frozen=True)
 class Topology:
@@ -24,7 +41,9 @@ class Topology:
         ``edge_cells[:, 0]`` (counter-clockwise around the left cell).
     edge_cells : (n_edge, 2) left and right cell; right is -1 on the boundary.
     cell_edges : (n_cell, 3) edge of each local edge k (nodes k, k+1).
-    cell_edge_side : (n_cell, 3) 0 if the cell is the edge's left cell, 1 if right.
+    cell_edge_side : (n_cell, 3) 0 if the cell is the edge's left cell, 1 if right (int8).
+
+    The index arrays are :data:`INDEX` (int32).
     """
 
     edge_nodes: np.ndarray
@@ -43,7 +62,9 @@ class Topology:
 
 
 def build_topology(triangles: np.ndarray, n_node: int, source: str = "<memory>") -> Topology:
-    """Edges, edge-to-cell and cell-to-edge maps; raises on non-manifold or mis-oriented meshes."""
+    """Edges, edge-to-cell and cell-to-edge maps; raises on non-manifold or mis-oriented meshes.
+
+    Computed in int64, returned as :data:`INDEX` arrays."""
     tri = np.ascontiguousarray(triangles, dtype=np.int64)
     n_cell = len(tri)
     half = tri[:, EDGE_LOCAL_NODES].reshape(-1, 2)  # half-edge k of cell c at row 3c+k
@@ -91,9 +112,9 @@ def build_topology(triangles: np.ndarray, n_node: int, source: str = "<memory>")
     cell_edges[second[interior]] = edge_ids[interior]
     cell_edge_side[second[interior]] = 1
     return Topology(
-        edge_nodes=np.ascontiguousarray(edge_nodes),
-        edge_cells=edge_cells,
-        cell_edges=cell_edges.reshape(n_cell, 3),
+        edge_nodes=as_index(edge_nodes, "node indices", source),
+        edge_cells=as_index(edge_cells, "cell indices", source),
+        cell_edges=as_index(cell_edges.reshape(n_cell, 3), "edge indices", source),
         cell_edge_side=cell_edge_side.reshape(n_cell, 3),
     )
 
