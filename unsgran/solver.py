@@ -139,11 +139,12 @@ class Simulation:
         self._eroded = np.zeros(n) if self.entraining else None
         self._touched = np.zeros(min(self.touched_start, _touched_cap(n)), dtype=np.int64)
         second = numerics.order == 2
-        # Heun's second stage (order 2 only: at order 1 a placeholder row saves 96 B per cell)
+        # Heun's second stage (order 2 only: at order 1 a placeholder row saves 40 B per
+        # cell): its state, and of its primitives only the velocity divergence [1/s] that
+        # the average takes its earth pressure from (a one-column array: see update_cell)
         self._q2 = np.zeros((n if second else 1, L.N_STATE))
-        self._prim2 = np.zeros((n if second else 1, L.N_PRIM))
-        # peaks of intermediate stages, not recorded (order 2 only)
-        self._peak_scratch = np.zeros(n) if second else None
+        self._div2 = np.zeros((n if second else 1, 1))
+        self._no_peaks = np.zeros(0)  # the cell pass records no peaks of a stage given these
         self._held = np.zeros(n, dtype=np.uint8)  # resting cells their friction holds (rest_pass)
         self.recon = np.zeros((mesh.topology.n_edge if second else 1, 2, L.N_RECON))
         self.rgeo = (
@@ -190,14 +191,13 @@ class Simulation:
         self._edges(self.prim)
         if self.numerics.scheme == "wave-propagation":
             self._release(self.prim, self.numerics.order == 2)
-        scratch = np.zeros(self.mesh.n_cell)  # the peaks of this dt = 0 pass are dropped
-        self._cell(0.0, self.q, self.prim, self._q_new, self._prim_new, scratch, scratch)
+        self._cell(0.0, self.q, self.prim, self._q_new, self._prim_new, self._no_peaks, self._no_peaks)
         self._drain(1.0, self.q, self.prim, self._q_new, self._prim_new)
         m = self.model
         if self.numerics.order == 2:
             self.kernels.average_states(
-                self.q, self.q, self.prim, self.cgeo, self.numerics.h_dry, m.rheology_params,
-                m.earth_pressure_params, m.pore_params, self._q2, self._prim2,
+                self.q, self.q, self._div2, self.cgeo, self.numerics.h_dry, m.rheology_params,
+                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new,
             )  # fmt: skip
         if self.entraining:
             self._entrain(0.0)
@@ -367,11 +367,11 @@ class Simulation:
             self._edges(self._prim_new)
             outflow = 0.5 * (outflow + float(self.eflux[self.n_wall_end :, L.F_MASS].sum()))
             self._stage(
-                dt, self._q_new, self._prim_new, self._q2, self._prim2, self._peak_scratch, self._peak_scratch
-            )
+                dt, self._q_new, self._prim_new, self._q2, self._div2, self._no_peaks, self._no_peaks
+            )  # the start of stage 2 is an intermediate state: not a peak
             m = self.model
             self.kernels.average_states(
-                self.q, self._q2, self._prim2, self.cgeo, self.numerics.h_dry, m.rheology_params,
+                self.q, self._q2, self._div2, self.cgeo, self.numerics.h_dry, m.rheology_params,
                 m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new,
             )  # fmt: skip
         self.q, self._q_new = self._q_new, self.q

@@ -6,10 +6,11 @@ import numpy as np
 
 from unsgran.mesh.geometry import frame_components
 from unsgran.mesh.mesh import EdgeGeometry, Mesh
+from unsgran.numerics.layout import N_RGEO, R_C1, R_C2, R_D1, R_D2, R_PHI_NBR
 
 
 def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = None) -> np.ndarray:
-    """(n_cell, 3, 6): least-squares gradient weights, centroid -> edge-midpoint offsets, and
+    """(n_cell, 3, N_RGEO): least-squares gradient weights, centroid -> edge-midpoint offsets, and
     the potentials the reconstruction of the free-surface head needs (g [m/s^2] gravity).
 
     For local edge k of cell c the "neighbour point" is the centroid across the edge,
@@ -18,19 +19,18 @@ def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = N
     to a boundary zero. The weights W_k solve the 2 x 2 normal equations once, so that the
     gradient of any field is ``sum_k W_k (f_k - f_c)`` — exact for linear fields on flat
     patches. The potential Phi = g z + g_n b [m^2/s^2] of the neighbour across edge k (0
-    across a boundary edge, where it is not used) and that of the edge midpoint with the
-    cell's own g_n are stored so that the gradient pass need not gather them (the same
-    expressions as from the solver's cell and edge geometry, to the last bit). ``edges``:
-    the mesh's :meth:`Mesh.edge_geometry`, if the caller has it.
+    across a boundary edge, where it is not used) is stored so that the gradient pass need
+    not gather the neighbour's cell geometry (the same expression as from the solver's
+    cell geometry, to the last bit). ``edges``: the mesh's :meth:`Mesh.edge_geometry`, if
+    the caller has it. Columns: ``R_*`` in :mod:`unsgran.numerics.layout`.
     """
     topo = mesh.topology
     n = mesh.n_cell
     c = mesh.cell_centroid
     edges = mesh.edge_geometry() if edges is None else edges
-    out = np.zeros((n, 3, 6))
+    out = np.zeros((n, 3, N_RGEO))
     gn = g * mesh.cell_normal[:, 2]
     phi_cell = g * c[:, 2] + gn * mesh.cell_bed_offset  # as cgeo: C_PHI + C_GN * C_B
-    edge_b = mesh.node_bed_offset[topo.edge_nodes].mean(axis=1)  # as egeo: E_B
     offsets = np.zeros((n, 3, 2))
     for k in range(3):
         e = topo.cell_edges[:, k]
@@ -38,10 +38,9 @@ def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = N
         other = topo.edge_cells[e, 1 - side]
         mid = edges.midpoint[e]
         to_mid = frame_components(mid - c, mesh.cell_t1, mesh.cell_t2)
-        out[:, k, 2:4] = to_mid
+        out[:, k, R_D1 : R_D2 + 1] = to_mid
         inside = other >= 0
-        out[inside, k, 4] = phi_cell[other[inside]]
-        out[:, k, 5] = g * mid[:, 2] + gn * edge_b[e]  # as egeo: E_PHI + C_GN * E_B
+        out[inside, k, R_PHI_NBR] = phi_cell[other[inside]]
         d = np.empty((n, 2))
         d[inside] = frame_components(c[other[inside]] - c[inside], mesh.cell_t1[inside], mesh.cell_t2[inside])
         # mirror of the centroid across the boundary edge: twice its offset along the normal
@@ -53,5 +52,5 @@ def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = N
     det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] ** 2
     inv = np.stack([np.stack([m[:, 1, 1], -m[:, 0, 1]], -1), np.stack([-m[:, 0, 1], m[:, 0, 0]], -1)], -2)
     inv /= det[:, None, None]
-    out[:, :, :2] = np.einsum("cij,ckj->cki", inv, offsets)
+    out[:, :, R_C1 : R_C2 + 1] = np.einsum("cij,ckj->cki", inv, offsets)
     return np.ascontiguousarray(out)

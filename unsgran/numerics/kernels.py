@@ -83,7 +83,6 @@ from unsgran.numerics.layout import (
     R_C2,
     R_D1,
     R_D2,
-    R_PHI_EDGE,
     R_PHI_NBR,
     RE_H,
     RE_P,
@@ -614,7 +613,7 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         side = cell_edge_side[c, k]
         d1 = rgeo[c, k, R_D1]
         d2 = rgeo[c, k, R_D2]
-        phi_e = fold * rgeo[c, k, R_PHI_EDGE]
+        phi_e = fold * (egeo[e, E_PHI] + cgeo[c, C_GN] * egeo[e, E_B])  # with the cell's own g_n
         recon[e, side, RE_H] = own0 + g00 * d1 + g01 * d2 - phi_e / kg
         u1 = own1 + g10 * d1 + g11 * d2
         u2 = own2 + g20 * d1 + g21 * d2
@@ -840,18 +839,21 @@ def cell_pass(
     """Advance every cell (see :func:`update_cell`); returns the number of bad cells.
 
     Also folds the state at the start of the step (an accepted state) into the running
-    peak thickness and speed.
+    peak thickness and speed ``h_max``, ``speed_max`` (n_cell,); pass empty arrays for a
+    stage whose start state is not recorded (the intermediate stage of order 2).
     """
     n_cell = q.shape[0]
+    record = h_max.shape[0] == n_cell and speed_max.shape[0] == n_cell
     bad = 0
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
-            if q[c, H] > h_max[c]:
-                h_max[c] = q[c, H]
-            speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
-            if speed > speed_max[c]:
-                speed_max[c] = speed
+            if record:
+                if q[c, H] > h_max[c]:
+                    h_max[c] = q[c, H]
+                speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
+                if speed > speed_max[c]:
+                    speed_max[c] = speed
             bad += update_cell(
                 c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress,
                 pore, phys, q_new, prim_new,
@@ -885,7 +887,10 @@ def update_cell(
     internal friction, pore-pressure relaxation, basal friction, basal drag. Basal
     friction (Coulomb or any rheology) may only reduce the momentum, never reverse it: a
     cell whose driving force is below the yield stress stops within the step and has
-    velocity exactly 0. Returns 1 if the new state is negative or non-finite, else 0.
+    velocity exactly 0. Writes q_new and the primitives prim_new (n_cell, N_PRIM), or,
+    where prim_new has one column, only the velocity divergence (Heun's second stage,
+    whose primitives :func:`average_states` computes from the average). Returns 1 if the
+    new state is negative or non-finite, else 0.
     """
     dh = 0.0
     dp = 0.0
@@ -961,7 +966,10 @@ def update_cell(
     q_new[c, HU] = m1
     q_new[c, HV] = m2
     q_new[c, HP] = hp
-    set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore)
+    if prim_new.shape[1] == 1:  # Heun's second stage: only the divergence its average needs
+        prim_new[c, 0] = div
+    else:
+        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore)
     if h >= 0.0 and math.isfinite(h) and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
         return 0
     return 1
@@ -1018,8 +1026,9 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
 
 
 @template(parallel=True)
-def average_states(q, q2, prim2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new):
-    """Heun's final stage: q_new = (q + q2) / 2, with primitives (divergence from stage 2)."""
+def average_states(q, q2, div2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new):
+    """Heun's final stage: q_new = (q + q2) / 2, with primitives; the earth-pressure
+    coefficient from stage 2's velocity divergence ``div2`` (n_cell, 1) [1/s]."""
     n_cell = q.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
@@ -1035,7 +1044,7 @@ def average_states(q, q2, prim2, cgeo, h_dry, rheo, epress, pore, q_new, prim_ne
             q_new[c, HU] = m1
             q_new[c, HV] = m2
             q_new[c, HP] = hp
-            div = prim2[c, P_DIV]
+            div = div2[c, 0]
             set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, cgeo[c, C_GN], rheo, epress, pore)
 
 
