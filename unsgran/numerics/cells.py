@@ -1,0 +1,387 @@
+"""The cell passes: gather the edges into each cell, apply the sources and basal
+friction, update the primitives; Heun's average, entrainment and the positivity drain.
+
+Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
+and compiled.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from unsgran.numerics.layout import (
+    C_AREA,
+    C_GN,
+    C_INRAD,
+    C_K11,
+    C_K12,
+    C_K22,
+    E_NL1,
+    E_NL2,
+    E_NR1,
+    E_NR2,
+    F_DIV,
+    F_MASS,
+    F_ML1,
+    F_ML2,
+    F_MR1,
+    F_MR2,
+    F_PORE,
+    F_SIG,
+    F_UT,
+    HP,
+    HU,
+    HV,
+    P_DIV,
+    P_H,
+    P_KG,
+    P_LAM,
+    P_P,
+    P_TAUS,
+    P_U1,
+    P_U2,
+    PH_DRAG,
+    PH_INT,
+    PH_SOURCE,
+    H,
+)
+from unsgran.numerics.templates import (
+    basal_stress,
+    block,
+    earth_pressure,
+    from_edge,
+    n_blocks,
+    pore_ratio,
+    pore_relax,
+    template,
+)
+from unsgran.physics.entrainment import erosion_rate
+from unsgran.physics.sources import gravity_source
+
+
+@template(parallel=True)
+def cell_pass(
+    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore, phys,
+    q_new, prim_new, h_max, speed_max,
+):  # fmt: skip
+    """Advance every cell (see :func:`update_cell`); returns the number of bad cells.
+
+    Also folds the state at the start of the step (an accepted state) into the running
+    peak thickness and speed ``h_max``, ``speed_max`` (n_cell,); pass empty arrays for a
+    stage whose start state is not recorded (the intermediate stage of order 2).
+    """
+    n_cell = q.shape[0]
+    record = h_max.shape[0] == n_cell and speed_max.shape[0] == n_cell
+    bad = 0
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if record:
+                if q[c, H] > h_max[c]:
+                    h_max[c] = q[c, H]
+                speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
+                if speed > speed_max[c]:
+                    speed_max[c] = speed
+            bad += update_cell(
+                c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress,
+                pore, phys, q_new, prim_new,
+            )  # fmt: skip
+    return bad
+
+
+@template(parallel=False)
+def recompute_cells(
+    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore,
+    phys, q_new, prim_new,
+):  # fmt: skip
+    """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
+    bad = 0
+    for i in range(len(cells)):
+        bad += update_cell(
+            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress,
+            pore, phys, q_new, prim_new,
+        )  # fmt: skip
+    return bad
+
+
+@template(parallel=False, inline=True)
+def update_cell(
+    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore, phys,
+    q_new, prim_new,
+):  # fmt: skip
+    """Gather the edges into cell c, apply the cell sources and basal friction.
+
+    Order: transport (edge fluxes), explicit sources (fractional step only), cross-slope
+    internal friction, pore-pressure relaxation, basal friction, basal drag. Basal
+    friction (Coulomb or any rheology) may only reduce the momentum, never reverse it: a
+    cell whose driving force is below the yield stress stops within the step and has
+    velocity exactly 0. Writes q_new and the primitives prim_new (n_cell, N_PRIM), or,
+    where prim_new has one column, only the velocity divergence (Heun's second stage,
+    whose primitives :func:`average_states` computes from the average). Returns 1 if the
+    new state is negative or non-finite, else 0.
+    """
+    dh = 0.0
+    dp = 0.0
+    dm1 = 0.0
+    dm2 = 0.0
+    div = 0.0
+    for k in range(3):
+        e = cell_edges[c, k]
+        if cell_edge_side[c, k] == 0:
+            dh -= eflux[e, F_MASS]
+            dp -= eflux[e, F_PORE]
+            dm1 -= eflux[e, F_ML1]
+            dm2 -= eflux[e, F_ML2]
+            div += eflux[e, F_DIV]
+        else:
+            dh += eflux[e, F_MASS]
+            dp += eflux[e, F_PORE]
+            dm1 -= eflux[e, F_MR1]
+            dm2 -= eflux[e, F_MR2]
+            div -= eflux[e, F_DIV]
+    area = cgeo[c, C_AREA]
+    k_dt = dt / area
+    h = q[c, H] + k_dt * dh
+    hp = q[c, HP] + k_dt * dp
+    m1 = q[c, HU] + k_dt * dm1
+    m2 = q[c, HV] + k_dt * dm2
+    if h < 0.0 and h > -1e-12 * (q[c, H] + abs(k_dt * dh)) - 1e-290:
+        h = 0.0  # round-off of a cell drained exactly empty (or of a denormal residue)
+    if phys[PH_SOURCE] != 0.0:
+        s1, s2 = gravity_source(h, c, cgeo)
+        m1 += dt * phys[PH_SOURCE] * s1
+        m2 += dt * phys[PH_SOURCE] * s2
+    gn = cgeo[c, C_GN]
+    k_earth = earth_pressure(div, epress)
+    if phys[PH_INT] > 0.0 and h > h_dry:
+        f1, f2 = internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, phys[PH_INT])
+        m1 += dt * f1
+        m2 += dt * f2
+    hp = pore_relax(h, hp, gn, dt, pore)
+
+    u1 = prim[c, P_U1]
+    u2 = prim[c, P_U2]
+    lam = pore_ratio(h, hp, gn, pore)
+    centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
+    sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
+    tau = basal_stress(h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
+    m_abs = math.sqrt(m1 * m1 + m2 * m2)
+    if m_abs > 0.0:
+        keep = max(0.0, 1.0 - dt * tau / m_abs)
+        m1 *= keep
+        m2 *= keep
+    if h <= h_dry:
+        m1 = 0.0
+        m2 = 0.0
+    else:
+        # No material outruns the fastest wave at its edges by much: a bound (1.5 times
+        # that speed) that resolved flow never reaches, but that keeps the residues of
+        # nearly dry cells in check.
+        cap = (
+            1.5
+            * cgeo[c, C_INRAD]
+            * max(rate[cell_edges[c, 0]], rate[cell_edges[c, 1]], rate[cell_edges[c, 2]])
+        )
+        m_abs = math.sqrt(m1 * m1 + m2 * m2)
+        if cap > 0.0 and m_abs > cap * h:
+            m1 *= cap * h / m_abs
+            m2 *= cap * h / m_abs
+    if h > h_dry and phys[PH_DRAG] > 0.0:  # -3 v_f mu u / (rho h), integrated exactly over the step
+        decay = math.exp(-dt * phys[PH_DRAG] / (h * h))
+        m1 *= decay
+        m2 *= decay
+    q_new[c, H] = h
+    q_new[c, HU] = m1
+    q_new[c, HV] = m2
+    q_new[c, HP] = hp
+    if prim_new.shape[1] == 1:  # Heun's second stage: only the divergence its average needs
+        prim_new[c, 0] = div
+    else:
+        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore)
+    if h >= 0.0 and math.isfinite(h) and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
+        return 0
+    return 1
+
+
+@njit(cache=True, inline="always")
+def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, sin_phi_int):
+    """Cross-slope internal friction of eqs. (3)-(4) in the cell frame [m^2/s^2].
+
+    -sgn(du1/dx2) h k d2[g_n h (1-lambda)] sin(phi_int) along t1 and
+    -sgn(du2/dx1) h k d1[g_n h (1-lambda)] sin(phi_int) along t2 (Iverson & Denlinger 2001;
+    the paper's eq. (4) prints d/dy twice, read as the cross derivatives), with
+    Green-Gauss gradients from the edge means.
+    """
+    g12 = 0.0
+    g21 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    for k in range(3):
+        e = cell_edges[c, k]
+        if cell_edge_side[c, k] == 0:  # nu (left -> right) in this cell's frame, and outward sign
+            nu1 = egeo[e, E_NL1]
+            nu2 = egeo[e, E_NL2]
+            out = 1.0
+        else:
+            nu1 = egeo[e, E_NR1]
+            nu2 = egeo[e, E_NR2]
+            out = -1.0
+        a1, a2 = from_edge(eflux[e, F_DIV], eflux[e, F_UT], nu1, nu2)  # mean velocity x length
+        g12 += a1 * out * nu2
+        g21 += a2 * out * nu1
+        s1 += eflux[e, F_SIG] * out * nu1
+        s2 += eflux[e, F_SIG] * out * nu2
+    area = cgeo[c, C_AREA]
+    f1 = -math.copysign(1.0, g12) * h * k_earth * (s2 / area) * sin_phi_int if g12 != 0.0 else 0.0
+    f2 = -math.copysign(1.0, g21) * h * k_earth * (s1 / area) * sin_phi_int if g21 != 0.0 else 0.0
+    return f1, f2
+
+
+@template(parallel=False)
+def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
+    """Velocity, pore variable, pressure coefficient and static friction capacity of a cell."""
+    wet = h > h_dry
+    prim[c, P_H] = h
+    prim[c, P_U1] = m1 / h if wet else 0.0
+    prim[c, P_U2] = m2 / h if wet else 0.0
+    prim[c, P_P] = hp / h if h > 0.0 else 0.0
+    lam = pore_ratio(h, hp, gn, pore)
+    k = earth_pressure(div, epress)
+    prim[c, P_LAM] = lam
+    prim[c, P_DIV] = div
+    prim[c, P_KG] = ((1.0 - lam) * k + lam) * gn
+    prim[c, P_TAUS] = basal_stress(h, 0.0, (1.0 - lam) * h * gn, rheo)
+
+
+@template(parallel=True)
+def average_states(q, q2, div2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new):
+    """Heun's final stage: q_new = (q + q2) / 2, with primitives; the earth-pressure
+    coefficient from stage 2's velocity divergence ``div2`` (n_cell, 1) [1/s]."""
+    n_cell = q.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            h = 0.5 * (q[c, H] + q2[c, H])
+            m1 = 0.5 * (q[c, HU] + q2[c, HU])
+            m2 = 0.5 * (q[c, HV] + q2[c, HV])
+            hp = 0.5 * (q[c, HP] + q2[c, HP])
+            if h <= h_dry:
+                m1 = 0.0
+                m2 = 0.0
+            q_new[c, H] = h
+            q_new[c, HU] = m1
+            q_new[c, HV] = m2
+            q_new[c, HP] = hp
+            div = div2[c, 0]
+            set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, cgeo[c, C_GN], rheo, epress, pore)
+
+
+@template(parallel=True)
+def init_primitives(q, cgeo, h_dry, rheo, epress, pore, prim):
+    """Primitives of a state (at the start of a run; divergence taken as 0)."""
+    for c in prange(q.shape[0]):
+        set_primitives(
+            prim,
+            c,
+            q[c, H],
+            q[c, HU],
+            q[c, HV],
+            q[c, HP],
+            h_dry,
+            0.0,
+            cgeo[c, C_GN],
+            rheo,
+            epress,
+            pore,
+        )
+
+
+@template(parallel=True)
+def entrain_pass(q, prim, cgeo, dt, h_dry, rheo, epress, pore, ero, erodible, eroded):
+    """Entrain erodible bed into every wet, moving cell over a step dt [s], in place.
+
+    The depth dt * rate (:func:`unsgran.physics.entrainment.erosion_rate`, from the basal
+    shear stress of the rheology at the cell's speed) is capped by what is left of the
+    cell's erodible depth ``erodible`` [m]; ``eroded`` [m] accumulates it. The entrained
+    material joins the flow at rest: h grows, the momentum stays (so the flow slows), the
+    pore variable keeps its specific value. The bed itself does not move
+    (docs/entrainment.md). Runs after a whole step, on an accepted state.
+    """
+    n_cell = q.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            h = q[c, H]
+            left = erodible[c] - eroded[c]
+            if h <= h_dry or left <= 0.0:
+                continue
+            u1 = prim[c, P_U1]
+            u2 = prim[c, P_U2]
+            speed = math.sqrt(u1 * u1 + u2 * u2)
+            if speed == 0.0:
+                continue
+            gn = cgeo[c, C_GN]
+            centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
+            sigma = (1.0 - prim[c, P_LAM]) * h * max(gn + centripetal, 0.0)
+            depth = dt * erosion_rate(basal_stress(h, speed, sigma, rheo), speed, ero)
+            if depth <= 0.0:
+                continue
+            if depth >= left:
+                depth = left
+                eroded[c] = erodible[c]
+            else:
+                eroded[c] = min(eroded[c] + depth, erodible[c])
+            h_new = h + depth
+            hp = q[c, HP] * (h_new / h)
+            q[c, H] = h_new
+            q[c, HP] = hp
+            div = prim[c, P_DIV]
+            set_primitives(prim, c, h_new, q[c, HU], q[c, HV], hp, h_dry, div, gn, rheo, epress, pore)
+
+
+@template(parallel=False)
+def drain_outflows(q, cgeo, cell_edges, cell_edge_side, edge_cells, eflux, dt, q_new, touched):
+    """Scale down the outflows of every cell that would empty below zero in this step.
+
+    Each such cell keeps exactly what it has plus its inflow; the flux it no longer sends
+    is not received either, so volume stays conserved. Starts from the cells the cell
+    pass left negative (``q_new[:, H] < 0``) and follows the neighbours that lose inflow
+    (they may then need draining too). Writes the cells whose fluxes changed into
+    ``touched`` (with repeats) and returns how many entries it wrote.
+    """
+    n_cell = q.shape[0]
+    stack = [c for c in range(n_cell) if not q_new[c, H] >= 0.0]
+    n_touched = 0
+    while len(stack) > 0:
+        c = stack.pop()
+        inflow = 0.0
+        outflow = 0.0
+        for k in range(3):
+            e = cell_edges[c, k]
+            out = eflux[e, F_MASS] if cell_edge_side[c, k] == 0 else -eflux[e, F_MASS]
+            if out > 0.0:
+                outflow += out
+            else:
+                inflow -= out
+        available = q[c, H] * cgeo[c, C_AREA] / dt + inflow
+        if n_touched < len(touched) and not q_new[c, H] >= 0.0:
+            touched[n_touched] = c  # re-checked even if nothing needs scaling
+            n_touched += 1
+        if outflow <= available:
+            continue
+        theta = max(available, 0.0) / outflow * (1.0 - 1e-12)  # stay just inside
+        for k in range(3):
+            e = cell_edges[c, k]
+            side = cell_edge_side[c, k]
+            if (eflux[e, F_MASS] > 0.0) == (side == 0) and eflux[e, F_MASS] != 0.0:
+                eflux[e, F_MASS] *= theta
+                eflux[e, F_PORE] *= theta
+                other = edge_cells[e, 1 - side]
+                if other >= 0:
+                    stack.append(other)
+                    if n_touched < len(touched):
+                        touched[n_touched] = other
+                        n_touched += 1
+    return n_touched

@@ -1,0 +1,220 @@
+"""The flux of one interior edge: first order between the centroid states, second order
+between the reconstructed midpoint states, and what both store per edge.
+
+Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
+and compiled.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from unsgran.numerics.layout import (
+    C_B,
+    C_GN,
+    C_INRAD,
+    C_PHI,
+    E_B,
+    E_DIST,
+    E_LEN,
+    E_NL1,
+    E_NL2,
+    E_NR1,
+    E_NR2,
+    E_PHI,
+    F_DIV,
+    F_MASS,
+    F_ML1,
+    F_ML2,
+    F_MR1,
+    F_MR2,
+    F_PORE,
+    F_SIG,
+    F_UT,
+    P_H,
+    P_KG,
+    P_LAM,
+    P_P,
+    P_U1,
+    P_U2,
+    PH_VISC,
+    RE_H,
+    RE_P,
+    RE_UN,
+    RE_UT,
+)
+from unsgran.numerics.riemann import physical_flux
+from unsgran.numerics.templates import from_edge, riemann, template, to_edge
+
+
+@njit(cache=True, inline="always")
+def potential_drop(cgeo, left, right):
+    """(dphi, gn_mean): the drop of g z + g_n b [m^2/s^2] from the left to the right
+    centroid, and the mean normal gravity [m/s^2]."""
+    gn_mean = 0.5 * (cgeo[left, C_GN] + cgeo[right, C_GN])
+    return cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B]), gn_mean
+
+
+@template(parallel=False, inline=True)
+def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate):
+    """First-order edge between the two centroid states, with the source dphi folded in."""
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    length = egeo[e, E_LEN]
+    nl1 = egeo[e, E_NL1]
+    nl2 = egeo[e, E_NL2]
+    nr1 = egeo[e, E_NR1]
+    nr2 = egeo[e, E_NR2]
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
+    unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
+    pl = prim[left, P_P]
+    am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
+        hl, unl, utl, pl, prim[left, P_KG], hr, unr, utr, prim[right, P_P], prim[right, P_KG], dphi, gn_mean
+    )
+    store_edge(
+        eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
+        nl1, nl2, nr1, nr2,
+    )  # fmt: skip
+    rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+    finish_edge(
+        eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
+        unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def half_cell_source(c, e, h, h_e, cgeo, egeo, fold):
+    """Source of the half cell from the centroid of c to the midpoint of edge e, along the
+    edge normal: (h_c + h_e)/2 (Phi_e - Phi_c) [m^3/s^2], Phi = g z + g_n b (0 if fold = 0)."""
+    gn = cgeo[c, C_GN]
+    phi_c = fold * (cgeo[c, C_PHI] + gn * cgeo[c, C_B])
+    phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
+    return 0.5 * (h + h_e) * (phi_e - phi_c)
+
+
+@template(parallel=False, inline=True)
+def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold, eflux, rate):
+    """Second-order edge between the reconstructed midpoint states; False if either side's
+    reconstruction is not admissible (negative thickness), for a first-order fallback.
+
+    The midpoint states come from the gradient pass (``recon``, see :func:`gradient_pass`).
+    Per edge the fluctuations are F - f(q_c) + s_c on each side (outward normals), with F
+    the Riemann flux between the two midpoint states at the same point (no potential drop
+    between them) and s_c the source of the half cell between centroid and edge midpoint:
+    a lake at rest gives zero on every edge.
+    """
+    hle = recon[e, 0, RE_H]
+    hre = recon[e, 1, RE_H]
+    if hle < 0.0 or hre < 0.0:
+        return False
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    nl1 = egeo[e, E_NL1]
+    nl2 = egeo[e, E_NL2]
+    nr1 = egeo[e, E_NR1]
+    nr2 = egeo[e, E_NR2]
+    unle = recon[e, 0, RE_UN]
+    utle = recon[e, 0, RE_UT]
+    ple = recon[e, 0, RE_P]
+    unre = recon[e, 1, RE_UN]
+    utre = recon[e, 1, RE_UT]
+    pre = recon[e, 1, RE_P]
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    sl = half_cell_source(left, e, hl, hle, cgeo, egeo, fold)
+    sr = half_cell_source(right, e, hr, hre, cgeo, egeo, fold)
+    kgl = prim[left, P_KG]
+    kgr = prim[right, P_KG]
+    am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
+        hle, unle, utle, ple, kgl, hre, unre, utre, pre, kgr, 0.0, 0.0
+    )
+    fe0, fe1, fe2, fe3 = physical_flux(hle, unle, utle, ple, kgl)
+    flux_n = fe1 + am_n
+    flux_t = fe2 + am_t
+    unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
+    unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
+    fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, prim[left, P_P], kgl)
+    fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, prim[right, P_P], kgr)
+    length = egeo[e, E_LEN]
+    store_edge(
+        eflux, e, length, fe0 + am_h, fe3 + am_p, flux_n - fl1 + sl, flux_t - fl2,
+        fr1 - flux_n - sr, fr2 - flux_t, nl1, nl2, nr1, nr2,
+    )  # fmt: skip
+    rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+    finish_edge(
+        eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
+        unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
+    )  # fmt: skip
+    return True
+
+
+@njit(cache=True, inline="always")
+def head(prim, cgeo, c, fold, kg):
+    """The reconstructed thickness variable: eta = h + Phi / kg (fold = 1) or h (fold = 0).
+
+    kg is that of the cell being reconstructed, also for its neighbours' values: with each
+    cell's own kg the potential term Phi / kg (metres, against millimetres of h) would
+    differ between cells whose earth-pressure coefficients differ, and the limited
+    gradient would carry that difference into h at the edges.
+    """
+    return prim[c, P_H] + fold * (cgeo[c, C_PHI] + cgeo[c, C_GN] * cgeo[c, C_B]) / kg
+
+
+@njit(cache=True, inline="always")
+def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, nl1, nl2, nr1, nr2):
+    ml1, ml2 = from_edge(am_n, am_t, nl1, nl2)
+    mr1, mr2 = from_edge(ap_n, ap_t, nr1, nr2)
+    eflux[e, F_MASS] = length * mass_flux
+    eflux[e, F_PORE] = length * pore_flux
+    eflux[e, F_ML1] = length * ml1
+    eflux[e, F_ML2] = length * ml2
+    eflux[e, F_MR1] = length * mr1
+    eflux[e, F_MR2] = length * mr2
+
+
+@njit(cache=True, inline="always")
+def driving_stress(prim, cgeo, c):
+    """g_n h (1 - lambda) [m^2/s^2]: the effective normal stress per density without curvature."""
+    return cgeo[c, C_GN] * prim[c, P_H] * (1.0 - prim[c, P_LAM])
+
+
+@njit(cache=True, inline="always")
+def finish_edge(
+    eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, dist,
+    unl, utl, unr, utr, nl1, nl2, nr1, nr2, wave_rate, rate_scale,
+):  # fmt: skip
+    """Edge means for the cell gradients, viscous momentum exchange, and the edge's rate.
+
+    Viscous diffusion v_f mu h lap(u) / rho is explicit: two-point differences of the
+    velocity across the edge (in the edge frame, shared by both sides) times each side's
+    own thickness; it adds 2 nu / r^2 to the edge's stability rate.
+    """
+    eflux[e, F_DIV] = 0.5 * length * (unl + unr)
+    eflux[e, F_UT] = 0.5 * length * (utl + utr)
+    eflux[e, F_SIG] = 0.5 * length * (driving_stress(prim, cgeo, left) + driving_stress(prim, cgeo, right))
+    nu = phys[PH_VISC]
+    hl = prim[left, P_H]
+    hr = prim[right, P_H]
+    if nu > 0.0 and hl > h_dry and hr > h_dry:
+        k = nu * length / dist
+        dun = unr - unl
+        dut = utr - utl
+        a1, a2 = from_edge(dun, dut, nl1, nl2)
+        b1, b2 = from_edge(dun, dut, nr1, nr2)
+        eflux[e, F_ML1] -= k * hl * a1  # the cell pass subtracts fluctuations
+        eflux[e, F_ML2] -= k * hl * a2
+        eflux[e, F_MR1] += k * hr * b1
+        eflux[e, F_MR2] += k * hr * b2
+        wave_rate += 2.0 * nu * rate_scale * rate_scale
+    rate[e] = wave_rate
+
+
+@njit(cache=True, inline="always")
+def blocked(h, un, wet, dry, cgeo):
+    """True if the wet cell's free-surface head (plus its velocity head towards the dry
+    cell) stays below the dry cell's bed, so its material cannot enter it."""
+    gn = cgeo[wet, C_GN]
+    head = cgeo[wet, C_PHI] + gn * (h + cgeo[wet, C_B]) + 0.5 * max(un, 0.0) ** 2
+    return head < cgeo[dry, C_PHI] + cgeo[dry, C_GN] * cgeo[dry, C_B]
