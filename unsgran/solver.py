@@ -7,8 +7,6 @@ buffers.
 
 from __future__ import annotations
 
-import math
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -17,66 +15,16 @@ import numpy as np
 
 from unsgran.errors import CaseError, NumericalError
 from unsgran.mesh import Mesh
-from unsgran.mesh.geometry import cell_perimeters, inradii
-from unsgran.mesh.mesh import EdgeGeometry
 from unsgran.mesh.reconstruction import reconstruction_geometry
 from unsgran.numerics import layout as L
-from unsgran.numerics.bind import Binding, kernels_for
+from unsgran.numerics.bind import kernels_for
+from unsgran.numerics.options import RIEMANN_SOLVERS, SCHEMES, Numerics
+from unsgran.numerics.packing import BOUNDARY_KINDS, boundary_kinds, cell_geometry, edge_order, pack_edges
 from unsgran.physics.model import Model
+from unsgran.progress import progress_bar
 
-BOUNDARY_KINDS = ("wall", "open")
-
-RIEMANN_SOLVERS = {"hllc": "unsgran.numerics.riemann:hllc", "hll": "unsgran.numerics.riemann:hll"}
-SCHEMES = {
-    # scheme name -> (interior edge pass, weight of the explicit cell source)
-    "wave-propagation": ("edge_pass_wp", 0.0),
-    "fractional-step": ("edge_pass_fs", 1.0),
-}
-
-
-@dataclass(frozen=True)
-class Numerics:
-    """Numerical options.
-
-    scheme : "wave-propagation" (the paper's method) or "fractional-step" (reference).
-    riemann : "hllc" or "hll".
-    order : 1, or 2 (limited linear reconstruction with SSP-RK2 time stepping).
-    cfl : Courant number on the cell inradius, in (0, 1].
-    h_dry : thickness [m] below which a cell carries no momentum.
-    rest_speed : speed [m/s] at or below which a cell counts as at rest for stop_at_rest.
-    rest_thickness : thickness [m] below which a cell is left out of the at-rest test: a
-        thin residue that goes on sliding where the bed is steeper than the friction
-        angle (as Savage-Hutter material must) does not keep the run going.
-    """
-
-    scheme: str = "wave-propagation"
-    riemann: str = "hllc"
-    order: int = 1
-    cfl: float = 0.9
-    h_dry: float = 1e-6
-    rest_speed: float = 0.0
-    rest_thickness: float = 0.0
-
-    def edge_kernel_and_binding(self, model: Model) -> tuple[str, float, Binding]:
-        """(interior edge pass, explicit source weight, seams to bind) for this scheme."""
-        try:
-            edge_kernel, source_weight = SCHEMES[self.scheme]
-        except KeyError:
-            raise CaseError(f"unknown scheme {self.scheme!r}; choose from {sorted(SCHEMES)}") from None
-        try:
-            riemann = RIEMANN_SOLVERS[self.riemann]
-        except KeyError:
-            raise CaseError(
-                f"unknown riemann solver {self.riemann!r}; choose from {sorted(RIEMANN_SOLVERS)}"
-            ) from None
-        binding = Binding(
-            riemann=riemann,
-            basal_stress=model.rheology_seam,
-            earth_pressure=model.earth_pressure_seam,
-            pore_ratio=model.pore_seam,
-            pore_relax=model.pore_relax_seam,
-        )
-        return edge_kernel, source_weight, binding
+# Numerics and the tables: defined in unsgran.numerics.options / .packing, importable here as before
+__all__ = ["BOUNDARY_KINDS", "RIEMANN_SOLVERS", "SCHEMES", "Numerics", "Record", "Simulation"]
 
 
 @dataclass
@@ -113,7 +61,7 @@ class Simulation:
         self.mesh = mesh
         self.model = model
         self.numerics = numerics
-        self.boundary_kinds = _boundary_kinds(mesh, boundaries)
+        self.boundary_kinds = boundary_kinds(mesh, boundaries)
         edge_kernel, source_weight, self.binding = numerics.edge_kernel_and_binding(model)
         self.phys = model.phys.copy()
         self.phys[L.PH_SOURCE] = source_weight
@@ -121,8 +69,11 @@ class Simulation:
         self._edge_kernel = getattr(self.kernels, edge_kernel)
         normal = mesh.cell_normal  # derived geometry, computed on access: once here
         edges = mesh.edge_geometry(normal)
-        self._order_edges(edges)
-        self.cgeo = _cell_geometry(mesh, normal, edges.length, model.gravity, model.switches.curvature)
+        packed = pack_edges(mesh, self.boundary_kinds, edges, model.gravity)
+        self.n_interior, self.n_wall_end = packed.n_interior, packed.n_wall_end
+        self.edge_cells, self.cell_edges = packed.edge_cells, packed.cell_edges
+        self.cell_edge_side, self.egeo = packed.cell_edge_side, packed.egeo
+        self.cgeo = cell_geometry(mesh, normal, edges.length, model.gravity, model.switches.curvature)
         n = mesh.n_cell
         self.q = np.zeros((n, L.N_STATE))
         self._q_new = np.zeros_like(self.q)
@@ -159,32 +110,10 @@ class Simulation:
         self._compile()
 
     # -- set-up -----------------------------------------------------------------------
-    def _order_edges(self, edges: EdgeGeometry) -> None:
-        """Renumber edges: interior first, then wall, then open, so each pass is a range;
-        pack their geometry ``edges`` (the mesh's) in that order."""
-        m = self.mesh
-        kinds = _edge_kinds(m, self.boundary_kinds)
-        perm = np.argsort(kinds, kind="stable")
-        inverse = np.empty_like(perm)
-        inverse[perm] = np.arange(len(perm))
-        self.n_interior = int(np.count_nonzero(kinds == 0))
-        self.n_wall_end = self.n_interior + int(np.count_nonzero(kinds == 1))
-        self.edge_cells = np.ascontiguousarray(m.edge_cells[perm])
-        self.cell_edges = inverse.astype(m.topology.cell_edges.dtype)[m.topology.cell_edges]
-        self.cell_edge_side = np.ascontiguousarray(m.topology.cell_edge_side)
-        egeo = np.empty((len(perm), L.N_EGEO))
-        egeo[:, L.E_LEN] = edges.length
-        egeo[:, L.E_NL1 : L.E_NL2 + 1] = edges.nu_left
-        egeo[:, L.E_NR1 : L.E_NR2 + 1] = edges.nu_right
-        egeo[:, L.E_DIST] = edges.dist_left + edges.dist_right
-        egeo[:, L.E_PHI] = self.model.gravity * edges.midpoint[:, 2]
-        egeo[:, L.E_B] = m.node_bed_offset[m.topology.edge_nodes].mean(axis=1)
-        self.egeo = np.ascontiguousarray(egeo[perm])
-
     @property
     def edge_perm(self) -> np.ndarray:
         """(n_edge,) the mesh's index of each of the solver's edges (computed on access)."""
-        return np.argsort(_edge_kinds(self.mesh, self.boundary_kinds), kind="stable")
+        return edge_order(self.mesh, self.boundary_kinds)
 
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
@@ -447,7 +376,7 @@ class Simulation:
         """
         rec = Record()
         outputs = np.asarray(output_times, dtype=float)
-        bar = _progress_bar(float(outputs[-1]) if len(outputs) else 0.0, progress)
+        bar = progress_bar(float(outputs[-1]) if len(outputs) else 0.0, progress=progress)
         start = time.perf_counter()
         try:
             for t_out in outputs:
@@ -489,69 +418,8 @@ def _touched_cap(n_cell: int) -> int:
     return 8 * n_cell + 16
 
 
-def _edge_kinds(mesh: Mesh, boundary_kinds: dict[str, str]) -> np.ndarray:
-    """(n_edge,) kind of each mesh edge: 0 interior, 1 wall, 2 open."""
-    kinds = np.full(mesh.topology.n_edge, 0)
-    for gi, name in enumerate(mesh.group_names):
-        kinds[mesh.edge_group == gi] = 1 if boundary_kinds[name] == "wall" else 2
-    return kinds
-
-
 def _dot(a: np.ndarray, b: np.ndarray) -> float:
     """sum(a * b) without BLAS: a BLAS dot of a mesh-sized vector (``a @ b``) wakes numpy's
     OpenBLAS threads, which then spin for ~0.1 s and take a core from the solver's own
     threads (on 2 cores, the whole first 0.1 s of the steps after every output)."""
     return float(np.einsum("i,i->", a, b))
-
-
-def _boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
-    unknown = sorted(set(boundaries) - set(mesh.group_names))
-    if unknown:
-        raise CaseError(
-            f"[boundaries] names groups {unknown} that the mesh {mesh.source} does not have; "
-            f"its boundary groups are {list(mesh.group_names)}"
-        )
-    kinds = {}
-    for name in mesh.group_names:
-        kind = boundaries.get(name, "wall")
-        if kind not in BOUNDARY_KINDS:
-            raise CaseError(f"[boundaries] {name} = {kind!r}; choose from {list(BOUNDARY_KINDS)}")
-        kinds[name] = kind
-    return kinds
-
-
-def _cell_geometry(
-    mesh: Mesh, normal: np.ndarray, edge_length: np.ndarray, g: float, curvature: bool = True
-) -> np.ndarray:
-    """(n_cell, N_CGEO) packed cell geometry for the kernels, from the mesh and its cell
-    normals and edge lengths [m] (computed once by the caller); gravity g [m/s^2]."""
-    cg = np.zeros((mesh.n_cell, L.N_CGEO))
-    gvec = np.array([0.0, 0.0, -g])
-    perimeter = cell_perimeters(edge_length, mesh.topology.cell_edges)
-    cg[:, L.C_AREA] = mesh.cell_area
-    cg[:, L.C_INRAD] = inradii(mesh.cell_area, perimeter)
-    cg[:, L.C_GN] = g * normal[:, 2]
-    cg[:, L.C_GT1] = mesh.cell_t1 @ gvec
-    cg[:, L.C_GT2] = mesh.cell_t2 @ gvec
-    cg[:, L.C_PHI] = g * mesh.cell_centroid[:, 2]
-    cg[:, L.C_B] = mesh.cell_bed_offset
-    cg[:, L.C_DB1 : L.C_DB2 + 1] = mesh.cell_bed_offset_grad
-    if curvature:
-        cg[:, L.C_K11 : L.C_K22 + 1] = mesh.curvature(normal)
-    cg[:, L.C_AOP] = mesh.cell_area / perimeter
-    return np.ascontiguousarray(cg)
-
-
-def _progress_bar(total: float, progress: bool | None):
-    if progress is None:
-        progress = sys.stderr.isatty()
-    if not progress or total <= 0 or not math.isfinite(total):
-        return None
-    from tqdm import tqdm
-
-    return tqdm(
-        total=total,
-        unit="s",
-        unit_scale=False,
-        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]",
-    )

@@ -25,7 +25,6 @@ import contextlib
 import logging
 import math
 import signal
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -35,6 +34,7 @@ import numpy as np
 
 from unsgran.errors import NumericalError
 from unsgran.numerics import layout as L
+from unsgran.progress import progress_bar
 from unsgran.solver import Record, Simulation
 
 log = logging.getLogger("unsgran")
@@ -164,7 +164,7 @@ def advance(
     step) when ``flag`` is set.
     """
     outputs = np.asarray(outputs, dtype=float)
-    bar = _progress_bar(float(outputs[-1]) if len(outputs) else 0.0, sim.time, progress)
+    bar = progress_bar(float(outputs[-1]) if len(outputs) else 0.0, sim.time, progress)
     spent = sim.wall_time
     started = time.perf_counter()
     try:
@@ -252,18 +252,3 @@ def _cfl_step(sim: Simulation, dt_limit: float) -> float:
 
 def _restore_counters(sim: Simulation, saved: tuple) -> None:
     sim.time, sim.steps, sim.outflow_volume, sim.drain_events = saved
-
-
-def _progress_bar(total: float, initial: float, progress: bool | None):
-    if progress is None:
-        progress = sys.stderr.isatty()
-    if not progress or total <= 0 or not math.isfinite(total):
-        return None
-    from tqdm import tqdm
-
-    return tqdm(
-        total=total,
-        initial=initial,
-        unit="s",
-        bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s [{elapsed}<{remaining}]",
-    )

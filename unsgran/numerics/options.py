@@ -1,0 +1,61 @@
+"""Numerical options of a run and the tables that turn them into kernels and seams."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from unsgran.errors import CaseError
+from unsgran.numerics.bind import Binding
+from unsgran.physics.model import Model
+
+RIEMANN_SOLVERS = {"hllc": "unsgran.numerics.riemann:hllc", "hll": "unsgran.numerics.riemann:hll"}
+SCHEMES = {
+    # scheme name -> (interior edge pass, weight of the explicit cell source)
+    "wave-propagation": ("edge_pass_wp", 0.0),
+    "fractional-step": ("edge_pass_fs", 1.0),
+}
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Numerical options.
+
+    scheme : "wave-propagation" (the paper's method) or "fractional-step" (reference).
+    riemann : "hllc" or "hll".
+    order : 1, or 2 (limited linear reconstruction with SSP-RK2 time stepping).
+    cfl : Courant number on the cell inradius, in (0, 1].
+    h_dry : thickness [m] below which a cell carries no momentum.
+    rest_speed : speed [m/s] at or below which a cell counts as at rest for stop_at_rest.
+    rest_thickness : thickness [m] below which a cell is left out of the at-rest test: a
+        thin residue that goes on sliding where the bed is steeper than the friction
+        angle (as Savage-Hutter material must) does not keep the run going.
+    """
+
+    scheme: str = "wave-propagation"
+    riemann: str = "hllc"
+    order: int = 1
+    cfl: float = 0.9
+    h_dry: float = 1e-6
+    rest_speed: float = 0.0
+    rest_thickness: float = 0.0
+
+    def edge_kernel_and_binding(self, model: Model) -> tuple[str, float, Binding]:
+        """(interior edge pass, explicit source weight, seams to bind) for this scheme."""
+        try:
+            edge_kernel, source_weight = SCHEMES[self.scheme]
+        except KeyError:
+            raise CaseError(f"unknown scheme {self.scheme!r}; choose from {sorted(SCHEMES)}") from None
+        try:
+            riemann = RIEMANN_SOLVERS[self.riemann]
+        except KeyError:
+            raise CaseError(
+                f"unknown riemann solver {self.riemann!r}; choose from {sorted(RIEMANN_SOLVERS)}"
+            ) from None
+        binding = Binding(
+            riemann=riemann,
+            basal_stress=model.rheology_seam,
+            earth_pressure=model.earth_pressure_seam,
+            pore_ratio=model.pore_seam,
+            pore_relax=model.pore_relax_seam,
+        )
+        return edge_kernel, source_weight, binding
