@@ -100,6 +100,59 @@ def test_lake_at_rest_on_an_inclined_plane_against_a_wall():
     assert r["dh"] <= 1e-12, r
 
 
+def count_rest_passes(sim) -> list[int]:
+    """Replace the simulation's rest-and-release step by a counting wrapper."""
+    calls: list[int] = []
+    release = sim._release
+
+    def counted(prim, second):
+        calls.append(1)
+        release(prim, second)
+
+    sim._release = counted
+    return calls
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_a_lake_at_rest_costs_no_rest_passes_and_a_held_pile_does(order):
+    """Edges of a resting lake balance by themselves (no friction carries a force), so the
+    cell-level rest and release passes, which would add nothing, are skipped; a dry pile
+    on a slope is held by friction, so they run. (With them running on every step the
+    dam break of benchmarks/vs_anuga.py, three quarters a resting lake, was 1.9x slower at
+    order 1.) The lake stays exactly at rest either way."""
+    theta = math.radians(20.0)
+    mesh = build_mesh(rectangle(1.0, 0.5, 0.04, slope_deg=20.0))
+    z = mesh.cell_centroid[:, 2]
+    sim = simulation(mesh, order=order)
+    sim.set_state(np.maximum((z.min() + 0.15 - z) / math.cos(theta), 0.0))
+    calls = count_rest_passes(sim)
+    r = run_steps(sim, 50)
+    assert calls == [], len(calls)
+    assert r["speed"] < 1e-10 and r["dh"] <= 1e-12, r
+
+    pile = simulation(pile_mesh("gmsh", 15.0), phi_bed_deg=PHI_BED, order=order)
+    pile.set_state(frustum_pile(pile.mesh, 0.04, 0.15, 0.1))
+    calls = count_rest_passes(pile)
+    run_steps(pile, 20)
+    assert len(calls) == 20 * order, len(calls)  # once per edge pass: one per Heun stage
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="order 2: a thin margin cell (0.13 mm) next to a 2.3 mm cell is released by the cell-level "
+    "rest test, because its reconstructed interface state (0.91 mm) pushes with a pressure its own "
+    "friction cannot hold while its front edges, with inadmissible reconstructions, fall back to the "
+    "cell's own thickness and push back with none; the margin then spreads at ~1 m/s (measured). "
+    "Order 1 shares a held edge's force by friction capacity and holds it; see docs/numerics.md",
+)
+def test_dry_pile_below_the_friction_angle_stays_at_rest_at_second_order():
+    """The 15-degree frustum of the order-1 test above, at order 2."""
+    sim = simulation(pile_mesh("gmsh", 15.0), phi_bed_deg=PHI_BED, order=2)
+    sim.set_state(frustum_pile(sim.mesh, 0.04, 0.15, 0.1))
+    r = run_steps(sim, 20)
+    assert r["speed"] == 0.0 and r["identical"], r
+
+
 def test_fractional_step_does_not_keep_the_lake_at_rest(gmsh_flat_square_raw):
     """The reference scheme's explicit source h g_n grad(b) is not the discrete counterpart
     of its flux's pressure difference, so the lake over an emerged bump starts to move

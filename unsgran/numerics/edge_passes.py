@@ -6,7 +6,7 @@ and compiled.
 
 from __future__ import annotations
 
-from numba import prange
+from numba import njit, prange
 
 from unsgran.numerics.boundaries import wall_edge
 from unsgran.numerics.edge_flux import blocked, driving_stress, plain_edge, potential_drop, reconstructed_edge
@@ -33,7 +33,8 @@ from unsgran.numerics.templates import block, n_blocks, template, to_edge, zero_
 @template(parallel=True)
 def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
     """Wave-propagation edge pass over interior edges (see :func:`wp_edge`); returns the
-    number of edges held at rest (for :func:`rest_pass`)."""
+    number of edges held at rest with a force for :func:`rest_pass` to weigh (0: the rest
+    and release passes have nothing to do)."""
     held = 0
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
@@ -74,7 +75,8 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second,
     the remaining normal force is within the static basal friction of the strip between
     the centroids, the friction takes the value that balances it and the edge produces no
     wave (DESIGN.md 2.3); with ``hold`` False that test is skipped (:func:`release_pass`).
-    Returns 1 if the edge was held, else 0. At second order, edges between two wet cells use
+    Returns 1 if the edge was held with a force that the cell-level rest test must weigh
+    (:func:`carries_force`), else 0. At second order, edges between two wet cells use
     the reconstructed states (:func:`reconstructed_edge`); dry or drying edges stay first
     order.
     """
@@ -109,9 +111,28 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second,
         friction = 0.5 * (prim[left, P_TAUS] + prim[right, P_TAUS]) * egeo[e, E_DIST]
         if z_min <= friction and z_max >= -friction:
             zero_edge(eflux, rate, e)
-            return 1
+            return carries_force(z_min, z_max, friction, second)
     if second and hl > h_dry and hr > h_dry:
         if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 1.0, eflux, rate):
             return 0
     plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate)
     return 0
+
+
+@njit(cache=True, inline="always")
+def carries_force(z_min, z_max, friction, second):
+    """1 if a held edge (strip force range [z_min, z_max] within +-friction) passes a force
+    to its cells that :func:`rest_pass` must weigh, 0 if it balances by itself.
+
+    Order 1: the force is the strip force at the earth-pressure coefficient closest to
+    balance (:func:`rest_force`), exactly 0 when 0 is in [z_min, z_max]. Order 2: the force
+    is that of the reconstructed midpoint states, which is 0 to round-off only where the
+    edge balances without friction at a single coefficient (a lake at rest: the free
+    surface is reconstructed exactly), so only that case counts as self-balanced. Where
+    no held edge carries a force, the rest and release passes would add nothing (order 1)
+    or only round-off (order 2), and are skipped: a resting lake, or any frictionless
+    material at rest, costs no more than the edge pass.
+    """
+    if second:
+        return 0 if friction == 0.0 and z_min == z_max else 1
+    return 0 if z_min <= 0.0 <= z_max else 1
