@@ -137,16 +137,11 @@ def test_a_lake_at_rest_costs_no_rest_passes_and_a_held_pile_does(order):
     assert len(calls) == 20 * order, len(calls)  # once per edge pass: one per Heun stage
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="order 2: a thin margin cell (0.13 mm) next to a 2.3 mm cell is released by the cell-level "
-    "rest test, because its reconstructed interface state (0.91 mm) pushes with a pressure its own "
-    "friction cannot hold while its front edges, with inadmissible reconstructions, fall back to the "
-    "cell's own thickness and push back with none; the margin then spreads at ~1 m/s (measured). "
-    "Order 1 shares a held edge's force by friction capacity and holds it; see docs/numerics.md",
-)
 def test_dry_pile_below_the_friction_angle_stays_at_rest_at_second_order():
-    """The 15-degree frustum of the order-1 test above, at order 2."""
+    """The 15-degree frustum of the order-1 test above, at order 2: velocities exactly 0
+    and h bit-identical. Its thin margin cells reconstruct inadmissibly at their fronts;
+    weighed with their reconstructed interface pressure against none at the fronts, one
+    (0.13 mm next to 2.3 mm) was released and the margin spread at ~1 m/s."""
     sim = simulation(pile_mesh("gmsh", 15.0), phi_bed_deg=PHI_BED, order=2)
     sim.set_state(frustum_pile(sim.mesh, 0.04, 0.15, 0.1))
     r = run_steps(sim, 20)

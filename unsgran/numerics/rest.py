@@ -102,18 +102,34 @@ def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
 @template(parallel=False, inline=True)
 def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry,
               epress, second, recon, eflux, rate, c):  # fmt: skip
-    """1 if the static friction holds cell c as a whole, else 0 (see :func:`rest_pass`)."""
+    """1 if the static friction holds cell c as a whole, else 0, or 2 where its forces were
+    weighed flat (see :func:`rest_pass`).
+
+    At order 2 the held edges' forces are those of the reconstructed midpoint states
+    (:func:`rest_force`); they balance only summed over all three edges, since each
+    carries the cell's own pressure. Where the reconstruction falls back to first order
+    at some edge (a negative h_e: a thin cell at a front), every edge is weighed with
+    h_e = h (``flat``: only the half cells' gravity), as a mix would leave the pressure
+    of the reconstructed edges unbalanced (a 0.13 mm margin cell next to a 2.3 mm cell
+    felt 0.91 mm of interface pressure against none at its fronts, more than its
+    friction holds, and the margin of a pile at rest spread at 1 m/s).
+    """
     if prim[c, P_H] <= FILM * h_dry:
         return 1
     if prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
         return 0
+    flat = False  # order 2: a reconstruction that falls back at some edge is used at none
+    if second:
+        for k in range(3):
+            if recon[cell_edges[c, k], cell_edge_side[c, k], RE_H] < 0.0:
+                flat = True
     f1 = 0.0
     f2 = 0.0
     for k in range(3):
         e = cell_edges[c, k]
         side = cell_edge_side[c, k]
         if is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
-            g1, g2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side)
+            g1, g2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, flat, e, side)
             f1 += g1
             f2 += g2
         elif side == 0:  # what the passes stored (the cell pass subtracts fluctuations)
@@ -129,7 +145,9 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
             if into > 0.0:
                 f1 -= into * egeo[e, E_NL1]
                 f2 -= into * egeo[e, E_NL2]
-    return 1 if f1 * f1 + f2 * f2 <= (prim[c, P_TAUS] * cgeo[c, C_AREA]) ** 2 else 0
+    if f1 * f1 + f2 * f2 <= (prim[c, P_TAUS] * cgeo[c, C_AREA]) ** 2:
+        return 1
+    return 2 if flat else 0
 
 
 @template(parallel=True)
@@ -149,7 +167,8 @@ def release_pass(prim, cgeo, egeo, edge_cells, n_interior, h_dry, epress, second
                 c = edge_cells[e, side]
                 if held[c] == 1:
                     continue
-                f1, f2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side)
+                flat = held[c] == 2
+                f1, f2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, flat, e, side)
                 if side == 0:
                     eflux[e, F_ML1] = -f1  # the cell pass subtracts fluctuations
                     eflux[e, F_ML2] = -f2
@@ -173,9 +192,10 @@ def is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
 
 
 @template(parallel=False, inline=True)
-def rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side):
+def rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, flat, e, side):
     """Force per density [m^4/s^2] of held edge e on the resting cell on ``side``, in its
-    frame, as the scheme would apply it.
+    frame, as the scheme would apply it (at order 2 with ``flat``: with h_e = h, the half
+    cell's gravity only; see :func:`rest_held`).
 
     Order 2 (:func:`reconstructed_edge`): the pressure of the cell's reconstructed
     midpoint state against its own plus the source of its half cell, (kg/2)(h_e^2 - h_c^2)
@@ -195,7 +215,7 @@ def rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, e, side):
     if second:
         h = prim[c, P_H]
         h_e = recon[e, side, RE_H]
-        if h_e < 0.0:  # as the edge would: first order, the half cell's drop at h
+        if h_e < 0.0 or flat:  # as the edge would: first order, the half cell's drop at h
             h_e = h
         source = half_cell_source(c, e, h, h_e, cgeo, egeo, 1.0)
         z = egeo[e, E_LEN] * (0.5 * prim[c, P_KG] * (h_e * h_e - h * h) + source)
