@@ -75,7 +75,8 @@ def rest_pressure_range(prim, cgeo, c, k_min, k_max):
 @template(parallel=True)
 def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry,
               epress, second, recon, eflux, rate, held):  # fmt: skip
-    """Which resting cells the static friction holds as a whole (``held``, 1 or 0).
+    """Which resting cells the static friction holds as a whole (``held``: 1 held, 0 not,
+    2 not held with its forces weighed flat at order 2; see :func:`rest_held`).
 
     The edge test of :func:`wp_edge` weighs each edge's strip on its own, along the line
     between the centroids, against the full friction of that strip: an edge oblique to
