@@ -59,14 +59,20 @@ def edge_kinds(mesh: Mesh, kinds: dict[str, str]) -> np.ndarray:
 
 def edge_order(mesh: Mesh, kinds: dict[str, str]) -> np.ndarray:
     """(n_edge,) the mesh's index of each of the solver's edges (see :class:`PackedEdges`)."""
-    return np.argsort(edge_kinds(mesh, kinds), kind="stable")
+    return _by_kind(edge_kinds(mesh, kinds))
+
+
+def _by_kind(kind: np.ndarray) -> np.ndarray:
+    """The solver's edge numbering from the kind of each mesh edge: interior, wall, open,
+    each in mesh order (the one definition :func:`pack_edges` and :func:`edge_order` share)."""
+    return np.argsort(kind, kind="stable")
 
 
 def pack_edges(mesh: Mesh, kinds: dict[str, str], edges: EdgeGeometry, g: float) -> PackedEdges:
     """The edges of ``mesh`` in the solver's numbering, with their geometry ``edges`` (the
     mesh's :meth:`Mesh.edge_geometry`) packed in that order; gravity g [m/s^2]."""
     kind = edge_kinds(mesh, kinds)
-    perm = np.argsort(kind, kind="stable")
+    perm = _by_kind(kind)
     inverse = np.empty_like(perm)
     inverse[perm] = np.arange(len(perm))
     n_interior = int(np.count_nonzero(kind == 0))
