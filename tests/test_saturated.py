@@ -10,7 +10,7 @@ import pytest
 import unsgran.exact as ex
 from unsgran.geometry import strip, structured_rectangle
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import HP, P_KG, P_LAM, H
+from unsgran.numerics.layout import HP, P_KG, P_LAM, P_U1, P_U2, H
 from unsgran.physics.model import IversonDenlinger, Model, Switches
 from unsgran.solver import Numerics, Simulation
 
@@ -147,3 +147,33 @@ def test_pulse_of_pore_pressure_is_advected_conservatively():
     sim.run(np.array([1.0]))
     assert abs(sim.pore_total() - total0) <= 1e-12 * total0
     assert abs(sim.volume() - volume0) <= 1e-12 * volume0
+
+
+def test_internal_friction_sets_no_resting_cell_going(gmsh_flat_square_raw):
+    """A saturated layer at hydrostatic pore pressure (lambda = rho_f/rho = 0.6: basal
+    friction (1 - lambda) tan 28 deg = 0.21) on a flat bed, its surface sloping across at
+    0.15 (held: at rest k may go down to k_act), its upper third sliding along x at 3 cm/s
+    at the start: the sliding part stops within the first steps and no resting cell
+    starts (but for a cell or two pushed by the edge fluxes). The cross-slope internal
+    friction takes the sign of the shear from the velocity gradient; in a resting cell
+    that comes from its moving neighbours alone, and the full term (a lateral stress
+    gradient at k up to k_pass = 4.6) set resting cells going (8,332 starts in these 40
+    steps; problem V crept on at 2-3 cm/s for 8 s). It acts on moving cells only."""
+    mesh = build_mesh(gmsh_flat_square_raw)
+    sim = Simulation(mesh, Model(saturated(pore_pressure_ratio=0.6)), Numerics(rest_speed=0.0), {})
+    c = mesh.cell_centroid
+    h = 0.01 + 0.15 * (1.0 - c[:, 1])
+    sliding = c[:, 1] > 2.0 / 3.0
+    t1 = mesh.cell_t1[:, 0]  # flat bed: the frame is the x-y axes up to orientation
+    velocity = np.zeros((mesh.n_cell, 2))
+    velocity[sliding] = 0.03 * np.column_stack([t1, mesh.cell_t2[:, 0]])[sliding]
+    sim.set_state(h, velocity=velocity)
+    started = 0
+    moving = sliding
+    for _ in range(40):
+        before = moving
+        sim.step(1.0)
+        moving = np.hypot(sim.prim[:, P_U1], sim.prim[:, P_U2]) > 0.0
+        started += int((moving & ~before).sum())
+    assert not moving.any(), np.hypot(sim.prim[:, P_U1], sim.prim[:, P_U2]).max()
+    assert started <= 0.001 * mesh.n_cell, started  # the edge fluxes may push a cell or two

@@ -114,7 +114,8 @@ def update_cell(
     """Gather the edges into cell c, apply the cell sources and basal friction.
 
     Order: transport (edge fluxes), explicit sources (fractional step only), cross-slope
-    internal friction, pore-pressure relaxation, basal friction, basal drag. Basal
+    internal friction (on moving cells only: at rest the sign of the shear comes from the
+    neighbours alone), pore-pressure relaxation, basal friction, basal drag. Basal
     friction (Coulomb or any rheology) may only reduce the momentum, never reverse it: a
     cell whose driving force is below the yield stress stops within the step and has
     velocity exactly 0. Writes q_new and the primitives prim_new (n_cell, N_PRIM), or,
@@ -155,14 +156,14 @@ def update_cell(
         m2 += dt * phys[PH_SOURCE] * s2
     gn = cgeo[c, C_GN]
     k_earth = earth_pressure(div, epress)
-    if phys[PH_INT] > 0.0 and h > h_dry:
+    u1 = prim[c, P_U1]
+    u2 = prim[c, P_U2]
+    if phys[PH_INT] > 0.0 and h > h_dry and (u1 != 0.0 or u2 != 0.0):
         f1, f2 = internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, phys[PH_INT])
         m1 += dt * f1
         m2 += dt * f2
     hp = pore_relax(h, hp, gn, dt, pore)
 
-    u1 = prim[c, P_U1]
-    u2 = prim[c, P_U2]
     lam = pore_ratio(h, hp, gn, pore)
     centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
     sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
