@@ -17,6 +17,7 @@ from unsgran.errors import CaseError, NumericalError
 from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import reconstruction_geometry
 from unsgran.numerics import layout as L
+from unsgran.numerics.active import active_sets
 from unsgran.numerics.bind import kernels_for
 from unsgran.numerics.options import RIEMANN_SOLVERS, SCHEMES, Numerics
 from unsgran.numerics.packing import BOUNDARY_KINDS, boundary_kinds, cell_geometry, edge_order, pack_edges
@@ -97,6 +98,11 @@ class Simulation:
         self._div2 = np.zeros((n if second else 1, 1))
         self._no_peaks = np.zeros(0)  # the cell pass records no peaks of a stage given these
         self._held = np.zeros(n, dtype=np.uint8)  # resting cells their friction holds (rest_pass)
+        # steps each cell has been quiet (empty among empty neighbours): the passes skip the
+        # cells quiet long enough (see unsgran.numerics.active); n_active: those they do not
+        self._quiet = np.zeros(n, dtype=np.uint8)
+        self._mark = np.zeros(n, dtype=np.uint8)  # its scratch, with _held (free until the rest pass)
+        self.n_active = n
         self.recon = np.zeros((mesh.topology.n_edge if second else 1, 2, L.N_RECON))
         self.rgeo = (
             reconstruction_geometry(mesh, model.gravity, edges) if second else np.zeros((1, 3, L.N_RGEO))
@@ -117,6 +123,8 @@ class Simulation:
 
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
+        self._find_active()
+        self._quiet[:] = 0
         self._edges(self.prim)
         if self.numerics.scheme == "wave-propagation":
             self._release(self.prim, self.numerics.order == 2)
@@ -126,10 +134,24 @@ class Simulation:
         if self.numerics.order == 2:
             self.kernels.average_states(
                 self.q, self.q, self._div2, self.cgeo, self.numerics.h_dry, m.rheology_params,
-                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new,
+                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new, self._quiet,
             )  # fmt: skip
         if self.entraining:
             self._entrain(0.0)
+
+    def _find_active(self) -> None:
+        """The active cells and interior edges of the coming step (see
+        :mod:`unsgran.numerics.active`)."""
+        self.n_active = active_sets(
+            self.q, self.edge_cells, self.cell_edges, self.cell_edge_side, self.n_interior,
+            self.numerics.order, self._quiet, self._held, self._mark,
+        )  # fmt: skip
+
+    def state_changed(self) -> None:
+        """Compute every cell in the next steps: call after setting ``q`` or ``prim`` from
+        outside (:meth:`set_state` and checkpoint restores do), since the passes skip the
+        cells that have been quiet (empty among empty neighbours) for the last steps."""
+        self._quiet[:] = 0
 
     def set_state(
         self,
@@ -161,6 +183,7 @@ class Simulation:
         )  # fmt: skip
         self.initial_pore_total = self.pore_total()
         np.maximum(self.h_max, h, out=self.h_max)
+        self.state_changed()
 
     def set_erodible(self, depth: np.ndarray | float) -> None:
         """Erodible bed depth per cell [m] (a number or one finite value >= 0 per cell);
@@ -208,8 +231,8 @@ class Simulation:
             )  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         held_edges = self._edge_kernel(
-            *args, self.n_interior, self.numerics.h_dry, self.phys, self.model.earth_pressure_params,
-            self.recon, second, self.eflux, self.rate,
+            *args, self.n_interior, self._quiet, self.numerics.h_dry, self.phys,
+            self.model.earth_pressure_params, self.recon, second, self.eflux, self.rate,
         )  # fmt: skip
         k.wall_pass(
             *args, self.n_interior, self.n_wall_end, self.numerics.h_dry, self.recon, second, fold,
@@ -226,11 +249,11 @@ class Simulation:
         k.rest_pass(
             prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
             self.n_interior, self.n_wall_end, self.numerics.h_dry, epress, second, self.recon, self.eflux,
-            self.rate, self._held,
+            self.rate, self._held, self._quiet,
         )  # fmt: skip
         k.release_pass(
             prim, self.cgeo, self.egeo, self.edge_cells, self.n_interior, self.numerics.h_dry, epress,
-            second, self.recon, self._held, self.eflux, self.rate,
+            second, self.recon, self._held, self.eflux, self.rate, self._quiet,
         )  # fmt: skip
 
     def _cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
@@ -238,7 +261,7 @@ class Simulation:
         return self.kernels.cell_pass(
             q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, self.rate, dt,
             self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
-            q_new, prim_new, h_max, speed_max,
+            q_new, prim_new, h_max, speed_max, self._quiet,
         )  # fmt: skip
 
     def _drain(self, dt, q, prim, q_new, prim_new) -> int:
@@ -287,6 +310,15 @@ class Simulation:
         exactly). Where no edge carries a wave (everything dry or held at rest) the step
         takes the whole ``dt_limit``: only cell-local processes (pore drainage) go on.
         """
+        self._find_active()
+        try:
+            return self._advance(dt_limit)
+        except NumericalError:
+            self.state_changed()  # the retry must not count this step's quiet cells twice
+            raise
+
+    def _advance(self, dt_limit: float) -> float:
+        """:meth:`step` on the active set just found."""
         self._edges(self.prim)
         rmax = float(self.rate.max()) if len(self.rate) else 0.0
         dt = min(self.numerics.cfl / rmax, dt_limit) if rmax > 0.0 else dt_limit
@@ -301,7 +333,7 @@ class Simulation:
             m = self.model
             self.kernels.average_states(
                 self.q, self._q2, self._div2, self.cgeo, self.numerics.h_dry, m.rheology_params,
-                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new,
+                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new, self._quiet,
             )  # fmt: skip
         self.q, self._q_new = self._q_new, self.q
         self.prim, self._prim_new = self._prim_new, self.prim

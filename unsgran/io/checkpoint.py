@@ -203,6 +203,7 @@ def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> None:
                 raise CheckpointError(f"{where}: {name} is not what this simulation can hold")
             continue
         np.copyto(target, saved)
+    sim.state_changed()
     for name, value in ckpt.counters.items():
         if name not in ("next_output", "retried_steps"):
             setattr(sim, name, value)

@@ -11,6 +11,7 @@ import math
 
 from numba import njit, prange
 
+from unsgran.numerics.active import is_quiet
 from unsgran.numerics.layout import (
     C_AREA,
     C_GN,
@@ -64,9 +65,10 @@ from unsgran.physics.sources import gravity_source
 @template(parallel=True)
 def cell_pass(
     q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore, phys,
-    q_new, prim_new, h_max, speed_max,
+    q_new, prim_new, h_max, speed_max, quiet,
 ):  # fmt: skip
-    """Advance every cell (see :func:`update_cell`); returns the number of bad cells.
+    """Advance every cell but the quiet ones (see :func:`update_cell`,
+    :mod:`unsgran.numerics.active`); returns the number of bad cells.
 
     Also folds the state at the start of the step (an accepted state) into the running
     peak thickness and speed ``h_max``, ``speed_max`` (n_cell,); pass empty arrays for a
@@ -78,6 +80,8 @@ def cell_pass(
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
+            if is_quiet(quiet, c):
+                continue
             if record:
                 if q[c, H] > h_max[c]:
                     h_max[c] = q[c, H]
@@ -257,13 +261,16 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
 
 
 @template(parallel=True)
-def average_states(q, q2, div2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new):
-    """Heun's final stage: q_new = (q + q2) / 2, with primitives; the earth-pressure
-    coefficient from stage 2's velocity divergence ``div2`` (n_cell, 1) [1/s]."""
+def average_states(q, q2, div2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new, quiet):
+    """Heun's final stage of every cell but the quiet ones: q_new = (q + q2) / 2, with
+    primitives; the earth-pressure coefficient from stage 2's velocity divergence ``div2``
+    (n_cell, 1) [1/s]."""
     n_cell = q.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
+            if is_quiet(quiet, c):
+                continue
             h = 0.5 * (q[c, H] + q2[c, H])
             m1 = 0.5 * (q[c, HU] + q2[c, HU])
             m2 = 0.5 * (q[c, HV] + q2[c, HV])

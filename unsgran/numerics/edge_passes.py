@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from unsgran.numerics.active import quiet_edge
 from unsgran.numerics.boundaries import wall_edge
 from unsgran.numerics.edge_flux import blocked, driving_stress, plain_edge, potential_drop, reconstructed_edge
 from unsgran.numerics.layout import (
@@ -31,15 +32,19 @@ from unsgran.numerics.templates import block, n_blocks, template, to_edge, zero_
 
 
 @template(parallel=True)
-def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
-    """Wave-propagation edge pass over interior edges (see :func:`wp_edge`); returns the
-    number of edges held at rest with a force for :func:`rest_pass` to weigh (0: the rest
-    and release passes have nothing to do)."""
+def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, epress, recon, second, eflux,
+                 rate):  # fmt: skip
+    """Wave-propagation edge pass over the interior edges but those between two quiet cells
+    (see :func:`wp_edge`, :mod:`unsgran.numerics.active`); returns the number of edges
+    held at rest with a force for :func:`rest_pass` to weigh (0: the rest and release
+    passes have nothing to do)."""
     held = 0
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
         count = 0
         for e in range(start, stop):
+            if quiet_edge(quiet, edge_cells, e):
+                continue
             count += wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, epress, recon, second, True, eflux,
                              rate)  # fmt: skip
         held += count
@@ -47,12 +52,16 @@ def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, 
 
 
 @template(parallel=True)
-def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, h_dry, phys, epress, recon, second, eflux, rate):
-    """Fractional-step edge pass over interior edges: the homogeneous HLLC/HLL flux.
-    Returns 0 (no edge is held at rest: the explicit friction of the cell pass holds)."""
+def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, epress, recon, second, eflux,
+                 rate):  # fmt: skip
+    """Fractional-step edge pass over the interior edges but those between two quiet cells:
+    the homogeneous HLLC/HLL flux. Returns 0 (no edge is held at rest: the explicit
+    friction of the cell pass holds)."""
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
         for e in range(start, stop):
+            if quiet_edge(quiet, edge_cells, e):
+                continue
             left = edge_cells[e, 0]
             right = edge_cells[e, 1]
             if prim[left, P_H] <= H_EPS and prim[right, P_H] <= H_EPS:

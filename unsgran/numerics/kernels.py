@@ -35,6 +35,7 @@ Where they live (one responsibility each; every template registers itself in
 
 - :mod:`~unsgran.numerics.templates`: the ``template`` marker, the seam placeholders,
   edge-frame rotations and the load-balanced parallel blocks;
+- :mod:`~unsgran.numerics.active`: the quiet (empty) cells the passes skip;
 - :mod:`~unsgran.numerics.edge_flux`: the flux of one interior edge (first order and
   reconstructed);
 - :mod:`~unsgran.numerics.rest`: static friction of resting material (strip test, rest
@@ -51,12 +52,12 @@ The module that :mod:`unsgran.numerics.bind` writes imports every name of each o
 
 from __future__ import annotations
 
-from unsgran.numerics import boundaries, cells, edge_flux, edge_passes, gradient, rest, templates
+from unsgran.numerics import active, boundaries, cells, edge_flux, edge_passes, gradient, rest, templates
 from unsgran.numerics.templates import TEMPLATES
 
 #: The modules that hold kernel templates and helpers, lowest layer first: importing
 #: them registers their templates in :data:`TEMPLATES`; the bound module imports every
 #: name of each, and their sources key the cache.
-MODULES = (templates, edge_flux, boundaries, rest, edge_passes, gradient, cells)
+MODULES = (templates, active, edge_flux, boundaries, rest, edge_passes, gradient, cells)
 
 __all__ = ["MODULES", "TEMPLATES"]

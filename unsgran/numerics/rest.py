@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from unsgran.numerics.active import is_quiet, quiet_edge
 from unsgran.numerics.edge_flux import half_cell_source, potential_drop
 from unsgran.numerics.layout import (
     C_AREA,
@@ -74,9 +75,10 @@ def rest_pressure_range(prim, cgeo, c, k_min, k_max):
 
 @template(parallel=True)
 def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry,
-              epress, second, recon, eflux, rate, held):  # fmt: skip
+              epress, second, recon, eflux, rate, held, quiet):  # fmt: skip
     """Which resting cells the static friction holds as a whole (``held``: 1 held, 0 not,
-    2 not held with its forces weighed flat at order 2; see :func:`rest_held`).
+    2 not held with its forces weighed flat at order 2; see :func:`rest_held`; quiet
+    cells are skipped, :mod:`unsgran.numerics.active`).
 
     The edge test of :func:`wp_edge` weighs each edge's strip on its own, along the line
     between the centroids, against the full friction of that strip: an edge oblique to
@@ -96,6 +98,8 @@ def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
+            if is_quiet(quiet, c):
+                continue
             held[c] = rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior,
                                 n_wall_end, h_dry, epress, second, recon, eflux, rate, c)  # fmt: skip
 
@@ -153,7 +157,7 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
 
 @template(parallel=True)
 def release_pass(prim, cgeo, egeo, edge_cells, n_interior, h_dry, epress, second, recon, held, eflux,
-                 rate):  # fmt: skip
+                 rate, quiet):  # fmt: skip
     """Give the resting cells :func:`rest_pass` does not hold the force of their held edges,
     as momentum only: the edges stay without waves and mass flux, the cell pass weighs
     the force against the friction, and the material moves from the next step on (were
@@ -162,6 +166,8 @@ def release_pass(prim, cgeo, egeo, edge_cells, n_interior, h_dry, epress, second
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
         for e in range(start, stop):
+            if quiet_edge(quiet, edge_cells, e):
+                continue
             if not is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
                 continue
             for side in range(2):
