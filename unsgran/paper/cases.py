@@ -94,7 +94,9 @@ class Problem:
     release : initial bed-normal thickness [m] as a formula of s and y [m].
     stated_volume_cm3 : the volume the paper states [cm³].
     material : the [material] table.
-    end : end time [s] (the runs stop earlier when everything is at rest).
+    end : end time [s] (the runs stop earlier when everything is at rest). IV and V run
+        longer than the others: at the paper's resolution IV with the obelisk as a bump
+        came to rest at 8.85 s (wave propagation), and V at 8.15 s.
     output_interval : time between outputs [s].
     slices : the time slices [s] of the figures.
     """
@@ -143,14 +145,16 @@ PROBLEMS: dict[str, Problem] = {
         Problem(
             "IV", "IV", "dry cap, 800 cm³, inclined plane, 40°, obelisk as a hole (wall)", "plane",
             "II", "hole", _cap(0.07, 0.2), 800.0, slices=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.5),
+            end=10.0,
         ),
         Problem(
             "IV-bump", "IV", "dry cap, 800 cm³, inclined plane, 40°, obelisk as a bed bump", "plane",
             "II", "bump", _cap(0.07, 0.2), 800.0, slices=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.5),
+            end=10.0,
         ),
         Problem(
             "V", "V", "saturated cap (λ0 = 0.9), 290 cm³, inclined plane, 31.4°", "plane", "I", None,
-            _cap(0.0265, 0.59), 290.0, material=dict(SATURATED), end=8.0,
+            _cap(0.0265, 0.59), 290.0, material=dict(SATURATED), end=12.0,
         ),
     )
 }  # fmt: skip
