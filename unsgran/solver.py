@@ -140,8 +140,8 @@ class Simulation:
             self._entrain(0.0)
 
     def _find_active(self) -> None:
-        """The active cells and interior edges of the coming step (see
-        :mod:`unsgran.numerics.active`)."""
+        """Count each cell's quiet steps for the coming step: the passes skip the cells quiet
+        long enough (see :mod:`unsgran.numerics.active`)."""
         self.n_active = active_sets(
             self.q, self.edge_cells, self.cell_edges, self.cell_edge_side, self.n_interior,
             self.numerics.order, self._quiet, self._held, self._mark,
@@ -313,8 +313,8 @@ class Simulation:
         self._find_active()
         try:
             return self._advance(dt_limit)
-        except NumericalError:
-            self.state_changed()  # the retry must not count this step's quiet cells twice
+        except BaseException:  # a NumericalError, or an interrupt: the state is as it was
+            self.state_changed()  # and a retry must not count this step's quiet cells twice
             raise
 
     def _advance(self, dt_limit: float) -> float:
