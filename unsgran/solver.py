@@ -103,6 +103,8 @@ class Simulation:
         self._quiet = np.zeros(n, dtype=np.uint8)
         self._mark = np.zeros(n, dtype=np.uint8)  # its scratch, with _held (free until the rest pass)
         self.n_active = n
+        self._skip = self._quiet  # what the passes get: _quiet, or no_skip when nothing is quiet
+        self._no_skip = np.zeros(0, dtype=np.uint8)
         self.recon = np.zeros((mesh.topology.n_edge if second else 1, 2, L.N_RECON))
         self.rgeo = (
             reconstruction_geometry(mesh, model.gravity, edges) if second else np.zeros((1, 3, L.N_RGEO))
@@ -134,7 +136,7 @@ class Simulation:
         if self.numerics.order == 2:
             self.kernels.average_states(
                 self.q, self.q, self._div2, self.cgeo, self.numerics.h_dry, m.rheology_params,
-                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new, self._quiet,
+                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new, self._skip,
             )  # fmt: skip
         if self.entraining:
             self._entrain(0.0)
@@ -146,6 +148,7 @@ class Simulation:
             self.q, self.edge_cells, self.cell_edges, self.cell_edge_side, self.n_interior,
             self.numerics.order, self._quiet, self._held, self._mark,
         )  # fmt: skip
+        self._skip = self._quiet if self.n_active < self.mesh.n_cell else self._no_skip
 
     def state_changed(self) -> None:
         """Compute every cell in the next steps: call after setting ``q`` or ``prim`` from
@@ -231,7 +234,7 @@ class Simulation:
             )  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         held_edges = self._edge_kernel(
-            *args, self.n_interior, self._quiet, self.numerics.h_dry, self.phys,
+            *args, self.n_interior, self._skip, self.numerics.h_dry, self.phys,
             self.model.earth_pressure_params, self.recon, second, self.eflux, self.rate,
         )  # fmt: skip
         k.wall_pass(
@@ -249,11 +252,11 @@ class Simulation:
         k.rest_pass(
             prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
             self.n_interior, self.n_wall_end, self.numerics.h_dry, epress, second, self.recon, self.eflux,
-            self.rate, self._held, self._quiet,
+            self.rate, self._held, self._skip,
         )  # fmt: skip
         k.release_pass(
             prim, self.cgeo, self.egeo, self.edge_cells, self.n_interior, self.numerics.h_dry, epress,
-            second, self.recon, self._held, self.eflux, self.rate, self._quiet,
+            second, self.recon, self._held, self.eflux, self.rate, self._skip,
         )  # fmt: skip
 
     def _cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
@@ -261,7 +264,7 @@ class Simulation:
         return self.kernels.cell_pass(
             q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, self.rate, dt,
             self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
-            q_new, prim_new, h_max, speed_max, self._quiet,
+            q_new, prim_new, h_max, speed_max, self._skip,
         )  # fmt: skip
 
     def _drain(self, dt, q, prim, q_new, prim_new) -> int:
@@ -333,7 +336,7 @@ class Simulation:
             m = self.model
             self.kernels.average_states(
                 self.q, self._q2, self._div2, self.cgeo, self.numerics.h_dry, m.rheology_params,
-                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new, self._quiet,
+                m.earth_pressure_params, m.pore_params, self._q_new, self._prim_new, self._skip,
             )  # fmt: skip
         self.q, self._q_new = self._q_new, self.q
         self.prim, self._prim_new = self._prim_new, self.prim

@@ -31,13 +31,17 @@ QUIET_STEPS = 3
 
 @njit(cache=True, inline="always")
 def is_quiet(quiet, c):
-    """True if cell c has been quiet long enough for the passes to skip it."""
-    return quiet[c] >= QUIET_STEPS
+    """True if cell c has been quiet long enough for the passes to skip it. An empty
+    ``quiet`` array: no cell is skipped (a loop-invariant test the compiler takes out of
+    the loop, so a step with material everywhere pays nothing for the checks)."""
+    return quiet.shape[0] != 0 and quiet[c] >= QUIET_STEPS
 
 
 @njit(cache=True, inline="always")
 def quiet_edge(quiet, edge_cells, e):
     """True if both cells of interior edge e are skipped (its fluxes are zero)."""
+    if quiet.shape[0] == 0:
+        return False
     return quiet[edge_cells[e, 0]] >= QUIET_STEPS and quiet[edge_cells[e, 1]] >= QUIET_STEPS
 
 
