@@ -126,7 +126,7 @@ class Simulation:
     def _compile(self) -> None:
         """Compile (or load from cache) every kernel before the clock starts."""
         self._find_active()
-        self._quiet[:] = 0
+        self.state_changed()  # the warm-up counted a quiet step that no step took
         self._edges(self.prim)
         if self.numerics.scheme == "wave-propagation":
             self._release(self.prim, self.numerics.order == 2)

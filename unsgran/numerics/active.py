@@ -7,7 +7,7 @@ interior edge, rest, release and cell passes and Heun's average skip the cells t
 have been quiet for the last ``QUIET_STEPS`` steps and the edges between two of them (the
 gradient pass skips empty cells anyway). Results are bit-identical to the full passes;
 what is skipped is the dry part of the domain, most of it in a typical run (the paper's
-problems: 60-90 % of the faces; a release on a large DEM: more). It costs two bytes per
+problem IV-bump: 62 % of its faces at 1.5 s, 98 % at the release). It costs two bytes per
 cell and one parallel scan per step.
 
 Why three steps: the solver's state and primitives are double-buffered (swapped every
