@@ -10,7 +10,7 @@ import pytest
 import unsgran.exact as ex
 from unsgran.geometry import rectangle, strip, structured_rectangle
 from unsgran.mesh import RawMesh, build_mesh
-from unsgran.numerics.layout import P_U1, P_U2, H
+from unsgran.numerics.layout import P_H, P_U1, P_U2, RE_H, H
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 
@@ -193,3 +193,42 @@ def test_thacker_moving_shoreline_stays_positive():
         u_ex, v_ex = -eta0 * omega * math.sin(omega * t), eta0 * omega * math.cos(omega * t)
         assert math.hypot(u_mean - u_ex, v_mean - v_ex) < 0.1 * eta0 * omega, (t, u_mean, u_ex, v_mean, v_ex)
     del cy
+
+
+def neighbourhood_range(sim, values):
+    """Per cell, the least and largest of ``values`` over the cell and its neighbours."""
+    ec = sim.edge_cells
+    lo, hi = values.copy(), values.copy()
+    for k in range(3):
+        e, side = sim.cell_edges[:, k], sim.cell_edge_side[:, k]
+        o = ec[e, 1 - side]
+        v = np.where(o >= 0, values[np.maximum(o, 0)], values)
+        lo, hi = np.minimum(lo, v), np.maximum(hi, v)
+    return lo, hi
+
+
+def test_thin_layer_meeting_a_deposit_on_a_steep_slope_keeps_h_within_range():
+    """A 5 mm layer sliding at 2 m/s onto a resting 38 mm deposit on a 40 deg slope (the back
+    of problem II's deposit). The head h + Phi/kg falls 11 mm per cell here, so at the
+    junction it has extrema that the limiter flattens; reconstructed as such, h at the
+    midpoints would leave the range of the cell and its neighbours by half the drop (5 mm),
+    and the fast layer drains into a ridge. The reconstruction falls back to h there: every
+    midpoint thickness lies within its neighbourhood's range."""
+    theta = math.radians(40.0)
+    mesh = build_mesh(strip(1.0, 0.02, 100, n_across=1, z=lambda x, y: -x * math.tan(theta)))
+    sim = Simulation(mesh, Model(SavageHutter(phi_bed_deg=29.0, phi_int_deg=40.0)), Numerics(order=2), {})
+    thin = mesh.cell_centroid[:, 0] < 0.5
+    u = np.where(thin, 2.0, 0.0)
+    sim.set_state(np.where(thin, 0.005, 0.038), velocity=np.column_stack([u, 0 * u]))
+    sim._edges(sim.prim)
+    h = sim.prim[:, P_H]
+    lo, hi = neighbourhood_range(sim, h)
+    for k in range(3):
+        e, side = sim.cell_edges[:, k], sim.cell_edge_side[:, k]
+        inner = sim.edge_cells[e, 1 - side] >= 0
+        h_e = sim.recon[e[inner], side[inner], RE_H]
+        c = np.flatnonzero(inner)
+        assert (h_e >= lo[c] - 1e-12).all() and (h_e <= hi[c] + 1e-12).all(), k
+        # far from the junction the uniform layer is reconstructed exactly
+        deep = inner & (mesh.cell_centroid[:, 0] > 0.6)
+        assert np.allclose(sim.recon[e[deep], side[deep], RE_H], 0.038, rtol=1e-12)

@@ -80,20 +80,24 @@ def test_lake_at_rest_over_a_bump(gmsh_flat_square_raw, bump_height):
     assert sim.steps == N_STEPS
 
 
-def test_lake_at_rest_on_an_inclined_plane_against_a_wall():
-    """A 20-degree plane (gmsh), water ponded against the downslope (east) wall: free
+@pytest.mark.parametrize(("slope_deg", "order"), [(20.0, 1), (20.0, 2), (40.0, 2)])
+def test_lake_at_rest_on_an_inclined_plane_against_a_wall(slope_deg, order):
+    """A 20- or 40-degree plane (gmsh), water ponded against the downslope (east) wall: free
     surface horizontal, h = (eta - z_c) / cos(theta) where wet, so g_n h + g z = g eta in
-    every wet cell; the upslope shoreline is dry bed above the surface."""
-    theta = math.radians(20.0)
-    mesh = build_mesh(rectangle(1.0, 0.5, 0.04, slope_deg=20.0))
+    every wet cell; the upslope shoreline is dry bed above the surface. At order 2 the
+    midpoint thickness of the shoreline cells leaves the range of their neighbours' (the
+    bed's potential does): the check that makes the reconstruction fall back to h must
+    let the lake through."""
+    theta = math.radians(slope_deg)
+    mesh = build_mesh(rectangle(1.0, 0.5, 0.04, slope_deg=slope_deg))
     z = mesh.cell_centroid[:, 2]
-    eta = z.min() + 0.15
+    eta = z.min() + 0.45 * np.ptp(z)  # ponded over the lower 45 % of the plane
     h0 = np.maximum((eta - z) / math.cos(theta), 0.0)
     assert 0.2 < np.count_nonzero(h0 > 0) / mesh.n_cell < 0.8
     # The discrete balance: head g_n h + g z is the same in every wet cell.
     head = (G * mesh.cell_normal[:, 2] * h0 + G * z)[h0 > 0]
     assert np.ptp(head) <= 1e-13 * G * abs(eta)
-    sim = simulation(mesh)
+    sim = simulation(mesh, order=order)
     sim.set_state(h0)
     r = run_steps(sim)
     assert r["speed"] < 1e-10, r
