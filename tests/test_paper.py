@@ -14,7 +14,7 @@ from scipy.integrate import dblquad, quad
 from unsgran.case import Case
 from unsgran.cli import main
 from unsgran.errors import CaseError
-from unsgran.paper import cases
+from unsgran.paper import cases, metrics
 from unsgran.paper.figures import isopach_levels
 from unsgran.paper.metrics import edge_positions, front_stop_time, shock_candidates
 
@@ -237,3 +237,20 @@ def test_quick_run_every_wave_propagation_run_comes_to_rest(quick_run):
 def test_quick_run_every_fractional_step_run_comes_to_rest(quick_run):
     out, _, runs = quick_run
     assert not _moving(out, runs, "fractional-step")
+
+
+def test_shock_life_tracks_one_jump_and_ignores_a_jump_elsewhere():
+    """At second order the released wedge's jump (s = 0.5 m) lasts until the transition's
+    shock forms at s = 0.9 m; the two are separate tracks, and the shock's is the one
+    moving upslope."""
+    dt = 0.025
+    times = list(np.arange(0.4, 0.9001, dt))
+    wedge = [0.5 + 0.005 * i for i in range(6)]  # 0.400-0.525 s, moving down with the wedge
+    shock = [0.895 - 0.005 * i for i in range(len(times) - 6)]  # 0.550-0.900 s, moving up
+    formed, gone = metrics.shock_life(times, wedge + shock, dt)
+    assert formed == pytest.approx(0.55) and gone == pytest.approx(0.9)
+    # a gap in time also ends a track; a track moving downslope is no shock
+    assert np.isnan(metrics.shock_life(times[:6], wedge, dt)[0])
+    gap = times[:3] + [t + 0.2 for t in times[3:6]]
+    formed, gone = metrics.shock_life(gap, [0.9, 0.89, 0.88, 0.87, 0.86, 0.85], dt)
+    assert gone - formed == pytest.approx(2 * dt)

@@ -20,7 +20,8 @@ Definitions (docs/paper-reproduction.md repeats them):
   ``SHOCK_JUMP`` of the thicker side with wet material upslope (h ≥ 1 mm) that is
   faster than the material downslope by at least ``SHOCK_SPEED_JUMP`` (compression). The
   shock *forms* at the first output of the longest run of consecutive outputs with such
-  a jump along which the jump moves upslope, and *disappears* at the last output of it.
+  a jump (the most downslope one), moving by at most ``SHOCK_TRACK`` between outputs,
+  along which the jump moves upslope, and *disappears* at the last output of it.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ EDGE_THICKNESS = 1e-3  # [m], the paper's 1-mm isopach
 SHOCK_JUMP = 0.3  # rise of h across the shock, as a fraction of the thicker side [-]
 SHOCK_SPEED_JUMP = 0.1  # speed drop across the shock [m/s]
 SHOCK_MIN_THICKNESS = 5e-3  # [m] downslope side of a shock, to skip the thin margins
+SHOCK_TRACK = 0.05  # [m] largest move of a tracked jump between outputs (the shock: ~5 mm)
 
 
 @dataclass
@@ -253,21 +255,28 @@ def detect_shock(ds: xr.Dataset, coords: ChuteCoordinates) -> Shock:
             found_t.append(float(t))
             found_s.append(float(centres[cand.max()]))  # the most downslope jump
     shock = Shock(times=found_t, positions=found_s)
-    runs = _consecutive_runs(np.asarray(found_t), float(np.median(np.diff(times))) if len(times) > 1 else 1.0)
-    # The longest run of outputs along which the jump moves upslope (short-lived jumps at
-    # the release, one or two outputs long, are not the travelling shock).
-    upslope = [(found_t[b] - found_t[a], a, b) for a, b in runs if b > a and found_s[b] < found_s[a]]
-    if upslope:
-        _, start, stop = max(upslope)
-        shock.formation_time, shock.disappearance_time = found_t[start], found_t[stop]
+    dt = float(np.median(np.diff(times))) if len(times) > 1 else 1.0
+    shock.formation_time, shock.disappearance_time = shock_life(found_t, found_s, dt)
     return shock
 
 
-def _consecutive_runs(times: np.ndarray, dt: float) -> list[tuple[int, int]]:
-    """(first, last) indices of the runs of ``times`` spaced by one output interval."""
-    if times.size == 0:
-        return []
-    breaks = np.flatnonzero(np.diff(times) > 1.5 * dt)
+def shock_life(times: list[float], positions: list[float], dt: float) -> tuple[float, float]:
+    """(formation, disappearance) [s] of the travelling shock, NaN if none: the first and
+    last output of the longest track along which the jump moves upslope.
+
+    A track is a run of consecutive outputs (``dt`` [s] apart) whose jump moves by at most
+    ``SHOCK_TRACK`` between outputs: a jump elsewhere (the released wedge's, which at
+    second order lasts until the transition's shock forms) is another track. Short-lived
+    jumps at the release, one or two outputs long, are not the travelling shock.
+    """
+    t, s = np.asarray(times), np.asarray(positions)
+    if t.size == 0:
+        return float("nan"), float("nan")
+    breaks = np.flatnonzero((np.diff(t) > 1.5 * dt) | (np.abs(np.diff(s)) > SHOCK_TRACK))
     starts = np.concatenate([[0], breaks + 1])
-    stops = np.concatenate([breaks, [times.size - 1]])
-    return list(zip(starts.tolist(), stops.tolist(), strict=True))
+    stops = np.concatenate([breaks, [t.size - 1]])
+    upslope = [(t[b] - t[a], a, b) for a, b in zip(starts, stops, strict=True) if b > a and s[b] < s[a]]
+    if not upslope:
+        return float("nan"), float("nan")
+    _, start, stop = max(upslope)
+    return float(t[start]), float(t[stop])
