@@ -85,13 +85,23 @@ def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflu
 
 
 @njit(cache=True, inline="always")
+def cell_potential(cgeo, c):
+    """Potential Phi_c = g z_c + g_n b_c [m^2/s^2] of the centroid of cell c."""
+    return cgeo[c, C_PHI] + cgeo[c, C_GN] * cgeo[c, C_B]
+
+
+@njit(cache=True, inline="always")
+def edge_potential(cgeo, egeo, c, e):
+    """Potential Phi_e = g z_e + g_n b_e [m^2/s^2] of the midpoint of edge e, with the
+    normal gravity of cell c."""
+    return egeo[e, E_PHI] + cgeo[c, C_GN] * egeo[e, E_B]
+
+
+@njit(cache=True, inline="always")
 def half_cell_source(c, e, h, h_e, cgeo, egeo, fold):
     """Source of the half cell from the centroid of c to the midpoint of edge e, along the
     edge normal: (h_c + h_e)/2 (Phi_e - Phi_c) [m^3/s^2], Phi = g z + g_n b (0 if fold = 0)."""
-    gn = cgeo[c, C_GN]
-    phi_c = fold * (cgeo[c, C_PHI] + gn * cgeo[c, C_B])
-    phi_e = fold * (egeo[e, E_PHI] + gn * egeo[e, E_B])
-    return 0.5 * (h + h_e) * (phi_e - phi_c)
+    return 0.5 * (h + h_e) * fold * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))
 
 
 @template(parallel=False, inline=True)
@@ -148,18 +158,6 @@ def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold
         unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
     )  # fmt: skip
     return True
-
-
-@njit(cache=True, inline="always")
-def head(prim, cgeo, c, fold, kg):
-    """The reconstructed thickness variable: eta = h + Phi / kg (fold = 1) or h (fold = 0).
-
-    kg is that of the cell being reconstructed, also for its neighbours' values: with each
-    cell's own kg the potential term Phi / kg (metres, against millimetres of h) would
-    differ between cells whose earth-pressure coefficients differ, and the limited
-    gradient would carry that difference into h at the edges.
-    """
-    return prim[c, P_H] + fold * (cgeo[c, C_PHI] + cgeo[c, C_GN] * cgeo[c, C_B]) / kg
 
 
 @njit(cache=True, inline="always")

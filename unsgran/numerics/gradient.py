@@ -9,15 +9,12 @@ from __future__ import annotations
 
 from numba import njit, prange
 
-from unsgran.numerics.edge_flux import head
+from unsgran.numerics.edge_flux import cell_potential, edge_potential
 from unsgran.numerics.layout import (
-    C_GN,
-    E_B,
     E_NL1,
     E_NL2,
     E_NR1,
     E_NR2,
-    E_PHI,
     P_H,
     P_KG,
     P_P,
@@ -69,16 +66,22 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
 
 @njit(cache=True, inline="always")
 def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, recon):
-    """The limited reconstruction of one wet cell c at its three edges (see :func:`gradient_pass`)."""
-    kg = prim[c, P_KG]  # one kg for the cell and its neighbours: theirs may differ (k_act/k_pass)
-    own0 = head(prim, cgeo, c, fold, kg)
+    """The limited reconstruction of one wet cell c at its three edges (see :func:`gradient_pass`).
+
+    One kg, the cell's own, serves for its neighbours' heads too: with each cell's own kg
+    the potential term Phi/kg (metres, against millimetres of h) would differ between
+    cells whose earth-pressure coefficients differ, and the limited gradient would carry
+    that difference into h at the edges.
+    """
+    inv_kg = fold / prim[c, P_KG]  # 1/kg [s^2/m] for the head; 0: h itself
     own_h = prim[c, P_H]
+    own0 = own_h + cell_potential(cgeo, c) * inv_kg  # the head eta_c = h_c + Phi_c / kg
     own1 = prim[c, P_U1]
     own2 = prim[c, P_U2]
     own3 = prim[c, P_P]
     lo0 = hi0 = own0
     lo_h = hi_h = own_h
-    lo_phi = hi_phi = own0 - own_h  # Phi_c / kg, then the range of Phi / kg
+    lo_phi = hi_phi = own0 - own_h  # Phi_c / kg, then the range of Phi / kg [m]
     dry = 0  # bit k set: the neighbour across local edge k is dry
     lo1 = hi1 = own1
     lo2 = hi2 = own2
@@ -93,8 +96,8 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         h_o = prim[o, P_H]
         if h_o <= h_dry:
             dry |= 1 << k
-        phi_o = fold * rgeo[c, k, R_PHI_NBR] / kg
-        v0 = h_o + phi_o  # the head of o (see head)
+        phi_o = rgeo[c, k, R_PHI_NBR] * inv_kg
+        v0 = h_o + phi_o  # the head of o
         if side == 0:
             un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
             v1, v2 = from_edge(un, ut, egeo[e, E_NL1], egeo[e, E_NL2])
@@ -126,17 +129,21 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         hi2 = max(hi2, v2)
         lo3 = min(lo3, v3)
         hi3 = max(hi3, v3)
+    # Phi_e / kg at the three edge midpoints [m]
+    pe0 = edge_potential(cgeo, egeo, c, cell_edges[c, 0]) * inv_kg
+    pe1 = edge_potential(cgeo, egeo, c, cell_edges[c, 1]) * inv_kg
+    pe2 = edge_potential(cgeo, egeo, c, cell_edges[c, 2]) * inv_kg
     a0 = barth_jespersen(c, rgeo, g00, g01, own0, lo0, hi0)
     if fold != 0.0 and not hydrostatic_fits(
-        c, cell_edges, egeo, rgeo, cgeo, kg, own0, a0 * g00, a0 * g01, lo_h, hi_h, lo_phi, hi_phi, dry
+        c, rgeo, own0, a0 * g00, a0 * g01, pe0, pe1, pe2, lo_h, hi_h, lo_phi, hi_phi, dry
     ):
         # The limited head would put h outside the range of the cell and its neighbours
-        # by more than the bed's curvature explains: reconstruct h itself.
+        # by more than a lake at rest does: reconstruct h itself.
         a0 = barth_jespersen(c, rgeo, gh0, gh1, own_h, lo_h, hi_h)
         g00 = gh0
         g01 = gh1
         own0 = own_h
-        fold = 0.0
+        pe0 = pe1 = pe2 = 0.0
     a1 = barth_jespersen(c, rgeo, g10, g11, own1, lo1, hi1)
     a2 = barth_jespersen(c, rgeo, g20, g21, own2, lo2, hi2)
     a3 = barth_jespersen(c, rgeo, g30, g31, own3, lo3, hi3)
@@ -153,7 +160,8 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         side = cell_edge_side[c, k]
         d1 = rgeo[c, k, R_D1]
         d2 = rgeo[c, k, R_D2]
-        recon[e, side, RE_H] = own0 + g00 * d1 + g01 * d2 - edge_potential(c, e, cgeo, egeo, fold) / kg
+        pe = pe0 if k == 0 else (pe1 if k == 1 else pe2)
+        recon[e, side, RE_H] = own0 + g00 * d1 + g01 * d2 - pe
         u1 = own1 + g10 * d1 + g11 * d2
         u2 = own2 + g20 * d1 + g21 * d2
         if side == 0:
@@ -166,17 +174,11 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
 
 
 @njit(cache=True, inline="always")
-def edge_potential(c, e, cgeo, egeo, fold):
-    """Potential Phi_e = g z_e + g_n b_e [m^2/s^2] of the midpoint of edge e, with the
-    normal gravity of cell c (0 if fold = 0)."""
-    return fold * (egeo[e, E_PHI] + cgeo[c, C_GN] * egeo[e, E_B])
-
-
-@njit(cache=True, inline="always")
-def hydrostatic_fits(c, cell_edges, egeo, rgeo, cgeo, kg, own0, ge1, ge2, lo_h, hi_h, lo_phi, hi_phi, dry):
+def hydrostatic_fits(c, rgeo, own0, ge1, ge2, pe0, pe1, pe2, lo_h, hi_h, lo_phi, hi_phi, dry):
     """True if the head reconstruction (own0 [m] at the centroid, limited gradient (ge1,
-    ge2)) keeps the thickness at every edge midpoint within [lo_h, hi_h], the range of h
-    over the cell and its neighbours, widened by as much as a lake at rest needs.
+    ge2), Phi_e/kg [m] pe0..pe2 at the midpoints) keeps the thickness at every edge
+    midpoint within [lo_h, hi_h], the range of h over the cell and its neighbours,
+    widened by as much as a lake at rest needs.
 
     A lake at rest has h = eta - Phi/kg, so its exact midpoint thickness leaves the
     centroid range exactly where Phi_e/kg at the midpoint leaves [lo_phi, hi_phi], the
@@ -195,8 +197,7 @@ def hydrostatic_fits(c, cell_edges, egeo, rgeo, cgeo, kg, own0, ge1, ge2, lo_h, 
     for k in range(3):
         if dry & (1 << k):
             continue  # an edge to a dry cell stays first order: its midpoint state is not used
-        e = cell_edges[c, k]
-        pe = edge_potential(c, e, cgeo, egeo, 1.0) / kg
+        pe = pe0 if k == 0 else (pe1 if k == 1 else pe2)
         h_e = own0 + ge1 * rgeo[c, k, R_D1] + ge2 * rgeo[c, k, R_D2] - pe
         slack = max(pe - hi_phi, lo_phi - pe, 0.0) + ROUND_OFF * (abs(own0) + abs(pe))
         if h_e < lo_h - slack or h_e > hi_h + slack:
@@ -206,18 +207,25 @@ def hydrostatic_fits(c, cell_edges, egeo, rgeo, cgeo, kg, own0, ge1, ge2, lo_h, 
 
 @njit(cache=True, inline="always")
 def barth_jespersen(c, rgeo, g1, g2, own, lo, hi):
-    """Largest factor in [0, 1] keeping own + factor * g.d_k within [lo, hi] at every edge k."""
+    """Largest factor in [0, 1] keeping own + factor * g.d_k within [lo, hi] at every edge k.
+
+    That is min(1, min_k b_k / |delta_k|) over the edges with |delta_k| > 1e-300, where
+    delta_k = g.d_k and b_k = hi - own if delta_k > 0, own - lo if not (both >= 0). The
+    running minimum is kept as a fraction num/den and compared by cross-multiplication:
+    one division per call instead of three, and selects rather than jumps on the sign of
+    delta (which is random from edge to edge).
+    """
     if g1 == 0.0 and g2 == 0.0:
         return 1.0  # a uniform field (the pore variable of a dry material, a lake at rest)
-    alpha = 1.0
+    num = 1.0
+    den = 1.0
     up = hi - own
-    down = lo - own
+    down = own - lo
     for k in range(3):
         delta = g1 * rgeo[c, k, R_D1] + g2 * rgeo[c, k, R_D2]
-        # (hi - own) / delta where delta > 1e-300, (lo - own) / delta where delta < -1e-300,
-        # written so that it compiles to selects rather than jumps on the sign of delta
-        # (which is random from edge to edge): the same result, 1.3x faster gradient pass.
-        ratio = (up if delta > 0.0 else down) / delta
-        if abs(delta) > 1e-300 and ratio < alpha:  # = min(alpha, ratio)
-            alpha = ratio
-    return max(alpha, 0.0)
+        b = up if delta > 0.0 else down
+        d = abs(delta)
+        if d > 1e-300 and b * den < num * d:  # b / d < num / den
+            num = b
+            den = d
+    return max(num / den, 0.0)
