@@ -15,8 +15,10 @@ from unsgran.case import Case
 from unsgran.cli import main
 from unsgran.errors import CaseError
 from unsgran.paper import cases, metrics
+from unsgran.paper.fields import ChuteResult
 from unsgran.paper.figures import isopach_levels
 from unsgran.paper.metrics import edge_positions, front_stop_time, shock_candidates
+from unsgran.paper.order import SHOCK_PHASE, run_excess_tv
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -199,6 +201,21 @@ def test_quick_run_problem_II_has_a_shock(quick_run):
     for run in (r for r in runs if r["problem"] == "II" and r["group"] == "main"):
         shock = _metrics(out, run)["shock"]
         assert 0.2 < shock["formation_time"] < shock["disappearance_time"] < 2.0
+
+
+@pytest.mark.slow
+def test_quick_run_second_order_adds_no_oscillation_in_II_shock_phase(quick_run):
+    """After 0.6 s (the deposit with the upslope shock at its back) the centreline profile
+    of II at second order has at most 2.5 mm of excess total variation (measured: WP 0.98,
+    FS 0.25 mm; WP 1.6 mm at the paper's resolution). Reconstructing the head everywhere
+    made the thin tail drain into a ridge behind the shock: WP 11.3 mm at 0.85 s on the
+    quick mesh, 22 mm at the paper's resolution."""
+    out, _, runs = quick_run
+    done = [r for r in runs if r["group"] == "order2" and r["problem"] == "II" and r["status"] == "ok"]
+    assert {r["scheme"] for r in done} == {"wave-propagation", "fractional-step"}
+    for run in done:
+        with ChuteResult(out / run["folder"] / "result.nc", "II") as result:
+            assert run_excess_tv(result, since=SHOCK_PHASE) <= 2.5, run["label"]
 
 
 @pytest.mark.slow

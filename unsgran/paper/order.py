@@ -15,12 +15,17 @@ from collections.abc import Sequence
 import numpy as np
 
 from unsgran.paper import cases, figures
+from unsgran.paper.fields import ChuteResult
 from unsgran.paper.results import RUN_COLUMNS, Results, figure_link, fmt, run_row, table
 
 ORDER_LABELS = {1: "1st", 2: "2nd"}
 # Slices of the comparison figure [s]: through the shock's life for II.
 ORDER_SLICES = {"I": (0.4, 0.53, 0.8, 1.0), "II": (0.4, 0.6, 0.8, 1.0)}
 TV_UNTIL = 1.5  # [s]
+# II's shock phase [s]: from here on the wedge has become a deposit with the shock at its
+# back (it forms at 0.475 s at the paper's resolution), and extra wiggles are oscillations
+# at or behind the shock, not the released wedge's shape (whose excess peaks at ~0.28 s).
+SHOCK_PHASE = 0.6
 
 
 def order_folder(key: str, scheme: str, order: int) -> str:
@@ -28,11 +33,17 @@ def order_folder(key: str, scheme: str, order: int) -> str:
     return f"{key}/{scheme}" if order == 1 else f"order2/{key}/{scheme}"
 
 
-def excess_tv(res: Results, folder: str, key: str) -> float:
-    """Largest excess total variation [mm] of the centreline thickness, 0 < t <= TV_UNTIL."""
+def excess_tv(res: Results, folder: str, key: str, since: float = 0.0) -> float:
+    """Largest excess total variation [mm] of the centreline thickness of a run of the
+    report, since < t <= TV_UNTIL."""
     with res.result(folder, key) as run:
-        times, _, h = run.centreline_history()
-    rows = h[(times > 0.0) & (times <= TV_UNTIL + 1e-9)]
+        return run_excess_tv(run, since)
+
+
+def run_excess_tv(run: ChuteResult, since: float = 0.0) -> float:
+    """Largest excess total variation [mm] of the centreline thickness, since < t <= TV_UNTIL."""
+    times, _, h = run.centreline_history()
+    rows = h[(times > since) & (times <= TV_UNTIL + 1e-9)]
     if rows.size == 0:
         return float("nan")
     tv = np.abs(np.diff(rows, axis=1)).sum(axis=1)
@@ -47,7 +58,7 @@ def order_section(res: Results, schemes: Sequence[str]) -> str:
         "Second order: limited linear reconstruction (Barth–Jespersen) and Heun time stepping, "
         "same meshes and cases. Excess TV: the largest total variation of the centreline "
         f"thickness beyond that of one rise and one fall, over the outputs 0 < t ≤ {TV_UNTIL:g} s "
-        "(oscillations raise it).",
+        f"(oscillations raise it); for II also over t > {SHOCK_PHASE:g} s, the shock's phase.",
         "",
     ]
     for key in cases.ORDER_PROBLEMS:
@@ -66,6 +77,8 @@ def order_section(res: Results, schemes: Sequence[str]) -> str:
         for lab, (_, _, f) in zip(labels, runs, strict=True):
             m = res.get(f)
             text = f"{lab}: excess TV {excess_tv(res, f, key):.2f} mm"
+            if key == "II":
+                text += f" ({excess_tv(res, f, key, since=SHOCK_PHASE):.2f} mm after {SHOCK_PHASE:g} s)"
             if key == "II" and m.shock is not None:
                 text += (
                     f", shock forms {fmt(m.shock.formation_time, '.3f')} s, "
