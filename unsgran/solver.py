@@ -230,7 +230,7 @@ class Simulation:
         if second:
             k.gradient_pass(
                 prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.egeo, self.rgeo,
-                self.numerics.h_dry, fold, self.recon,
+                self.numerics.h_dry, fold, self.model.has_pore_variable, self.recon,
             )  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         held_edges = self._edge_kernel(

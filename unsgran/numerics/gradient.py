@@ -38,7 +38,7 @@ ROUND_OFF = 8 * 2.2e-16
 
 
 @template(parallel=True)
-def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, recon):
+def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, pore, recon):
     """Limited linear reconstruction of every wet cell at the midpoints of its edges.
 
     Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell;
@@ -52,7 +52,9 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
     surface head eta = h + Phi/kg is reconstructed (``fold`` = 1, wave propagation; a lake
     at rest, eta constant, gives equal states on both sides) where the thickness it gives
     stays within the local range (:func:`hydrostatic_fits`), else h itself, as always at
-    fold = 0 (fractional step). Dry cells write nothing (their edges stay first order).
+    fold = 0 (fractional step). ``pore`` False: the material has no pore variable (it is 0
+    everywhere), which is then not reconstructed. Dry cells write nothing (their edges stay
+    first order).
     """
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
@@ -60,12 +62,15 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
         for c in range(start, stop):
             if prim[c, P_H] > h_dry:
                 reconstruct_cell(
-                    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, recon
-                )
+                    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, pore,
+                    recon,
+                )  # fmt: skip
 
 
 @njit(cache=True, inline="always")
-def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, recon):
+def reconstruct_cell(
+    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, pore, recon
+):
     """The limited reconstruction of one wet cell c at its three edges (see :func:`gradient_pass`).
 
     One kg, the cell's own, serves for its neighbours' heads too: with each cell's own kg
@@ -104,7 +109,6 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         else:
             un, ut = to_edge(prim[o, P_U1], prim[o, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
             v1, v2 = from_edge(un, ut, egeo[e, E_NR1], egeo[e, E_NR2])
-        v3 = prim[o, P_P]
         w1 = rgeo[c, k, R_C1]
         w2 = rgeo[c, k, R_C2]
         g00 += w1 * (v0 - own0)
@@ -115,8 +119,6 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         g11 += w2 * (v1 - own1)
         g20 += w1 * (v2 - own2)
         g21 += w2 * (v2 - own2)
-        g30 += w1 * (v3 - own3)
-        g31 += w2 * (v3 - own3)
         lo0 = min(lo0, v0)
         hi0 = max(hi0, v0)
         lo_h = min(lo_h, h_o)
@@ -127,8 +129,12 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         hi1 = max(hi1, v1)
         lo2 = min(lo2, v2)
         hi2 = max(hi2, v2)
-        lo3 = min(lo3, v3)
-        hi3 = max(hi3, v3)
+        if pore:  # 8 % of the pass where there is none (a dry material: p = 0)
+            v3 = prim[o, P_P]
+            g30 += w1 * (v3 - own3)
+            g31 += w2 * (v3 - own3)
+            lo3 = min(lo3, v3)
+            hi3 = max(hi3, v3)
     # Phi_e / kg at the three edge midpoints [m]
     pe0 = edge_potential(cgeo, egeo, c, cell_edges[c, 0]) * inv_kg
     pe1 = edge_potential(cgeo, egeo, c, cell_edges[c, 1]) * inv_kg

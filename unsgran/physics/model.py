@@ -195,6 +195,11 @@ class Model:
             set_(self, "pore_params", np.zeros(1))
         set_(self, "phys", phys)
 
+    @property
+    def has_pore_variable(self) -> bool:
+        """True for a saturated (Iverson-Denlinger) material; a dry one carries p = 0."""
+        return isinstance(self.material, IversonDenlinger)
+
     def initial_pore_variable(self, h: np.ndarray, gn: np.ndarray, ratio: np.ndarray | float) -> np.ndarray:
         """The conserved pore variable hp for thickness h [m], normal gravity gn and lambda."""
         mat = self.material
