@@ -135,10 +135,11 @@ def test_frozen_lambda_matches_mangeney_with_reduced_friction():
     assert abs(front_num - front_ex) < 4 * dx, (front_num, front_ex, dx)
 
 
-def test_pulse_of_pore_pressure_is_advected_conservatively():
+@pytest.mark.parametrize("order", [1, 2])
+def test_pulse_of_pore_pressure_is_advected_conservatively(order):
     """A lambda pulse in a closed box with flow: integral of h p_b constant to round-off (D = 0)."""
     mesh = build_mesh(structured_rectangle(30, 6, 3.0, 0.6, pattern="crossed"))
-    sim = Simulation(mesh, Model(saturated(), switches=ONLY_TRANSPORT), Numerics(), {})
+    sim = Simulation(mesh, Model(saturated(), switches=ONLY_TRANSPORT), Numerics(order=order), {})
     x = mesh.cell_centroid[:, 0]
     h = 0.02 + 0.01 * np.exp(-((x - 1.0) ** 2) / 0.05)
     lam = 0.3 + 0.6 * np.exp(-((x - 1.2) ** 2) / 0.02)
@@ -177,3 +178,32 @@ def test_internal_friction_sets_no_resting_cell_going(gmsh_flat_square_raw):
         started += int((moving & ~before).sum())
     assert not moving.any(), np.hypot(sim.prim[:, P_U1], sim.prim[:, P_U2]).max()
     assert started <= 0.001 * mesh.n_cell, started  # the edge fluxes may push a cell or two
+
+
+def pulse_advection_error(order: int) -> float:
+    """Relative L1 error of lambda after a pulse rides 0.4 m on a uniform 3 cm layer at
+    0.5 m/s (3 m strip, 300 cells; measured where the rarefaction from the open west end
+    has not arrived, x > 1.1 m)."""
+    mesh = build_mesh(strip(3.0, 0.1, 300, n_across=2))
+    sim = Simulation(mesh, Model(saturated(), switches=ONLY_TRANSPORT), Numerics(order=order),
+                     {"west": "open", "east": "open"})  # fmt: skip
+    x = mesh.cell_centroid[:, 0]
+
+    def pulse(x):
+        return 0.3 + 0.5 * np.exp(-(((x - 1.2) / 0.08) ** 2))
+
+    sim.set_state(np.full(mesh.n_cell, 0.03), velocity=np.tile([0.5, 0.0], (mesh.n_cell, 1)),
+                  pore_pressure_ratio=pulse(x))  # fmt: skip
+    sim.run(np.array([0.8]))
+    far = x > 1.1
+    assert np.allclose(sim.q[far, H], 0.03, rtol=1e-12)  # still the uniform layer there
+    exact = pulse(x[far] - 0.4)
+    return float(np.abs(sim.prim[far, P_LAM] - exact).sum() / np.abs(exact - 0.3).sum())
+
+
+def test_second_order_reconstructs_the_pore_pressure():
+    """The pore variable is reconstructed at order 2 like the flow variables: a lambda pulse
+    advected over 40 cells keeps its shape several times better than at order 1."""
+    first, second = pulse_advection_error(1), pulse_advection_error(2)
+    print("lambda pulse L1: order 1", first, "order 2", second)
+    assert second < 0.4 * first, (first, second)
