@@ -33,21 +33,25 @@ def order_folder(key: str, scheme: str, order: int) -> str:
     return f"{key}/{scheme}" if order == 1 else f"order2/{key}/{scheme}"
 
 
-def excess_tv(res: Results, folder: str, key: str, since: float = 0.0) -> float:
-    """Largest excess total variation [mm] of the centreline thickness of a run of the
-    report, since < t <= TV_UNTIL."""
-    with res.result(folder, key) as run:
-        return run_excess_tv(run, since)
+def excess_tv_history(run: ChuteResult) -> tuple[np.ndarray, np.ndarray]:
+    """Times [s] of the outputs 0 < t <= TV_UNTIL and the excess total variation [mm] of
+    the centreline thickness at each."""
+    times, _, h = run.centreline_history()
+    keep = (times > 0.0) & (times <= TV_UNTIL + 1e-9)
+    rows = h[keep]
+    tv = np.abs(np.diff(rows, axis=1)).sum(axis=1)
+    return times[keep], 1e3 * (tv - 2.0 * (rows.max(axis=1) - rows.min(axis=1)))
+
+
+def largest_excess(times: np.ndarray, excess: np.ndarray, since: float = 0.0) -> float:
+    """Largest excess [mm] of the outputs after ``since`` [s] (NaN if there are none)."""
+    after = excess[times > since]
+    return float(after.max()) if after.size else float("nan")
 
 
 def run_excess_tv(run: ChuteResult, since: float = 0.0) -> float:
     """Largest excess total variation [mm] of the centreline thickness, since < t <= TV_UNTIL."""
-    times, _, h = run.centreline_history()
-    rows = h[(times > since) & (times <= TV_UNTIL + 1e-9)]
-    if rows.size == 0:
-        return float("nan")
-    tv = np.abs(np.diff(rows, axis=1)).sum(axis=1)
-    return float(1e3 * (tv - 2.0 * (rows.max(axis=1) - rows.min(axis=1))).max())
+    return largest_excess(*excess_tv_history(run), since)
 
 
 def order_section(res: Results, schemes: Sequence[str]) -> str:
@@ -76,9 +80,11 @@ def order_section(res: Results, schemes: Sequence[str]) -> str:
         extra = []
         for lab, (_, _, f) in zip(labels, runs, strict=True):
             m = res.get(f)
-            text = f"{lab}: excess TV {excess_tv(res, f, key):.2f} mm"
+            with res.result(f, key) as run:
+                times, excess = excess_tv_history(run)
+            text = f"{lab}: excess TV {largest_excess(times, excess):.2f} mm"
             if key == "II":
-                text += f" ({excess_tv(res, f, key, since=SHOCK_PHASE):.2f} mm after {SHOCK_PHASE:g} s)"
+                text += f" ({largest_excess(times, excess, SHOCK_PHASE):.2f} mm after {SHOCK_PHASE:g} s)"
             if key == "II" and m.shock is not None:
                 text += (
                     f", shock forms {fmt(m.shock.formation_time, '.3f')} s, "
