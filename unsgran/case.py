@@ -369,12 +369,14 @@ MAX_OUTPUTS = 1_000_000
 
 
 def _check_build(source: str, build: dict | None) -> None:
-    """``[mesh] build`` is an inline table of builder arguments: scalars only."""
+    """``[mesh] build`` is an inline table of builder arguments: scalars, or lists of strings
+    (``obstacles = ["a.gpkg", "b.gpkg"]``)."""
     for key, value in (build or {}).items():
-        if not isinstance(value, str | int | float | bool):
+        strings = isinstance(value, list) and all(isinstance(v, str) for v in value)
+        if not isinstance(value, str | int | float | bool) and not strings:
             raise CaseError(
-                f"{source}: [mesh] build.{key} = {value!r}; expected a number, string or boolean "
-                "(the arguments of the mesh builder)"
+                f"{source}: [mesh] build.{key} = {value!r}; expected a number, string, boolean or list of "
+                "strings (the arguments of the mesh builder)"
             )
 
 

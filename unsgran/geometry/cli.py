@@ -11,6 +11,7 @@ import numpy as np
 
 from unsgran.errors import UnsgranError
 from unsgran.geometry._common import min_angles_deg
+from unsgran.geometry.sizing import DEFAULT_MAX_ELEMENTS
 from unsgran.io.meshfile import write_mesh
 from unsgran.mesh.raw import RawMesh
 
@@ -84,7 +85,13 @@ def register_cli(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPar
 # Options of the DEM mode: (flag, argparse keywords). ``dest`` names are the flag's.
 TERRAIN_OPTIONS = {
     "--dem": dict(type=Path, help="DEM raster (GeoTIFF, ESRI ASCII): mesh real terrain"),
-    "--outline": dict(type=Path, help="domain outline polygon (GeoJSON, shapefile, GeoPackage)"),
+    "--outline": dict(
+        type=Path,
+        help="domain outline polygon (GeoJSON, shapefile, GeoPackage), or 'valid-data': the DEM's data area",
+    ),
+    "--outline-margin": dict(
+        type=float, help="with --outline valid-data: keep this far [m] inside the data edge (default 0)"
+    ),
     "--release": dict(type=Path, help="release area polygon(s): mesh finer in and around it"),
     "--obstacle": dict(type=Path, action="append", help="obstacle polygons, cut out as holes (repeatable)"),
     "--open": dict(type=Path, help="lines/polygons marking the open stretches of the outline"),
@@ -93,7 +100,23 @@ TERRAIN_OPTIONS = {
     "--steep-angle": dict(type=float, help="with --steep-size: refine where steeper than this [deg]"),
     "--steep-size": dict(type=float, help="edge length on terrain steeper than --steep-angle [m]"),
     "--max-turn": dict(type=float, help="refine curved terrain: max change of bed normal per edge [deg]"),
-    "--crs": dict(help="CRS of a DEM whose file has none, e.g. EPSG:32632"),
+    "--path": dict(type=Path, help="a path line (GeoJSON, shapefile, GeoPackage): mesh finer along it"),
+    "--refine-path": dict(type=float, help="edge length along --path [m]"),
+    "--path-margin": dict(type=float, help="distance from --path refined [m] (default 5 x --refine-path)"),
+    "--footprint": dict(
+        type=Path, help="result.nc of an earlier run: mesh finer where its h_max reached the threshold"
+    ),
+    "--refine-footprint": dict(type=float, help="edge length in the --footprint [m]"),
+    "--footprint-margin": dict(
+        type=float, help="distance beyond the footprint refined [m] (default 5 x --refine-footprint)"
+    ),
+    "--footprint-threshold": dict(
+        type=float, help="h_max [m] that counts as reached (default: the earlier run's hazard threshold)"
+    ),
+    "--max-elements": dict(
+        type=int, help=f"refuse meshes estimated above this many triangles (default {DEFAULT_MAX_ELEMENTS:,})"
+    ),
+    "--crs": dict(help="CRS of a DEM whose file has none, e.g. EPSG:32632, or 'local' (metres, no CRS)"),
     "--reproject": dict(
         nargs="?", const=True, default=False,
         help="warp a geographic DEM to its UTM zone (or to the CRS given, e.g. EPSG:32616)",
@@ -104,9 +127,11 @@ TERRAIN_OPTIONS = {
 def _add_terrain_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group(
         "real terrain",
-        "unsgran mesh --dem DEM --outline POLY [--release POLY] [--obstacle POLY ...] --size S "
-        "[--refine-release S2] -o MESH.msh: sizes are plan-view edge lengths [m]; writes MESH.msh and "
-        "its CRS as MESH.msh.prj. Boundary groups: 'outline' (or 'open'/'wall' with --open), 'obstacle'.",
+        "unsgran mesh --dem DEM --outline POLY|valid-data [--release POLY] [--obstacle POLY ...] --size S "
+        "[--refine-release S2] [--path LINE --refine-path S3] [--footprint RESULT.nc --refine-footprint S4] "
+        "-o MESH.msh: sizes are plan-view edge lengths [m]; the triangle count is estimated first; writes "
+        "MESH.msh and its CRS as MESH.msh.prj. Boundary groups: 'outline' (or 'open'/'wall' with --open), "
+        "'obstacle'.",
     )
     for flag, kwargs in TERRAIN_OPTIONS.items():
         group.add_argument(flag, **kwargs)
@@ -122,7 +147,8 @@ def _terrain_given(args: argparse.Namespace) -> list[str]:
 
 
 def _build_terrain(args: argparse.Namespace):
-    from unsgran.geometry.terrain import SizeSpec, terrain_mesh_from_files
+    from unsgran.geometry.terrain import SizeSpec
+    from unsgran.geometry.terrain_files import Refinements, terrain_mesh_from_files
 
     _reject_options(args, "--dem", "problem", "obelisk", "lx", "ly", "slope")
     missing = [flag for flag, value in (("--outline", args.outline), ("--size", args.size)) if value is None]
@@ -134,10 +160,28 @@ def _build_terrain(args: argparse.Namespace):
         size=args.size, refine_release=args.refine_release, refine_distance=args.refine_distance,
         steep_angle_deg=args.steep_angle, steep_size=args.steep_size, max_turn_deg=args.max_turn,
     )  # fmt: skip
+    refinements = Refinements(
+        path=args.path, path_size=args.refine_path, path_margin=args.path_margin, footprint=args.footprint,
+        footprint_size=args.refine_footprint, footprint_margin=args.footprint_margin,
+        footprint_threshold=args.footprint_threshold,
+    )  # fmt: skip
+    refinements.check({field: "--" + field for field in ("path", "footprint")} | CLI_NAMES)
+    if args.max_elements is not None and args.max_elements < 1:
+        raise ValueError(f"--max-elements must be >= 1, got {args.max_elements}")
     return terrain_mesh_from_files(
         args.dem, args.outline, spec, release=args.release, obstacles=args.obstacle or (),
         open_boundary=args.open, crs=args.crs, reproject=args.reproject, verbose=args.verbose,
+        outline_margin=args.outline_margin, refinements=refinements,
+        max_elements=args.max_elements or DEFAULT_MAX_ELEMENTS,
+        log=lambda text: print(f"unsgran mesh: {text}", flush=True),
     )  # fmt: skip
+
+
+#: Refinements fields -> command-line options, for messages.
+CLI_NAMES = {
+    "path_size": "--refine-path", "path_margin": "--path-margin", "footprint_size": "--refine-footprint",
+    "footprint_margin": "--footprint-margin", "footprint_threshold": "--footprint-threshold",
+}  # fmt: skip
 
 
 def run_mesh(args: argparse.Namespace) -> int:
@@ -146,12 +190,13 @@ def run_mesh(args: argparse.Namespace) -> int:
         if args.dem is not None:
             if args.kind is not None:
                 raise ValueError(f"give either a kind ({args.kind}) or --dem, not both")
-            from unsgran.geometry.terrain import write_terrain_mesh
+            from unsgran.geometry.terrain_files import write_terrain_mesh
 
             terrain = _build_terrain(args)
             path = write_terrain_mesh(terrain, args.output)
             print(_summary(terrain.raw, path))
-            print(f"  quality: {terrain.summary()}; CRS written to {path}.prj")
+            where = f"CRS written to {path}.prj" if terrain.crs_wkt else "no CRS (local coordinates)"
+            print(f"  quality: {terrain.summary()}; {where}")
             return 0
         if args.kind is None:
             raise ValueError("give what to mesh (flume, plane, rectangle) or --dem DEM --outline POLY")

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import gmsh
 import numpy as np
@@ -33,6 +32,7 @@ from shapely.geometry.polygon import orient
 from unsgran.errors import MeshError
 from unsgran.geometry import _gmsh
 from unsgran.geometry._common import min_angles_deg
+from unsgran.geometry.sizing import DEFAULT_MAX_ELEMENTS, Zone, estimate_triangles, grid_mask, zone_sizes
 from unsgran.mesh.raw import RawMesh
 from unsgran.terrain.dem import check_coverage
 from unsgran.terrain.raster import Raster
@@ -55,6 +55,8 @@ class SizeSpec:
         to the other (edge <= radians(max_turn) / curvature), not below the smallest other
         size / 2.
     gradation : the size grows by at most this fraction of the distance [m/m].
+    zones : further refinement by distance to a geometry (a path line, the footprint of
+        an earlier run), see :class:`unsgran.geometry.sizing.Zone`.
     """
 
     size: float
@@ -64,6 +66,7 @@ class SizeSpec:
     steep_size: float | None = None
     max_turn_deg: float | None = None
     gradation: float = 0.3
+    zones: tuple[Zone, ...] = ()
 
     def __post_init__(self) -> None:
         for name in ("size", "refine_release", "refine_distance", "steep_size", "max_turn_deg", "gradation"):
@@ -77,7 +80,8 @@ class SizeSpec:
 
     @property
     def smallest(self) -> float:
-        return min(s for s in (self.size, self.refine_release, self.steep_size) if s is not None)
+        sizes = (self.size, self.refine_release, self.steep_size, *(z.size for z in self.zones))
+        return min(s for s in sizes if s is not None)
 
 
 @dataclass
@@ -106,13 +110,20 @@ def dem_mesh(
     obstacles: list[Polygon] | tuple[Polygon, ...] = (),
     open_boundary: BaseGeometry | None = None,
     verbose: bool = False,
+    max_elements: int | None = DEFAULT_MAX_ELEMENTS,
+    log=None,
 ) -> TerrainMesh:
     """Mesh ``outline`` minus ``obstacles`` on ``dem`` (all in the DEM's projected CRS, metres).
+
+    Before gmsh runs, the triangle count is estimated from the size field and passed to
+    ``log`` (a callable taking one line of text, or None); above ``max_elements`` (None:
+    no limit) nothing is meshed.
 
     Raises
     ------
     MeshError : the outline is invalid, the release polygon is (partly) outside it, an
-        obstacle lies outside it or cuts the domain apart.
+        obstacle lies outside it or cuts the domain apart, or the estimated triangle count
+        exceeds ``max_elements``.
     CaseError : the domain reaches beyond the DEM or over no-data cells (names where).
     """
     domain = _domain(outline, obstacles)
@@ -121,6 +132,15 @@ def dem_mesh(
     check_coverage(dem, domain, "outline")
     rings = _labelled_rings(domain, spec.size, obstacles, open_boundary)
     sizes = SizeGrid.build(dem, domain, spec, release)
+    estimate = sizes.estimate(domain)
+    if log is not None:
+        log(f"estimated {estimate:,} triangles (sizes {float(sizes.values.min()):.3g}..{spec.size:.3g} m)")
+    if max_elements is not None and estimate > max_elements:
+        raise MeshError(
+            f"the mesh of {dem.source} would have about {estimate:,} triangles, more than the limit of "
+            f"{max_elements:,}; use larger sizes (--size, the refinements), a smaller outline, or raise the "
+            "limit (--max-elements N, or max_elements in [mesh] build)"
+        )
     source = f"DEM {dem.source}, size={spec.size} m"
     with _gmsh.gmsh_session(verbose):
         _add_domain(rings)
@@ -305,7 +325,14 @@ class SizeGrid:
             size = np.minimum(size, _release_sizes(release, gx, gy, step, spec))
         if spec.steep_size is not None or spec.max_turn_deg is not None:
             size = np.minimum(size, _terrain_sizes(dem, gx, gy, spec))
+        for zone in spec.zones:
+            size = np.minimum(size, zone_sizes(zone, spec.size, float(x_min), float(y_min), step, size.shape))
         return cls(_limit_gradation(size, step, spec.gradation), float(x_min), float(y_min), float(step))
+
+    def estimate(self, domain: BaseGeometry) -> int:
+        """Triangles gmsh will make of ``domain`` with these sizes (about 10 %)."""
+        inside = grid_mask(domain, self.x0, self.y0, self.step, self.values.shape, touched=False)
+        return estimate_triangles(self.values, inside, self.step)
 
 
 def _release_sizes(release: BaseGeometry, gx, gy, step: float, spec: SizeSpec) -> np.ndarray:
@@ -384,102 +411,16 @@ def _with_quality(raw: RawMesh, crs_wkt: str | None) -> TerrainMesh:
     )
 
 
-def terrain_mesh_from_files(
-    dem: str | Path,
-    outline: str | Path,
-    spec: SizeSpec,
-    release: str | Path | None = None,
-    obstacles: list[str | Path] | tuple[str | Path, ...] = (),
-    open_boundary: str | Path | None = None,
-    crs: str | None = None,
-    reproject: bool | str = False,
-    option: str = "--reproject",
-    verbose: bool = False,
-) -> TerrainMesh:
-    """:func:`dem_mesh` from files: a DEM raster and vector files of the polygons.
-
-    The DEM gets a projected CRS first (``crs`` declares one for files without,
-    ``reproject`` warps a geographic one, see :func:`unsgran.terrain.crs.resolve_raster_crs`);
-    the polygons are read in any ring orientation and reprojected to it.
-    """
-    from unsgran.terrain.dem import load_dem
-    from unsgran.terrain.polygons import read_features, read_outline, read_polygon
-
-    raster = load_dem(dem, crs, reproject, option)
-    run_crs = raster.crs_wkt
-    outline_polygon = read_outline(outline, run_crs)
-    release_area = read_polygon(release, run_crs, "release polygon") if release is not None else None
-    obstacle_polygons = [p for path in obstacles for p in read_features(path, run_crs, "obstacle").polygons()]
-    open_geometry = (
-        shapely.union_all(read_features(open_boundary, run_crs, "open boundary", lines=True).geometries)
-        if open_boundary is not None
-        else None
-    )
-    return dem_mesh(raster, outline_polygon, spec, release_area, obstacle_polygons, open_geometry, verbose)
+# The file-level builders live in terrain_files (they import this module).
+_FILE_LEVEL = (
+    "terrain_mesh_from_files", "write_terrain_mesh", "build_case_terrain_mesh", "CASE_SIZE_KEYS",
+    "CASE_FILE_KEYS",
+)  # fmt: skip
 
 
-def write_terrain_mesh(mesh: TerrainMesh, path: str | Path) -> Path:
-    """Write the mesh as .msh and its CRS as ``MESH.msh.prj``; neither is left half-written.
+def __getattr__(name: str):
+    if name in _FILE_LEVEL:
+        from unsgran.geometry import terrain_files
 
-    If the sidecar cannot be written, the new .msh is removed again.
-    """
-    from unsgran.io.meshfile import write_mesh
-    from unsgran.terrain.dem import crs_sidecar, write_crs_sidecar
-
-    path = write_mesh(mesh.raw, path)
-    try:
-        if mesh.crs_wkt is not None:
-            write_crs_sidecar(path, mesh.crs_wkt)
-        else:
-            crs_sidecar(path).unlink(missing_ok=True)
-    except BaseException:
-        path.unlink(missing_ok=True)
-        raise
-    return path
-
-
-# ``[mesh] build = { kind = "dem", ... }`` keys -> SizeSpec fields (sizes) or file options.
-CASE_SIZE_KEYS = {
-    "size": "size", "refine_release": "refine_release", "refine_distance": "refine_distance",
-    "steep_angle": "steep_angle_deg", "steep_size": "steep_size", "max_turn": "max_turn_deg",
-}  # fmt: skip
-CASE_FILE_KEYS = ("outline", "release", "obstacles", "open")
-
-
-def build_case_terrain_mesh(case, build: dict, path: Path) -> Path:
-    """Build ``[mesh] file`` from ``[mesh] build = {kind = "dem", outline = ..., size = ...}``.
-
-    The DEM and its CRS options come from ``[terrain]``; ``release`` defaults to
-    ``[release] polygon`` (refined with ``refine_release``); ``obstacles`` is a file or a
-    list of files. Writes the .msh and its .prj sidecar.
-    """
-    from unsgran.errors import CaseError
-
-    where = f"{case.source}: [mesh] build (kind = 'dem')"
-    terrain = case["terrain"]
-    if "dem" not in terrain:
-        raise CaseError(f"{where} needs [terrain] dem, the DEM to mesh")
-    unknown = sorted(set(build) - set(CASE_SIZE_KEYS) - set(CASE_FILE_KEYS))
-    if unknown:
-        raise CaseError(
-            f"{where}: unknown key(s) {unknown}; known: {sorted([*CASE_SIZE_KEYS, *CASE_FILE_KEYS])}"
-        )
-    for key in ("outline", "size"):
-        if key not in build:
-            raise CaseError(f"{where} needs {key!r}")
-    try:
-        spec = SizeSpec(**{field: float(build[key]) for key, field in CASE_SIZE_KEYS.items() if key in build})
-    except (TypeError, ValueError) as err:
-        raise CaseError(f"{where}: {err}") from None
-    release = build.get("release", case["release"].get("polygon"))
-    obstacles = build.get("obstacles", [])
-    obstacles = [obstacles] if isinstance(obstacles, str) else list(obstacles)
-    mesh = terrain_mesh_from_files(
-        case.path(terrain["dem"]), case.path(build["outline"]), spec,
-        release=case.path(release) if release else None,
-        obstacles=[case.path(o) for o in obstacles],
-        open_boundary=case.path(build["open"]) if "open" in build else None,
-        crs=terrain.get("crs"), reproject=terrain.get("reproject", False), option="[terrain] reproject",
-    )  # fmt: skip
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return write_terrain_mesh(mesh, path)
+        return getattr(terrain_files, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -249,6 +249,14 @@ def export_result(
     if rasters:
         thr = default_threshold(ds) if threshold is None else threshold
         grid = export_grid(ds, dem, cell_size)
+        if grid.crs_wkt is None:
+            import logging
+
+            logging.getLogger("unsgran").warning(
+                "unsgran: %s has no CRS (local coordinates, e.g. [terrain] crs = 'local'): the rasters and "
+                "runout.gpkg carry no geographic CRS",
+                source or "the result",
+            )
         written += write_hazard_rasters(ds, folder / "rasters", grid, thr, source)
         written.append(write_runout(ds, folder / "rasters" / "runout.gpkg", thr, source))
     if vtu:

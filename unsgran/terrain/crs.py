@@ -4,6 +4,8 @@ The solver works in metres on a projected plane (x east, y north, z up). A DEM i
 geographic CRS (degrees) is either refused with an error naming the CRS and the option
 that fixes it, or — on request — warped to a projected CRS: the UTM zone of the DEM's
 centre (``reproject = true``) or any CRS the user names (``reproject = "EPSG:32616"``).
+``crs = "local"`` declares a DEM in metres in a local frame (a laboratory flume, a
+synthetic slope): it keeps no CRS, and neither do the mesh and the outputs.
 """
 
 from __future__ import annotations
@@ -18,6 +20,15 @@ from unsgran.terrain.raster import Raster
 
 if TYPE_CHECKING:  # pyproj is imported on first use: runs without a CRS never need it
     from pyproj import CRS, Transformer
+
+
+#: ``crs = "local"``: a laboratory or synthetic DEM in metres with no geographic CRS.
+LOCAL = "local"
+
+
+def is_local(text: str | None) -> bool:
+    """True for ``crs = "local"`` (any case)."""
+    return isinstance(text, str) and text.strip().lower() == LOCAL
 
 
 def parse_crs(text: str, where: str) -> CRS:
@@ -79,7 +90,8 @@ def resolve_raster_crs(
     ----------
     raster : as read from its file.
     declared : a CRS for files that have none (``[terrain] crs``); an error if it
-        contradicts the file's own.
+        contradicts the file's own. ``"local"``: the raster is in metres in a local
+        frame (a laboratory or synthetic DEM) and keeps no CRS.
     reproject : ``False`` (refuse a geographic or non-metre CRS), ``True`` (warp to the UTM
         zone of the raster's centre) or a CRS to warp to.
     option : how the user sets these, for the messages (e.g. "[terrain] reproject").
@@ -87,6 +99,15 @@ def resolve_raster_crs(
     from pyproj import CRS
 
     crs_text = raster.crs_wkt
+    if is_local(declared):
+        if crs_text is not None:
+            raise CaseError(
+                f"{raster.source}: the {what} says its CRS is {describe(crs_text)}, but "
+                f"{_crs_option(option)} = 'local' was declared; remove the declaration (or the file's CRS)"
+            )
+        if reproject not in (False, None):
+            raise CaseError(f"{raster.source}: a 'local' CRS cannot be reprojected; remove {option}")
+        return raster
     if declared is not None:
         wanted = parse_crs(declared, _crs_option(option))
         if crs_text is not None and not same_crs(crs_text, wanted):
@@ -99,8 +120,9 @@ def resolve_raster_crs(
     if crs_text is None:
         raise CaseError(
             f"{raster.source}: the {what} has no coordinate reference system. Declare it "
-            f"({_crs_option(option)} = 'EPSG:<code>'), put a .prj file next to an ESRI ASCII grid, "
-            "or set it in the file (gdal_edit.py -a_srs EPSG:<code>)"
+            f"({_crs_option(option)} = 'EPSG:<code>', or 'local' for a laboratory or synthetic DEM in "
+            "metres), put a .prj file next to an ESRI ASCII grid, or set it in the file "
+            "(gdal_edit.py -a_srs EPSG:<code>)"
         )
     crs = CRS.from_user_input(crs_text)
     if reproject is False or reproject is None:

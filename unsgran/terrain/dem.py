@@ -9,6 +9,7 @@ mesh's sidecar, ``[terrain] crs``, or none.
 from __future__ import annotations
 
 import functools
+import logging
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -16,7 +17,7 @@ import numpy as np
 
 from unsgran.errors import CaseError
 from unsgran.io.atomic import write_text_atomic
-from unsgran.terrain.crs import describe, parse_crs, resolve_raster_crs, same_crs
+from unsgran.terrain.crs import describe, is_local, parse_crs, resolve_raster_crs, same_crs
 from unsgran.terrain.raster import Raster, read_raster
 
 if TYPE_CHECKING:
@@ -26,24 +27,62 @@ CASE_OPTION = "[terrain] reproject"
 
 
 def load_dem(
-    path: str | Path, crs: str | None = None, reproject: bool | str = False, option: str = CASE_OPTION
+    path: str | Path,
+    crs: str | None = None,
+    reproject: bool | str = False,
+    option: str = CASE_OPTION,
+    crs_from: str | Path | None = None,
 ) -> Raster:
     """Read a DEM and give it a projected CRS in metres (see :func:`resolve_raster_crs`).
 
-    Results are cached by file (path and modification time) and options, so a run that
-    samples the DEM for the mesh and again for its outputs reads and warps it once.
+    ``crs_from`` is a vector file (the release polygons) whose CRS the DEM takes when its
+    file has none and ``crs`` declares none; that is said in a warning on the ``unsgran``
+    logger. Results are cached by file (path and modification time) and options, so a run
+    that samples the DEM for the mesh and again for its outputs reads and warps it once.
     """
     path = Path(path).resolve()
     mtime = path.stat().st_mtime_ns if path.exists() else 0
-    return _load_dem(str(path), mtime, crs, reproject, option)
+    source = str(Path(crs_from).resolve()) if crs_from is not None else None
+    return _load_dem(str(path), mtime, crs, reproject, option, source)
 
 
 @functools.lru_cache(maxsize=4)
-def _load_dem(path: str, mtime: int, crs: str | None, reproject: bool | str, option: str) -> Raster:
+def _load_dem(
+    path: str, mtime: int, crs: str | None, reproject: bool | str, option: str, crs_from: str | None
+) -> Raster:
     del mtime  # part of the cache key only
-    raster = resolve_raster_crs(read_raster(path), crs, reproject, option)
+    raster = read_raster(path)
+    if raster.crs_wkt is None and crs is None and crs_from is not None:
+        crs = _borrowed_crs(raster, crs_from)
+    raster = resolve_raster_crs(raster, crs, reproject, option)
     raster.values.setflags(write=False)  # shared by the cache: nobody may change it
     return raster
+
+
+def _borrowed_crs(raster: Raster, vector: str) -> str | None:
+    """The CRS of ``vector`` for a DEM without one (None if the file has none, or only
+    GeoJSON's default WGS 84 while the DEM's coordinates cannot be degrees)."""
+    import pyogrio
+    from pyproj import CRS
+
+    if not Path(vector).is_file():
+        return None
+    try:
+        wkt = pyogrio.read_info(vector).get("crs")
+    except Exception:  # an unreadable file is reported where it is read
+        return None
+    if not wkt:
+        return None
+    x_min, y_min, x_max, y_max = raster.bounds
+    degrees = -360 <= x_min and x_max <= 360 and -90 <= y_min and y_max <= 90
+    if CRS.from_user_input(wkt).is_geographic and not degrees:
+        return None
+    logging.getLogger("unsgran").warning(
+        "unsgran: %s has no coordinate reference system; taking %s from the release polygons %s "
+        "(declare [terrain] crs / --crs to choose another)",
+        raster.source, describe(wkt), vector,
+    )  # fmt: skip
+    return CRS.from_user_input(wkt).to_wkt()
 
 
 def check_coverage(dem: Raster, domain: BaseGeometry, what: str = "outline") -> None:
@@ -86,7 +125,11 @@ def case_dem(case) -> Raster | None:
     terrain = case["terrain"]
     if "dem" not in terrain:
         return None
-    return load_dem(case.path(terrain["dem"]), terrain.get("crs"), terrain.get("reproject", False))
+    polygon = case["release"].get("polygon")
+    return load_dem(
+        case.path(terrain["dem"]), terrain.get("crs"), terrain.get("reproject", False),
+        crs_from=case.path(polygon) if polygon else None,
+    )  # fmt: skip
 
 
 def case_crs_wkt(case, mesh_file: str | Path | None = None) -> str | None:
@@ -96,6 +139,13 @@ def case_crs_wkt(case, mesh_file: str | Path | None = None) -> str | None:
         return dem.crs_wkt
     declared = case["terrain"].get("crs")
     sidecar = read_crs_sidecar(mesh_file) if mesh_file is not None else None
+    if is_local(declared):
+        if sidecar is not None:
+            raise CaseError(
+                f"{case.source}: [terrain] crs = 'local' but the mesh's {crs_sidecar(mesh_file)} says "
+                f"{describe(sidecar)}; remove one"
+            )
+        return None
     if sidecar is not None and declared is not None and not same_crs(sidecar, declared):
         raise CaseError(
             f"{case.source}: [terrain] crs = {declared!r} but the mesh's {crs_sidecar(mesh_file)} says "
