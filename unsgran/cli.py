@@ -1,4 +1,4 @@
-"""Command line: ``unsgran run | check | mesh | export | render | paper | ensemble``."""
+"""Command line: ``unsgran run | check | mesh | export | render | paper | ensemble | analyse``."""
 
 from __future__ import annotations
 
@@ -72,6 +72,9 @@ def parser() -> argparse.ArgumentParser:
     from unsgran.ensemble.cli import register_cli as register_ensemble
 
     register_ensemble(sub)
+    from unsgran.analysis.cli import register_cli as register_analyse
+
+    register_analyse(sub)
     return ap
 
 

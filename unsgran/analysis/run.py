@@ -1,0 +1,91 @@
+"""What the analysis reads from a result.nc: the mesh, thickness and speed over time, peaks.
+
+The only I/O of the analysis besides the path file and the report: everything else works
+on the arrays of a :class:`RunData`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from unsgran.errors import CaseError
+
+
+@dataclass(frozen=True)
+class RunData:
+    """One run's fields, SI units throughout.
+
+    nodes : (n_node, 3) node x, y, z [m]; faces : (n_face, 3) node indices;
+    times : (n_time,) output times [s]; h : (n_time, n_face) bed-normal thickness [m];
+    speed : (n_time, n_face) [m/s]; h_max : (n_face,) peak thickness over every step [m];
+    density : bulk density [kg/m^3]; outflow : volume that left the domain by the last
+    output [m^3]; threshold : the run's hazard threshold [m]; crs_wkt : its CRS or None.
+    """
+
+    name: str
+    nodes: np.ndarray
+    faces: np.ndarray
+    times: np.ndarray
+    h: np.ndarray
+    speed: np.ndarray
+    h_max: np.ndarray
+    density: float
+    outflow: float
+    threshold: float
+    crs_wkt: str | None
+
+    @property
+    def centroids(self) -> np.ndarray:
+        """(n_face, 3) face centroids [m]."""
+        return self.nodes[self.faces].mean(axis=1)
+
+    @property
+    def plan_area(self) -> np.ndarray:
+        """(n_face,) plan-view (x, y) areas [m^2]."""
+        a, b, c = (self.nodes[self.faces[:, k], :2] for k in range(3))
+        u, v = b - a, c - a
+        return 0.5 * np.abs(u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0])
+
+    @property
+    def true_area(self) -> np.ndarray:
+        """(n_face,) 3-D areas [m^2]: thickness x true area is the volume."""
+        a, b, c = (self.nodes[self.faces[:, k]] for k in range(3))
+        return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
+def run_name(path: Path) -> str:
+    """``out/site/result.nc`` -> ``site``; other files by their stem."""
+    return path.parent.name if path.name == "result.nc" and path.parent.name else path.stem
+
+
+def read_run(path: str | Path, name: str | None = None) -> RunData:
+    """Read a result.nc into a :class:`RunData`.
+
+    Raises :class:`CaseError` when the file is missing or is not an unsgran result.
+    """
+    import xarray as xr
+
+    from unsgran.io.export import crs_of, default_threshold, density_of
+
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"result file {path} does not exist")
+    try:
+        ds = xr.open_dataset(path, engine="netcdf4", decode_timedelta=False)
+    except (OSError, ValueError) as err:
+        raise CaseError(f"{path}: cannot read it as a result.nc ({err})") from None
+    with ds:
+        need = ("mesh2d_node_x", "mesh2d_node_y", "mesh2d_node_z", "mesh2d_face_nodes", "h", "speed", "h_max")
+        if missing := [v for v in need if v not in ds]:
+            raise CaseError(f"{path}: not an unsgran result.nc (no {missing}); give the result of a run")
+        nodes = np.column_stack([ds[f"mesh2d_node_{c}"].values for c in "xyz"]).astype(float)
+        outflow = float(ds["outflow_volume"].values[-1]) if "outflow_volume" in ds else 0.0
+        return RunData(
+            name=name or run_name(path), nodes=nodes, faces=ds["mesh2d_face_nodes"].values.astype(np.int64),
+            times=ds["time"].values.astype(float), h=ds["h"].values.astype(float),
+            speed=ds["speed"].values.astype(float), h_max=ds["h_max"].values.astype(float),
+            density=density_of(ds), outflow=outflow, threshold=default_threshold(ds), crs_wkt=crs_of(ds),
+        )  # fmt: skip
