@@ -227,3 +227,19 @@ def test_local_crs_meshes_without_a_crs(tmp_path, capsys):
     write_dem(tmp_path / "utm.tif", slope_dem(PROFILE, (-20, -70, 320, 70), 4.0, crs_wkt=UTM32))
     with pytest.raises(CaseError, match="'local' was declared"):
         load_dem(tmp_path / "utm.tif", "local")
+
+
+def test_exports_of_a_local_run_carry_no_crs_and_say_so(tmp_path, caplog):
+    import rasterio
+
+    from unsgran.io.export import export_result
+
+    dem = dataclasses.replace(slope_dem(PROFILE, (-20, -70, 320, 70), 4.0), crs_wkt=None)
+    raw = dem_mesh(dem, shapely.box(0, -50, 300, 50), SizeSpec(size=25.0)).raw
+    c = raw.nodes[raw.triangles].mean(axis=1)
+    write_result(fake_result(raw, np.where(c[:, 0] < 100, 1.0, 0.0), None), tmp_path / "result.nc")
+    with caplog.at_level("WARNING", logger="unsgran"):
+        export_result(tmp_path / "result.nc", tmp_path, vtu=False, cell_size=10.0, threshold=0.5)
+    assert "carry no geographic CRS" in caplog.text
+    with rasterio.open(tmp_path / "rasters" / "peak_thickness.tif") as src:
+        assert src.crs is None and src.read(1, masked=True).max() == 1.0

@@ -86,7 +86,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
     },
     "terrain": {
         "dem": Key((str,), None, "DEM raster (GeoTIFF or ESRI ASCII) sampled at the nodes for z"),
-        "crs": Key((str,), None, "CRS of a DEM (or mesh) whose file has none, e.g. 'EPSG:32632'"),
+        "crs": Key(
+            (str,),
+            None,
+            "CRS of a DEM (or mesh) whose file has none, e.g. 'EPSG:32632', or 'local' (metres, no CRS)",
+        ),
         "reproject": Key(
             (bool, str), False, "warp a geographic DEM: true = to its UTM zone, or a CRS like 'EPSG:32616'"
         ),

@@ -187,19 +187,25 @@ def analyse(
         deposit_volume_m3=float(volumes[1]), outflow_volume_m3=run.outflow,
         max_thickness_m=float(run.h_max.max()), max_speed_ms=float(v_peak.max()),
         max_pressure_kpa=float(pressure.max()),
-        profile=profile_along(run, path, v_peak, pressure),
+        profile=profile_along(run, path, v_peak, pressure, affected),
     )  # fmt: skip
 
 
 def profile_along(
-    run: RunData, path: LineString, v_peak: np.ndarray, pressure: np.ndarray, corridor: float = math.inf
+    run: RunData,
+    path: LineString,
+    v_peak: np.ndarray,
+    pressure: np.ndarray,
+    affected: np.ndarray,
+    corridor: float = math.inf,
 ) -> Profile:
-    """The :class:`Profile` of ``run`` on stations one median edge apart.
+    """The :class:`Profile` of ``run`` on stations about one edge of the ``affected`` faces
+    apart (their median sqrt(plan area)).
 
     Faces whose centroids lie farther than ``corridor`` [m] from the path are left out.
     """
     centroids = run.centroids
-    ds = max(float(np.median(np.sqrt(run.plan_area))), 1e-9)
+    ds = max(float(np.median(np.sqrt(run.plan_area[affected]))), 1e-9)
     n = max(int(math.ceil(path.length / ds)), 1)
     s = np.linspace(0.0, path.length, n + 1)
     xy = points_at(path, s)

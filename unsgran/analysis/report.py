@@ -134,6 +134,10 @@ def profile_figure(analyses: list[Analysis], path: Path) -> Path:
     if len(analyses) > 1:
         axes[1].legend(fontsize=8)
     axes[-1].set_xlabel("station along the path [m] (plan view)")
+    lo = min(a.top_s_m for a in analyses)
+    hi = max(a.runout_s_m for a in analyses)
+    pad = 0.25 * (hi - lo) + 1e-9
+    axes[-1].set_xlim(max(lo - pad, float(first.s[0])), min(hi + pad, float(first.s[-1])))
     fig.tight_layout()
     return _save(fig, path)
 
@@ -156,9 +160,15 @@ def map_figure(analysis: Analysis, run: RunData, path: Path) -> Path:
     ax.plot(line[:, 0], line[:, 1], "r-", lw=1.2, label=f"path ({analysis.path_source})")
     ax.plot(*analysis.runout_xyz[:2], "rv", ms=9, label="runout point")
     ax.plot(*analysis.top_xyz[:2], "r^", ms=8, label="release top")
-    ax.set_xlim(run.nodes[:, 0].min(), run.nodes[:, 0].max())
-    ax.set_ylim(run.nodes[:, 1].min(), run.nodes[:, 1].max())
+    # The flow and its surroundings: the affected and released faces, padded by half their size
+    shown_faces = (run.h_max >= analysis.threshold_m) | (run.h[0] > 0)
+    xy = run.nodes[run.faces[shown_faces]].reshape(-1, 3)[:, :2]
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    pad = 0.5 * max(hi - lo) + 1e-9
+    ax.set_xlim(max(lo[0] - pad, run.nodes[:, 0].min()), min(hi[0] + pad, run.nodes[:, 0].max()))
+    ax.set_ylim(max(lo[1] - pad, run.nodes[:, 1].min()), min(hi[1] + pad, run.nodes[:, 1].max()))
     ax.set_aspect("equal")
+    ax.ticklabel_format(useOffset=False, style="plain")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.legend(fontsize=8, loc="best")
