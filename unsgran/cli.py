@@ -17,9 +17,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.resume is not None and args.out is not None and args.out != args.resume:
         raise UnsgranError(f"--resume {args.resume} writes into {args.resume}; leave out --out {args.out}")
     out = args.resume or (args.out if args.out is not None else Path("out") / Path(args.case).stem)
-    ds = run(
-        args.case, out_dir=out, progress=None if not args.quiet else False, resume=args.resume is not None
-    )
+    ds = run(args.case, out_dir=out, progress=progress_choice(args), resume=args.resume is not None)
     a = ds.attrs
     print(
         f"{args.case or a['case_file']}: {a['steps']} steps to t = {a['end_time_s']:.4g} s "
@@ -28,6 +26,23 @@ def _run(args: argparse.Namespace) -> int:
         f"{'at rest' if a['at_rest'] else 'still moving'}; wrote {out / 'result.nc'}"
     )
     return 0
+
+
+def add_progress_options(p: argparse.ArgumentParser, default: bool | None = True) -> None:
+    """``--progress/--no-progress`` (and ``-q``, the same as ``--no-progress``) on ``p``."""
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=default,
+        help="show progress: a bar on a terminal, else a log line per percent of the simulated "
+        "time (at most one a minute) with time, steps and wall time (default: on)",
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress (same as --no-progress)")
+
+
+def progress_choice(args: argparse.Namespace) -> bool | None:
+    """The ``progress`` argument of the run functions from the parsed options."""
+    return False if args.quiet else args.progress
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -50,7 +65,7 @@ def parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="continue the unfinished run in DIR from DIR/checkpoint.npz (bit-identical result)",
     )
-    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_progress_options(r)
     r.set_defaults(func=_run)
     c = sub.add_parser("check", help="validate a case (files, keys, mesh) without running it")
     c.add_argument("case", type=Path)

@@ -164,7 +164,7 @@ def advance(
     step) when ``flag`` is set.
     """
     outputs = np.asarray(outputs, dtype=float)
-    bar = progress_bar(float(outputs[-1]) if len(outputs) else 0.0, sim.time, progress)
+    bar = progress_bar(float(outputs[-1]) if len(outputs) else 0.0, sim.time, progress, lambda: sim.steps)
     spent = sim.wall_time
     started = time.perf_counter()
     try:

@@ -53,12 +53,15 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--cell-size", type=float, help="raster cell [m] for the probability maps without a DEM")
     p.add_argument("--no-rasters", action="store_true", help="skip the probability GeoTIFFs")
     p.add_argument("--dry-run", action="store_true", help="list the members and their folders; run nothing")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    from unsgran.cli import add_progress_options
+
+    add_progress_options(p, default=None)  # default: a bar on a terminal only
     p.set_defaults(func=_ensemble)
     return p
 
 
 def _ensemble(args: argparse.Namespace) -> int:
+    from unsgran.cli import progress_choice
     from unsgran.ensemble.workflow import load_ensemble, run_ensemble
 
     if args.workers is not None and args.scheduler is not None:
@@ -80,7 +83,7 @@ def _ensemble(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     result = run_ensemble(
         ensemble, out, scheduler=args.scheduler, workers=args.workers,
-        progress=None if not args.quiet else False, rasters=not args.no_rasters, cell_size=args.cell_size,
+        progress=progress_choice(args), rasters=not args.no_rasters, cell_size=args.cell_size,
         log=lambda text: print(f"unsgran ensemble: {text}", file=sys.stderr),
     )  # fmt: skip
     wall = time.perf_counter() - start

@@ -59,7 +59,9 @@ def register_cli(subparsers) -> None:
         action="store_true",
         help="no runs: remeasure the results in OUT/runs.json, redo figures and report",
     )
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    from unsgran.cli import add_progress_options
+
+    add_progress_options(p, default=None)  # default: bars on a terminal only
     p.set_defaults(func=handler)
 
 
@@ -85,7 +87,7 @@ def handler(args: argparse.Namespace) -> int:
             remeasure(outcome, out)
     else:
         specs = plan(out, args.problems, args.schemes, args.quick, studies=not args.no_studies)
-        progress = False if args.quiet else None
+        progress = False if args.quiet else args.progress
         outcomes = run_all(specs, out, args.jobs, args.threads, args.reuse, progress)
     run_wall = time.perf_counter() - start
     path = write_report(out, outcomes, args.quick, args.schemes, None if args.report_only else run_wall)
