@@ -122,8 +122,10 @@ def test_mesh_was_built_with_groups_and_crs(run):
 
 def test_result_has_the_crs_and_the_ugrid_layout(run):
     _, out = run
-    ds = xr.open_dataset(out / "result.nc")
+    ds = xr.open_dataset(out / "result.nc", decode_times=False)
     assert CRS.from_user_input(ds[CRS_VAR].attrs["crs_wkt"]) == UTM16
+    assert CRS.from_user_input(ds[CRS_VAR].attrs["wkt"]) == UTM16 and ds[CRS_VAR].attrs["wkt"].isascii()
+    assert ds[CRS_VAR].attrs["epsg"] == 32616 and ds[CRS_VAR].attrs["EPSG_code"] == "EPSG:32616"
     assert ds["mesh2d_face_nodes"].dtype == np.int32 and ds["mesh2d_face_nodes"].attrs["start_index"] == 0
     assert ds["time"].dtype == np.float64
     assert list(ds.indexes) == ["time"]  # no index variables for the mesh dimensions
@@ -165,20 +167,28 @@ def test_vtk_ugrid_reader_and_xugrid_read_the_result(run):
     assert uds.ugrid.grid.crs == UTM16
 
 
-def test_hazard_rasters_are_on_the_dem_grid_and_crs(run):
+def test_hazard_rasters_are_at_the_mesh_resolution_on_the_dem_corners(run):
     folder, out = run
+    from unsgran.io.export import mesh_cell_size
     from unsgran.terrain.dem import load_dem
 
     dem = load_dem(folder / "dem.tif", reproject=True)  # the grid the run used (UTM 16N)
     ds = read_result(out / "result.nc")
+    x, y, faces = (ds[n].values for n in ("mesh2d_node_x", "mesh2d_node_y", "mesh2d_face_nodes"))
+    edges = np.hypot(x[faces] - x[np.roll(faces, 1, axis=1)], y[faces] - y[np.roll(faces, 1, axis=1)])
+    cell = mesh_cell_size(ds)
+    assert 0.75 * 0.5 * np.median(edges) <= cell <= 0.5 * np.median(edges)  # half the median edge, rounded
+    assert cell != pytest.approx(dem.dx)  # not the DEM's cell
     h_max_grid = None
     for name in ("peak_thickness", "peak_speed", "peak_pressure", "deposit_thickness", "arrival_time"):
         with rasterio.open(out / "rasters" / f"{name}.tif") as src:
             assert CRS.from_user_input(src.crs.to_wkt()) == UTM16, name
             t = src.transform
-            assert (t.a, t.e) == pytest.approx((dem.dx, -dem.dy)), name
-            for offset, cell in (((t.c - dem.x0) / dem.dx, "column"), ((dem.y0 - t.f) / dem.dy, "row")):
-                assert offset == pytest.approx(round(offset), abs=1e-9), (name, cell)  # whole DEM cells
+            assert (t.a, t.e) == pytest.approx((cell, -cell)), name
+            for offset, side in (((t.c - dem.x0) / cell, "column"), ((dem.y0 - t.f) / cell, "row")):
+                assert offset == pytest.approx(round(offset), abs=1e-6), (name, side)  # on the DEM's corner
+            assert t.c <= x.min() and t.f >= y.max()  # covers the mesh
+            assert t.c + src.width * cell >= x.max() and t.f - src.height * cell <= y.min()
             values = src.read(1, masked=True)
             assert src.nodata == -9999.0 and values.mask.any() and (~values.mask).sum() > 100
             if name == "peak_thickness":
@@ -250,8 +260,25 @@ def test_export_command_redoes_the_outputs(run, tmp_path, capsys):
     )
     printed = capsys.readouterr().out
     assert "peak_speed.tif" in printed and "runout.gpkg" in printed and "paraview" not in printed
-    with rasterio.open(tmp_path / "rasters" / "peak_thickness.tif") as src:  # still the run's DEM grid
-        assert src.transform.a == float(read_result(out / "result.nc").attrs["dem_grid"].split()[2])
+    with rasterio.open(tmp_path / "rasters" / "peak_thickness.tif") as src:  # the cell asked for
+        assert src.transform.a == 4.0
+    dem_dx = float(read_result(out / "result.nc").attrs["dem_grid"].split()[2])
+    assert (
+        main(
+            [
+                "export",
+                str(out / "result.nc"),
+                "--out",
+                str(tmp_path / "d"),
+                "--no-vtu",
+                "--raster-grid",
+                "dem",
+            ]
+        )
+        == 0
+    )
+    with rasterio.open(tmp_path / "d" / "rasters" / "peak_thickness.tif") as src:  # the run's DEM cells
+        assert src.transform.a == dem_dx
 
 
 def test_bad_run_input_writes_nothing(tmp_path, capsys):
@@ -286,3 +313,49 @@ def test_render_writes_pictures_animation_and_maps(run, tmp_path):
         assert gif.n_frames >= 5
     maps = {p.stem for p in (tmp_path / "maps").glob("*.png")}
     assert maps == {"peak_thickness", "peak_speed", "peak_pressure", "deposit_thickness", "arrival_time"}
+
+
+@pytest.mark.parametrize(
+    ("value", "expected"),
+    [(4.5, 4.0), (9.99, 8.0), (10.0, 10.0), (0.37, 0.3), (2.6, 2.5), (1.49, 1.2), (1.19, 1.0)],
+)
+def test_nice_floor_rounds_down_to_a_round_cell(value, expected):
+    from unsgran.io.export import nice_floor
+
+    assert nice_floor(value) == pytest.approx(expected, rel=1e-12)
+    assert 0.75 * value <= nice_floor(value) <= value
+
+
+def test_grid_without_a_dem_is_at_the_mesh_resolution_on_round_corners():
+    from test_ugrid import tiny_inputs
+
+    from unsgran.io.export import export_grid
+    from unsgran.io.ugrid import build_dataset
+
+    nodes, triangles = tiny_inputs()["nodes"], tiny_inputs()["triangles"]
+    shifted = nodes + np.array([1000.3, 2000.7, 0.0])  # 2 m squares cut by diagonals
+    ds = build_dataset(**tiny_inputs(nodes=shifted, face_centroids=shifted[triangles].mean(axis=1)))
+    grid = export_grid(ds)
+    assert grid.dx == grid.dy == 0.5  # half the median edge (1 m), a round number
+    assert grid.x0 == 1000.0 and grid.y0 == 2003.0  # corners on multiples of the cell
+    assert grid.shape == (5, 5)  # rows 2003 -> 2000.5 (covers 2000.7), columns 1000 -> 1002.5 (1002.3)
+    assert export_grid(ds, cell_size=0.25).dx == 0.25
+    with pytest.raises(Exception, match="raster grid"):
+        export_grid(ds, grid="cells")
+
+
+def test_hazard_fields_without_a_speed_series_use_the_velocity():
+    from test_ugrid import tiny_inputs
+
+    from unsgran.io.export import hazard_fields
+    from unsgran.io.ugrid import build_dataset
+
+    inputs = tiny_inputs()
+    ds = build_dataset(**inputs)
+    full = {f.name: f.values for f in hazard_fields(ds, 0.1)}
+    no_speed = {f.name: f.values for f in hazard_fields(ds.drop_vars("speed"), 0.1)}
+    np.testing.assert_allclose(no_speed["peak_speed"], full["peak_speed"], rtol=1e-6)
+    bare = ds.drop_vars(["speed", "velocity_x", "velocity_y", "velocity_z"])
+    np.testing.assert_array_equal(
+        {f.name: f.values for f in hazard_fields(bare, 0.1)}["peak_speed"], ds["speed_max"]
+    )

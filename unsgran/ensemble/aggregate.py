@@ -186,8 +186,8 @@ def write_table(ds: xr.Dataset, spec: EnsembleSpec, path: Path) -> Path:
 def write_probability_rasters(ds: xr.Dataset, folder: Path, cell_size: float | None = None) -> list[Path]:
     """GeoTIFFs ``p_exceed_<threshold>m.tif`` of the exceedance probabilities.
 
-    On the run's DEM grid (``dem_grid``), else on a ``cell_size`` grid [m] over the mesh
-    (default half the median edge), with the run's CRS (see :func:`unsgran.io.export.export_grid`).
+    On a ``cell_size`` grid [m] over the mesh (default the mesh's resolution, aligned to the
+    run's DEM cells), with the run's CRS (see :func:`unsgran.io.export.export_grid`).
     """
     from unsgran.io.export import export_grid, face_index, on_grid
     from unsgran.io.export_raster import NODATA, write_geotiff

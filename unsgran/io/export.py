@@ -1,7 +1,9 @@
 """Hazard outputs of a run: GeoTIFF rasters on the DEM grid and the runout polygon.
 
-From a ``result.nc`` (or its dataset), on the grid of the run's DEM (cropped to the mesh,
-same cells, same CRS) or, without a DEM, on a grid over the mesh:
+From a ``result.nc`` (or its dataset), on a grid over the mesh in the run's CRS whose cell
+is the mesh's resolution (:func:`mesh_cell_size`; aligned to the DEM's cell corners when
+the run had a DEM), or on the run's DEM grid itself (``grid="dem"``: cropped to the mesh,
+same cells), or on the grid of another DEM given:
 
 =======================  =====  ===========================================================
 file                     units  value in each raster cell (the triangle under its centre)
@@ -75,7 +77,8 @@ def hazard_fields(ds: xr.Dataset, threshold: float) -> list[HazardField]:
     reached = h >= threshold
     # Not ``speed_max``: that is over every step but also over the thin film at the front,
     # whose (desingularised) speed can be far above anything the flow itself reaches.
-    speed_max = np.where(reached, ds["speed"].values, 0.0).max(axis=0)
+    speed = speed_series(ds)
+    speed_max = np.where(reached, speed, 0.0).max(axis=0) if speed is not None else ds["speed_max"].values
     first = np.argmax(reached, axis=0)
     arrival = np.where(reached.any(axis=0), times[first], np.nan)
     rho = density_of(ds)
@@ -90,17 +93,57 @@ def hazard_fields(ds: xr.Dataset, threshold: float) -> list[HazardField]:
     ]
 
 
+def speed_series(ds: xr.Dataset) -> np.ndarray | None:
+    """Speed [m/s] on (time, face): ``speed``, else the norm of ``velocity_x/_y/_z``, else
+    None (a result written with ``[output] variables`` leaving both out)."""
+    if "speed" in ds:
+        return ds["speed"].values
+    if all(f"velocity_{c}" in ds for c in "xyz"):
+        return np.sqrt(sum(ds[f"velocity_{c}"].values.astype(np.float64) ** 2 for c in "xyz"))
+    return None
+
+
 # -- the grid -------------------------------------------------------------------------
 
 
-def export_grid(ds: xr.Dataset, dem: str | Path | None = None, cell_size: float | None = None) -> Raster:
+#: Mantissas of the round raster cell sizes (times a power of ten): at most 25 % below.
+ROUND_CELLS = (8.0, 6.0, 5.0, 4.0, 3.0, 2.5, 2.0, 1.5, 1.2, 1.0)
+
+
+def nice_floor(value: float) -> float:
+    """The largest m x 10^k not above ``value`` (> 0), m one of :data:`ROUND_CELLS`."""
+    exponent = math.floor(math.log10(value))
+    for mantissa in ROUND_CELLS:
+        candidate = mantissa * 10.0**exponent
+        if candidate <= value * (1 + 1e-12):
+            return candidate
+    return ROUND_CELLS[0] * 10.0 ** (exponent - 1)
+
+
+def mesh_cell_size(ds: xr.Dataset) -> float:
+    """Raster cell [m] at the mesh's resolution: half the median plan edge length, rounded
+    down by :func:`nice_floor` (a triangle then spans about two cells each way)."""
+    x = ds["mesh2d_node_x"].values
+    y = ds["mesh2d_node_y"].values
+    faces = ds["mesh2d_face_nodes"].values
+    edges = np.hypot(x[faces] - x[np.roll(faces, 1, axis=1)], y[faces] - y[np.roll(faces, 1, axis=1)])
+    return nice_floor(0.5 * float(np.median(edges)))
+
+
+def export_grid(
+    ds: xr.Dataset, dem: str | Path | None = None, cell_size: float | None = None, grid: str = "mesh"
+) -> Raster:
     """An empty raster (NaN) with the CRS of ``ds`` covering its mesh.
 
-    The grid is, in this order: the DEM given here (reprojected to the result's CRS if it
-    is geographic), the DEM grid the run recorded (``dem_grid`` attribute), or a grid of
-    ``cell_size`` (default half the median plan edge length) over the mesh. A DEM grid is
-    cropped to the mesh's bounding box plus one cell, keeping its cells exactly.
+    In this order: the grid of the DEM given here (reprojected to the result's CRS if it is
+    geographic); with ``grid="dem"``, the DEM grid the run recorded (``dem_grid``
+    attribute), cropped to the mesh's bounding box plus one cell, keeping its cells
+    exactly; otherwise a grid of square cells of ``cell_size`` [m] (default
+    :func:`mesh_cell_size`) whose corners lie on the run's DEM cell corners (or on
+    multiples of the cell size without a DEM).
     """
+    if grid not in ("mesh", "dem"):
+        raise CaseError(f"raster grid {grid!r}: choose 'mesh' or 'dem'")
     crs = crs_of(ds)
     x = ds["mesh2d_node_x"].values
     y = ds["mesh2d_node_y"].values
@@ -109,20 +152,21 @@ def export_grid(ds: xr.Dataset, dem: str | Path | None = None, cell_size: float 
 
         raster = load_dem(dem, None, crs if crs is not None else False, "export --dem")
         return _crop(raster.x0, raster.y0, raster.dx, raster.dy, raster.shape[1], raster.shape[0], x, y, crs)
+    recorded = None
     if "dem_grid" in ds.attrs:
         from unsgran.terrain.dem import parse_grid_attribute
 
-        x0, y0, dx, dy, nx, ny = parse_grid_attribute(ds.attrs["dem_grid"])
-        return _crop(x0, y0, dx, dy, nx, ny, x, y, crs)
-    if cell_size is None:
-        faces = ds["mesh2d_face_nodes"].values
-        edges = np.hypot(x[faces] - x[np.roll(faces, 1, axis=1)], y[faces] - y[np.roll(faces, 1, axis=1)])
-        cell_size = 0.5 * float(np.median(edges))
-    nx = max(1, math.ceil((x.max() - x.min()) / cell_size))
-    ny = max(1, math.ceil((y.max() - y.min()) / cell_size))
-    return Raster(
-        np.full((ny, nx), np.nan), float(x.min()), float(y.max()), cell_size, cell_size, None, crs, "grid"
-    )
+        recorded = parse_grid_attribute(ds.attrs["dem_grid"])
+        if grid == "dem" and cell_size is None:
+            x0, y0, dx, dy, nx, ny = recorded
+            return _crop(x0, y0, dx, dy, nx, ny, x, y, crs)
+    cell = mesh_cell_size(ds) if cell_size is None else float(cell_size)
+    ox, oy = (recorded[0], recorded[1]) if recorded is not None else (0.0, 0.0)
+    left = ox + math.floor((x.min() - ox) / cell) * cell
+    top = oy + math.ceil((y.max() - oy) / cell) * cell
+    nx = max(1, math.ceil((x.max() - left) / cell - 1e-9))
+    ny = max(1, math.ceil((top - y.min()) / cell - 1e-9))
+    return Raster(np.full((ny, nx), np.nan), float(left), float(top), cell, cell, None, crs, "grid")
 
 
 def _crop(x0, y0, dx, dy, nx, ny, x, y, crs) -> Raster:
@@ -201,6 +245,14 @@ def runout_area(ds: xr.Dataset, threshold: float):
     return merged if merged.geom_type == "MultiPolygon" else shapely.MultiPolygon([merged])
 
 
+def _peak_speed(ds: xr.Dataset, threshold: float) -> float:
+    """Largest speed [m/s] at an output where h >= threshold (``speed_max`` without a series)."""
+    speed = speed_series(ds)
+    if speed is None:
+        return float(ds["speed_max"].max())
+    return float(np.where(ds["h"].values >= threshold, speed, 0.0).max())
+
+
 def write_runout(ds: xr.Dataset, path: str | Path, threshold: float, source: str = "") -> Path:
     """Write the runout area (h_max >= threshold) as a GeoPackage, layer ``runout``."""
     import pyogrio
@@ -213,7 +265,7 @@ def write_runout(ds: xr.Dataset, path: str | Path, threshold: float, source: str
         np.array([threshold]),
         np.array([area.area]),
         np.array([float(ds["h_max"].max())]),
-        np.array([float(np.where(ds["h"].values >= threshold, ds["speed"].values, 0.0).max())]),
+        np.array([_peak_speed(ds, threshold)]),
         np.array([source or "unsgran"], dtype=object),
     ]
     with atomic_with_suffix(final) as temporary:
@@ -232,8 +284,10 @@ def export_result(
     dem: str | Path | None = None,
     cell_size: float | None = None,
     threshold: float | None = None,
+    grid: str = "mesh",
 ) -> list[Path]:
-    """``unsgran export``: hazard rasters + runout polygon and/or the ParaView series."""
+    """``unsgran export``: hazard rasters + runout polygon and/or the ParaView series
+    (``dem``, ``cell_size``, ``grid``: see :func:`export_grid`)."""
     from unsgran.io.ugrid import read_result
 
     if isinstance(result, xr.Dataset):
@@ -248,8 +302,8 @@ def export_result(
     written: list[Path] = []
     if rasters:
         thr = default_threshold(ds) if threshold is None else threshold
-        grid = export_grid(ds, dem, cell_size)
-        if grid.crs_wkt is None:
+        raster_grid = export_grid(ds, dem, cell_size, grid)
+        if raster_grid.crs_wkt is None:
             import logging
 
             logging.getLogger("unsgran").warning(
@@ -257,7 +311,7 @@ def export_result(
                 "runout.gpkg carry no geographic CRS",
                 source or "the result",
             )
-        written += write_hazard_rasters(ds, folder / "rasters", grid, thr, source)
+        written += write_hazard_rasters(ds, folder / "rasters", raster_grid, thr, source)
         written.append(write_runout(ds, folder / "rasters" / "runout.gpkg", thr, source))
     if vtu:
         from unsgran.io.export_vtu import write_vtu_series
@@ -274,7 +328,7 @@ def write_outputs(case, ds: xr.Dataset, folder: str | Path) -> list[Path]:
     if out["rasters"] or out["vtu"]:
         written += export_result(
             ds, folder, rasters=out["rasters"], vtu=out["vtu"], cell_size=out.get("raster_cell_size"),
-            threshold=threshold,
+            threshold=threshold, grid=out["raster_grid"],
         )  # fmt: skip
     if out["render"]:
         from unsgran.viz.render import render_result

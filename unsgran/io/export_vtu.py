@@ -32,14 +32,14 @@ def write_vtu_series(ds: xr.Dataset, folder: str | Path, name: str = NAME) -> Pa
     point_data = {"bed_elevation": ds["bed_elevation"].values.astype(np.float64)}
     static = {name: [ds[name].values.astype(np.float64)] for name in ("h_max", "speed_max")}
     entries = []
-    for k, t in enumerate(ds["time"].values):
-        velocity = np.column_stack([ds[f"velocity_{a}"].values[k] for a in "xyz"])
-        cell_data = {
-            "h": [ds["h"].values[k].astype(np.float64)],
-            "velocity": [velocity],
-            "speed": [ds["speed"].values[k].astype(np.float64)],
-            **static,
-        }
+    has_velocity = all(f"velocity_{a}" in ds for a in "xyz")  # [output] variables may leave
+    for k, t in enumerate(ds["time"].values):  # velocity or speed out
+        cell_data = {"h": [ds["h"].values[k].astype(np.float64)], **static}
+        if has_velocity:
+            velocity = np.column_stack([ds[f"velocity_{a}"].values[k] for a in "xyz"])
+            cell_data["velocity"] = [velocity.astype(np.float64)]
+        if "speed" in ds:
+            cell_data["speed"] = [ds["speed"].values[k].astype(np.float64)]
         file = f"{name}_{k:04d}.vtu"
         mesh = meshio.Mesh(points, cells, point_data=point_data, cell_data=cell_data)
         with atomic_path(folder / file) as temporary:
