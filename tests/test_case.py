@@ -51,6 +51,13 @@ def case_with(section: str, **keys) -> dict:
         (case_with("material", model="iverson-denlinger"), ["needs", "fluid_fraction", "preset"]),
         (case_with("material", model="granite"), ["model", "savage-hutter"]),
         (case_with("material", preset="paper-wet"), ["preset", "paper-saturated"]),
+        (case_with("time", reference="yesterday"), ["[time] reference", "ISO 8601"]),
+        (case_with("time", output_times=[0.2, 1.5]), ["output_times", "[1.5]", "after end"]),
+        (case_with("time", output_times=[-1.0]), ["output_times", ">= 0"]),
+        (case_with("output", variables=["speed"]), ["variables", 'includes "h"']),
+        (case_with("output", variables=["h", "vorticity"]), ["variables", "velocity"]),
+        (case_with("output", precision="half"), ["precision", "single"]),
+        (case_with("output", raster_grid="dem-ish"), ["raster_grid", "mesh"]),
     ],
 )
 def test_bad_input_names_the_key(data, words):
@@ -94,3 +101,18 @@ def test_resolved_case_round_trips():
 def test_case_file_reference_is_up_to_date():
     doc = (Path(__file__).parents[1] / "docs" / "case-file.md").read_text()
     assert schema_markdown() in doc, "regenerate docs/case-file.md from unsgran.case.schema_markdown()"
+
+
+def test_output_and_time_defaults():
+    case = Case.from_dict(BASE)
+    assert case["time"]["reference"] == "1970-01-01T00:00:00Z"
+    assert "output_times" not in case["time"] and "variables" not in case["output"]
+    assert case["output"]["precision"] == "single" and case["output"]["raster_grid"] == "mesh"
+
+
+def test_output_times_replace_the_interval():
+    from unsgran.runner import output_times
+
+    case = Case.from_dict(case_with("time", output_times=[0.75, 0.25, 0.25]))
+    assert output_times(case).tolist() == [0.0, 0.25, 0.75, 1.0]  # sorted, 0 and end added
+    assert output_times(Case.from_dict(BASE)).tolist() == [0.0, 0.5, 1.0]

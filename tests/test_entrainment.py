@@ -141,11 +141,11 @@ def run_case(folder: Path, entrainment: str) -> xr.Dataset:
 
 def test_result_file_carries_erosion_and_the_budget(tmp_path):
     ds = run_case(tmp_path / "eroding", ERODING.format(depth=0.002))
-    on_disk = xr.open_dataset(tmp_path / "eroding" / "out" / "result.nc")
+    on_disk = xr.open_dataset(tmp_path / "eroding" / "out" / "result.nc", decode_times=False)
     for d in (ds, on_disk):
         assert d["erosion_depth"].dims == ("time", "mesh2d_nFaces")
         assert d["erosion_depth"].attrs["units"] == "m"
-        assert float(d["erosion_depth"].max()) <= 0.002
+        assert float(d["erosion_depth"].max()) <= np.float32(0.002)  # float32 in result.nc
         assert d["entrained_volume"].dims == ("time",)
     entrained = float(ds["entrained_volume"][-1])
     assert entrained > 0 and ds.attrs["entrained_volume_m3"] == entrained
@@ -195,7 +195,7 @@ def test_erodible_depth_from_a_raster(tmp_path):
     ds = run_case(tmp_path / "raster", ERODING.format(depth=f'"{tmp_path / "erodible.asc"}"'))
     eroded = ds["erosion_depth"].isel(time=-1).values
     face_x = ds["mesh2d_face_x"].values
-    assert eroded.max() > 0 and eroded.max() <= 0.002
+    assert eroded.max() > 0 and eroded.max() <= np.float32(0.002)  # float32 in result.nc
     assert (eroded[face_x < 0.35] == 0.0).all()  # not erodible there, though the flow passed
     assert ds["h_max"].values[face_x < 0.35].max() > 0.01
 

@@ -52,7 +52,7 @@ def at_step(n: int, corrupt):
 
 def assert_outputs_kept(out, n_outputs_min: int = 1) -> xr.Dataset:
     """result.nc opens, says the run failed, and holds only finite, good outputs."""
-    ds = xr.open_dataset(out / "result.nc")
+    ds = xr.open_dataset(out / "result.nc", decode_times=False)
     assert ds.attrs["run_status"] == "failed"
     assert "numerical fault" in ds.attrs["failure"]
     assert ds.sizes["time"] >= n_outputs_min
@@ -157,7 +157,7 @@ def test_a_step_that_needs_a_smaller_dt_is_retried(tmp_path, monkeypatch, caplog
     assert f"step {FAULT_STEP} at t = " in retries[0]
     assert 0.2 * taken[FAULT_STEP - 2] <= taken[FAULT_STEP - 1] <= 0.3 * taken[FAULT_STEP - 2]
     assert abs(ds.attrs["relative_volume_error"]) < 1e-12
-    on_disk = xr.open_dataset(tmp_path / "out" / "result.nc")
+    on_disk = xr.open_dataset(tmp_path / "out" / "result.nc", decode_times=False)
     assert on_disk.attrs["retried_steps"] == 3 and not (tmp_path / "out" / "checkpoint.npz").exists()
 
 

@@ -79,7 +79,7 @@ def test_sigterm_then_resume_is_bit_identical(case, reference, tmp_path, monkeyp
     message = str(err.value)
     assert "stopped by SIGTERM at t = " in message and f"after step {stop_step};" in message, message
     assert f"unsgran run --resume {out}" in message
-    partial = xr.open_dataset(out / "result.nc")
+    partial = xr.open_dataset(out / "result.nc", decode_times=False)
     n = partial.sizes["time"]
     assert partial.attrs["run_status"] == "interrupted" and partial.attrs["steps"] == stop_step
     np.testing.assert_array_equal(partial["time"].values, OUTPUTS[:n])
@@ -92,7 +92,7 @@ def test_sigterm_then_resume_is_bit_identical(case, reference, tmp_path, monkeyp
     resumed = run(None, out_dir=out, progress=False, resume=True)
     assert resumed.attrs["run_status"] == "complete"
     assert_same_result(resumed, reference)
-    assert_same_result(xr.open_dataset(out / "result.nc"), reference)
+    assert_same_result(xr.open_dataset(out / "result.nc", decode_times=False), reference)
     assert not (out / CHECKPOINT_NAME).exists()  # a finished run leaves no checkpoint
 
 
@@ -110,7 +110,7 @@ def test_crash_without_warning_resumes_from_the_last_periodic_checkpoint(
     patch_step(monkeypatch, before)
     with pytest.raises(SystemExit):
         run(case, out_dir=out, progress=False)
-    partial = xr.open_dataset(out / "result.nc")
+    partial = xr.open_dataset(out / "result.nc", decode_times=False)
     assert partial.attrs["run_status"] == "incomplete"
     n = partial.sizes["time"]
     assert 1 <= n < len(OUTPUTS)
@@ -206,7 +206,7 @@ def test_checkpoint_write_is_atomic(interrupted, monkeypatch):
         stream.write(b"PK\x03\x04 half a zip")
         raise OSError("disk full")
 
-    monkeypatch.setattr(np, "savez", savez_then_die)
+    monkeypatch.setattr(np, "savez_compressed", savez_then_die)
     with pytest.raises(OSError, match="disk full"):
         checkpoint.save(saved, path)
     assert path.read_bytes() == before
@@ -267,7 +267,7 @@ def test_sigint_to_unsgran_run_then_resume(tmp_path):
     err = err.decode()
     assert proc.returncode == 130, err
     assert "stopped by SIGINT" in err and f"unsgran run --resume {out}" in err and "Traceback" not in err, err
-    with xr.open_dataset(out / "result.nc") as partial:
+    with xr.open_dataset(out / "result.nc", decode_times=False) as partial:
         n = partial.sizes["time"]
         assert partial.attrs["run_status"] == "interrupted"
         np.testing.assert_allclose(partial["time"].values, 0.1 * np.arange(n), atol=1e-12)
@@ -280,5 +280,5 @@ def test_sigint_to_unsgran_run_then_resume(tmp_path):
     assert done.returncode == 0, done.stderr.decode()
     with single_thread():
         reference = run(case, out_dir=tmp_path / "reference", progress=False)
-    assert_same_result(xr.open_dataset(out / "result.nc"), reference)
+    assert_same_result(xr.open_dataset(out / "result.nc", decode_times=False), reference)
     assert not (out / CHECKPOINT_NAME).exists()

@@ -51,8 +51,9 @@ def test_cli_run_writes_a_result_xugrid_reads(tmp_path, capsys, scheme):
     assert main(["run", str(case), "--out", str(out), "-q"]) == 0
     summary = capsys.readouterr().out
     assert "steps" in summary and "relative volume error" in summary and "result.nc" in summary
-    ds = xr.open_dataset(out / "result.nc")
+    ds = xr.open_dataset(out / "result.nc", decode_times=False)
     assert ds["time"].dtype == np.float64
+    assert ds["time"].attrs["units"] == "seconds since 1970-01-01 00:00:00"  # the default reference
     np.testing.assert_allclose(ds["time"].values, [0.0, 0.2, 0.4, 0.6])  # output times hit exactly
     for name in (
         "h",
@@ -70,7 +71,7 @@ def test_cli_run_writes_a_result_xugrid_reads(tmp_path, capsys, scheme):
     assert "[material]" in ds.attrs["case"] and "phi_bed = 25.0" in ds.attrs["case"]
     moved = ds["h"].isel(time=-1).values
     assert not np.allclose(moved, ds["h"].isel(time=0).values)  # the mass did slide
-    assert (ds["h_max"].values >= ds["h"].max("time").values - 1e-15).all()
+    assert (ds["h_max"].values >= ds["h"].max("time").values * (1 - 1e-7)).all()  # h is float32
     grid = xu.open_dataset(out / "result.nc")
     assert grid["h"].ugrid.grid.n_face == ds.sizes["mesh2d_nFaces"]
 
@@ -81,7 +82,28 @@ def test_python_api_returns_the_file_content(tmp_path):
     on_disk = xr.open_dataset(tmp_path / "o" / "result.nc")
     np.testing.assert_array_equal(ds["h"].values, on_disk["h"].values)
     # vertical thickness 0.03 m converted to bed-normal: h = 0.03 cos(35 deg) inside the release
-    assert np.isclose(ds["h"].isel(time=0).values.max(), 0.03 * np.cos(np.radians(35.0)), rtol=1e-9)
+    assert ds["h"].dtype == np.float32  # [output] precision = "single" by default
+    assert np.isclose(ds["h"].isel(time=0).values.max(), 0.03 * np.cos(np.radians(35.0)), rtol=1e-7)
+
+
+def test_output_options_choose_times_variables_precision_and_reference(tmp_path):
+    case = write_case(tmp_path)
+    case.write_text(
+        case.read_text().replace(
+            "output_interval = 0.2\n",
+            'output_interval = 0.2\noutput_times = [0.1, 0.35]\nreference = "2024-03-01T14:30:00Z"\n',
+        )
+        + '\n[output]\nvariables = ["h", "speed"]\nprecision = "double"\n'
+    )
+    ds = unsgran.run(case, out_dir=tmp_path / "o", progress=False)
+    on_disk = xr.open_dataset(tmp_path / "o" / "result.nc", decode_times=False)
+    for data in (ds, on_disk):
+        np.testing.assert_allclose(data["time"].values, [0.0, 0.1, 0.35, 0.6])
+        assert data["time"].attrs["units"] == "seconds since 2024-03-01 14:30:00"
+        assert "velocity_x" not in data and "speed" in data and "h" in data and "h_max" in data
+        assert data["h"].dtype == np.float64
+    with xr.open_dataset(tmp_path / "o" / "result.nc") as decoded:
+        assert decoded["time"].values[2] == np.datetime64("2024-03-01T14:30:00.350")
 
 
 def test_check_validates_without_running(tmp_path, capsys):

@@ -85,12 +85,18 @@ def spatial_variables(ds: xr.Dataset) -> list[str]:
 def test_round_trip_with_default_xarray_decoding(result_file):
     path, inputs = result_file
     with xr.open_dataset(path) as ds:
-        assert ds["time"].dtype == np.float64
-        np.testing.assert_array_equal(ds["time"].values, inputs["times"])
-        np.testing.assert_array_equal(ds["h"].values, inputs["h"])
+        # default decoding: datetime64 = the reference (the Unix epoch by default) + seconds
+        assert np.issubdtype(ds["time"].dtype, np.datetime64)
+        seconds = (ds["time"].values - np.datetime64("1970-01-01T00:00:00")) / np.timedelta64(1, "s")
+        np.testing.assert_array_equal(seconds, inputs["times"])
+        # (time, face) fields are float32: the inputs rounded once
+        assert ds["h"].dtype == np.float32 and ds["speed"].dtype == np.float32
+        np.testing.assert_array_equal(ds["h"].values, inputs["h"].astype(np.float32))
         for k, axis in enumerate("xyz"):
-            np.testing.assert_array_equal(ds[f"velocity_{axis}"].values, inputs["velocity"][:, :, k])
-        np.testing.assert_allclose(ds["speed"].values, np.linalg.norm(inputs["velocity"], axis=2), rtol=1e-15)
+            np.testing.assert_array_equal(
+                ds[f"velocity_{axis}"].values, inputs["velocity"][:, :, k].astype(np.float32)
+            )
+        np.testing.assert_allclose(ds["speed"].values, np.linalg.norm(inputs["velocity"], axis=2), rtol=1e-7)
         np.testing.assert_array_equal(ds["h_max"].values, inputs["h_max"])
         np.testing.assert_array_equal(ds["speed_max"].values, inputs["speed_max"])
         np.testing.assert_array_equal(ds["volume"].values, inputs["volume"])
@@ -99,7 +105,7 @@ def test_round_trip_with_default_xarray_decoding(result_file):
         np.testing.assert_array_equal(ds["mesh2d_node_y"].values, inputs["nodes"][:, 1])
         np.testing.assert_array_equal(ds["mesh2d_node_z"].values, inputs["nodes"][:, 2])
         np.testing.assert_array_equal(ds["mesh2d_face_z"].values, inputs["face_centroids"][:, 2])
-        np.testing.assert_array_equal(ds["pore_pressure_ratio"].values, 0.4)
+        np.testing.assert_array_equal(ds["pore_pressure_ratio"].values, np.float32(0.4))
         np.testing.assert_array_equal(ds["outflow_volume"].values, [0.0, 0.0, 0.1])
 
         faces = ds["mesh2d_face_nodes"]
@@ -125,12 +131,63 @@ def test_round_trip_with_default_xarray_decoding(result_file):
         assert ds.attrs["converged"] == 1  # no boolean attributes in NetCDF
 
 
-def test_time_stays_float_even_when_timedeltas_are_decoded(result_file):
-    # Older xarray decoded time units to timedelta64 by default; "s" must never match.
+def test_time_is_seconds_since_the_reference_in_mdal_spelling(result_file):
+    path, inputs = result_file
+    with netCDF4.Dataset(path) as nc:
+        time = nc.variables["time"]
+        assert time.units == "seconds since 1970-01-01 00:00:00"  # space, no "T"/"Z": MDAL
+        assert time.calendar == "standard" and time.standard_name == "time" and time.axis == "T"
+        assert time.dtype == np.float64
+    ds = read_result(path)  # unsgran's own readers: float seconds from the release
+    assert ds["time"].dtype == np.float64
+    np.testing.assert_array_equal(ds["time"].values, inputs["times"])
+    with xr.open_dataset(path, decode_timedelta=True, decode_times=False) as raw:
+        assert raw["time"].dtype == np.float64
+
+
+@pytest.mark.parametrize(
+    ("reference", "units", "first"),
+    [
+        ("2024-03-01T14:30:00Z", "seconds since 2024-03-01 14:30:00", "2024-03-01T14:30:00"),
+        ("2024-03-01T16:30:00+02:00", "seconds since 2024-03-01 14:30:00", "2024-03-01T14:30:00"),
+        ("2024-03-01 14:30:00.25", "seconds since 2024-03-01 14:30:00.25", "2024-03-01T14:30:00.25"),
+    ],
+)
+def test_time_reference_is_written_in_utc(tmp_path, reference, units, first):
+    path = tmp_path / "result.nc"
+    write_result(build_dataset(**tiny_inputs(time_reference=reference)), path)
+    assert read_result(path)["time"].attrs["units"] == units
+    with xr.open_dataset(path) as ds:
+        assert ds["time"].values[0] == np.datetime64(first)
+        assert ds["time"].values[2] - ds["time"].values[0] == np.timedelta64(1250, "ms")
+
+
+def test_double_precision_keeps_float64_fields(tmp_path):
+    path = tmp_path / "result.nc"
+    inputs = tiny_inputs(precision="double")
+    write_result(build_dataset(**inputs), path)
+    ds = read_result(path)
+    assert ds["h"].dtype == np.float64
+    np.testing.assert_array_equal(ds["h"].values, inputs["h"])
+    with pytest.raises(ValueError, match="precision"):
+        build_dataset(**tiny_inputs(precision="half"))
+
+
+def test_budget_and_geometry_variables_stay_float64(result_file):
     path, _ = result_file
-    with xr.open_dataset(path, decode_timedelta=True, decode_times=True) as ds:
-        assert ds["time"].dtype == np.float64
-        assert ds["time"].attrs["units"] == "s"
+    with netCDF4.Dataset(path) as nc:
+        for name in (
+            "time",
+            "volume",
+            "outflow_volume",
+            "h_max",
+            "speed_max",
+            "mesh2d_node_x",
+            "bed_elevation",
+        ):
+            assert nc.variables[name].dtype == np.float64, name
+        for name in ("h", "velocity_x", "velocity_y", "velocity_z", "speed", "pore_pressure_ratio"):
+            assert nc.variables[name].dtype == np.float32, name
 
 
 def test_file_layout_has_no_mesh_index_variables_and_compresses_faces(result_file):
@@ -177,7 +234,7 @@ def test_read_result_closes_the_file(result_file):
     path, inputs = result_file
     ds = read_result(path)
     os.remove(path)  # the data must already be in memory
-    np.testing.assert_array_equal(ds["h"].values, inputs["h"])
+    np.testing.assert_array_equal(ds["h"].values, inputs["h"].astype(np.float32))
 
 
 def test_crs_grid_mapping_when_given(tmp_path):
@@ -186,9 +243,32 @@ def test_crs_grid_mapping_when_given(tmp_path):
     ds = read_result(path)
     crs = ds["projected_coordinate_system"]
     assert crs.dtype == np.int32
-    assert crs.attrs["crs_wkt"] == WKT and crs.attrs["spatial_ref"] == WKT
+    assert crs.attrs["crs_wkt"] == WKT and crs.attrs["spatial_ref"] == WKT and crs.attrs["wkt"] == WKT
+    # MDAL (QGIS) reads wkt, then EPSG_code, then epsg; CF readers the grid-mapping parameters
+    assert crs.attrs["epsg"] == 25832 and crs.attrs["EPSG_code"] == "EPSG:25832"
     for name in spatial_variables(ds):
         assert ds[name].attrs["grid_mapping"] == "projected_coordinate_system", name
+    # MDAL finds the CRS variable through the first node coordinate
+    for name in ("mesh2d_node_x", "mesh2d_node_y", "mesh2d_face_x", "mesh2d_face_y"):
+        assert ds[name].attrs["grid_mapping"] == "projected_coordinate_system", name
+
+
+def test_crs_carries_cf_grid_mapping_parameters(tmp_path):
+    from pyproj import CRS
+
+    wkt = CRS.from_epsg(32616).to_wkt()
+    path = tmp_path / "result.nc"
+    write_result(build_dataset(**tiny_inputs(crs_wkt=wkt)), path)
+    attrs = read_result(path)["projected_coordinate_system"].attrs
+    assert attrs["grid_mapping_name"] == "transverse_mercator"
+    assert attrs["longitude_of_central_meridian"] == -87.0 and attrs["false_easting"] == 500000.0
+    assert attrs["epsg"] == 32616 and attrs["EPSG_code"] == "EPSG:32616"
+    assert CRS.from_cf(attrs) == CRS.from_epsg(32616)
+    # pyproj's WKT2 spells angles with a degree sign; netCDF stores non-ASCII text as
+    # NC_STRING, which MDAL cannot read: wkt and spatial_ref are ASCII WKT1 of the same CRS
+    assert not wkt.isascii() and attrs["crs_wkt"] == wkt
+    for name in ("wkt", "spatial_ref"):
+        assert attrs[name].isascii() and CRS.from_wkt(attrs[name]) == CRS.from_epsg(32616), name
 
 
 def test_xugrid_reads_the_mesh(result_file):
@@ -203,8 +283,8 @@ def test_xugrid_reads_the_mesh(result_file):
         h = uds["h"]
         assert isinstance(h, xugrid.UgridDataArray)
         assert h.ugrid.grid.face_dimension in h.dims
-        assert uds["time"].dtype == np.float64
-        np.testing.assert_array_equal(h.values, inputs["h"])
+        assert np.issubdtype(uds["time"].dtype, np.datetime64)
+        np.testing.assert_array_equal(h.values, inputs["h"].astype(np.float32))
         assert isinstance(uds["bed_elevation"], xugrid.UgridDataArray)
     finally:
         uds.close()
@@ -229,7 +309,9 @@ def test_vtk_netcdf_ugrid_reader_sees_cells_and_h(result_file):
     grid = reader.GetOutput()
     assert grid.GetNumberOfCells() == len(inputs["triangles"])
     assert grid.GetNumberOfPoints() == len(inputs["nodes"])
-    np.testing.assert_array_equal(vtk_to_numpy(grid.GetCellData().GetArray("h")), inputs["h"][-1])
+    np.testing.assert_array_equal(
+        vtk_to_numpy(grid.GetCellData().GetArray("h")), inputs["h"][-1].astype(np.float32)
+    )
 
 
 # ---------------------------------------------------------------- input validation

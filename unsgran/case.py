@@ -76,6 +76,25 @@ def _times(v) -> str | None:
     return None if ok and v else "a non-empty list of times [s] >= 0"
 
 
+def _iso_time(v) -> str | None:
+    from unsgran.io.ugrid import parse_reference
+
+    try:
+        parse_reference(v)
+    except ValueError:
+        return "an ISO 8601 date-time, e.g. '2024-03-01T14:30:00Z' (UTC if no zone is given)"
+    return None
+
+
+#: Names ``[output] variables`` chooses from: the fields on (time, face) of result.nc.
+OUTPUT_VARIABLES = ("h", "velocity", "speed", "pore_pressure_ratio", "pore_pressure", "erosion_depth")
+
+
+def _variables(v) -> str | None:
+    ok = all(isinstance(name, str) and name in OUTPUT_VARIABLES for name in v) and "h" in v
+    return None if ok else f'a list of names from {list(OUTPUT_VARIABLES)} that includes "h"'
+
+
 NUM = (int, float)
 SCHEMA: dict[str, dict[str, Key]] = {
     "mesh": {
@@ -203,6 +222,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "end": Key(NUM, REQUIRED, "end time [s]", _positive),
         "output_interval": Key(NUM, REQUIRED, "time between outputs [s]", _positive),
         "stop_at_rest": Key((bool,), False, "stop at the first output where all is at rest"),
+        "output_times": Key(
+            (list,),
+            None,
+            "output times [s] instead of every output_interval (0 and end are always outputs)",
+            _times,
+        ),
+        "reference": Key(
+            (str,),
+            "1970-01-01T00:00:00Z",
+            "date-time of t = 0 (ISO 8601, UTC if no zone is given): result.nc's time axis is "
+            "seconds since it",
+            _iso_time,
+        ),
     },
     "boundaries": {},  # free keys: boundary group name -> "wall" | "open"
     "output": {
@@ -215,7 +247,18 @@ SCHEMA: dict[str, dict[str, Key]] = {
             NUM, None, "thickness [m] counted as reached (default 1 % of the largest initial h)", _positive
         ),
         "raster_cell_size": Key(
-            NUM, None, "raster cell [m] without a DEM (default: half the median edge)", _positive
+            NUM,
+            None,
+            "raster cell [m] (default: the mesh's resolution, half its median plan edge rounded "
+            "down to 1, 1.2, 1.5, 2, 2.5, 3, 4, 5, 6 or 8 x 10^k)",
+            _positive,
+        ),
+        "raster_grid": Key(
+            (str,),
+            "mesh",
+            "grid of the hazard rasters: at the mesh's resolution (aligned to the DEM's cells "
+            "when there is a DEM) or the DEM's own cells",
+            _one_of("mesh", "dem"),
         ),
         "render_times": Key(
             (list,), None, "times [s] of the 3-D images (default: 4 spread over the run)", _times
@@ -223,7 +266,24 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "animation": Key((str,), "mp4", "animation of the rendered flow", _one_of("mp4", "gif", "none")),
         "exaggeration": Key(NUM, 1.0, "vertical exaggeration of the 3-D pictures", _positive),
         "checkpoint_interval": Key(
-            NUM, 60.0, "wall-clock seconds between checkpoints (result.nc, checkpoint.npz)", _non_negative
+            NUM,
+            60.0,
+            "least wall-clock seconds between checkpoints (result.nc, checkpoint.npz); the "
+            "spacing grows to a quarter of the wall time so far",
+            _non_negative,
+        ),
+        "variables": Key(
+            (list,),
+            None,
+            "fields on (time, face) written to result.nc (default: all the run has); h is required",
+            _variables,
+        ),
+        "precision": Key(
+            (str,),
+            "single",
+            "storage of the fields on (time, face): float32 or float64 (volumes, peaks, "
+            "coordinates and time are float64 either way)",
+            _one_of("single", "double"),
         ),
     },
 }
@@ -349,6 +409,8 @@ def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
             f"{source}: [time] end / output_interval = {t['end'] / t['output_interval']:.3g} outputs; "
             f"at most {MAX_OUTPUTS:,} are kept in memory and written — increase output_interval"
         )
+    if late := [x for x in t.get("output_times", []) if x > t["end"]]:
+        raise CaseError(f"{source}: [time] output_times {late} are after end = {t['end']}")
     _check_entrainment(source, s["entrainment"])
     _check_build(source, s["mesh"].get("build"))
 

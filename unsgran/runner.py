@@ -142,7 +142,10 @@ def numerics_of(case: Case) -> Numerics:
 
 
 def output_times(case: Case) -> np.ndarray:
+    """Output times [s]: ``[time] output_times`` (with 0 and end), else every output_interval."""
     t = case["time"]
+    if "output_times" in t:
+        return np.unique(np.array([0.0, *t["output_times"], t["end"]], dtype=float))
     n = int(np.floor(t["end"] / t["output_interval"] + 1e-9))
     times = np.arange(n + 1) * t["output_interval"]
     if t["end"] - times[-1] > 1e-9 * t["end"]:
@@ -209,7 +212,7 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
     from unsgran.io.ugrid import build_dataset
 
     bed = mesh.nodes[:, 2] + mesh.node_bed_offset * _node_normal_z(mesh)
-    return build_dataset(
+    ds = build_dataset(
         nodes=mesh.nodes,
         triangles=mesh.triangles,
         face_centroids=mesh.cell_centroid,
@@ -227,7 +230,21 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         },
         extra_face_vars={**_pore_fields(p, rec), **_entrainment_fields(p, rec)},
         crs_wkt=case_crs_wkt(p.case, mesh.source),
+        time_reference=p.case["time"]["reference"],
+        precision=p.case["output"]["precision"],
     )
+    return _chosen_variables(ds, p.case["output"].get("variables"))
+
+
+def _chosen_variables(ds: xr.Dataset, chosen: list[str] | None) -> xr.Dataset:
+    """``ds`` without the (time, face) fields that ``[output] variables`` leaves out."""
+    if chosen is None:
+        return ds
+    from unsgran.case import OUTPUT_VARIABLES
+
+    names = {"velocity": ["velocity_x", "velocity_y", "velocity_z"]}
+    dropped = [v for name in OUTPUT_VARIABLES if name not in chosen for v in names.get(name, [name])]
+    return ds.drop_vars(dropped, errors="ignore")
 
 
 def _entrainment_series(p: Prepared, rec: Record) -> dict:
@@ -270,6 +287,22 @@ def _node_normal_z(mesh: Mesh) -> np.ndarray:
 log = logging.getLogger("unsgran")
 #: Periodic checkpoints are at least this many times their own write time apart.
 CHECKPOINT_SPACING = 9.0
+#: ... and at least this fraction of the wall time the run has taken so far apart, so that
+#: a run of any length writes a few dozen checkpoints and a crash loses at most a fifth.
+CHECKPOINT_GROWTH = 0.25
+
+
+def checkpoint_due(since_last: float, elapsed: float, interval: float, write_cost: float) -> bool:
+    """Whether a periodic checkpoint is due: all times are wall-clock seconds.
+
+    since_last : since the previous checkpoint (or the start); elapsed : since the start;
+    interval : ``[output] checkpoint_interval``; write_cost : what the previous one took.
+    Due when ``since_last >= max(interval, CHECKPOINT_GROWTH * elapsed,
+    CHECKPOINT_SPACING * write_cost)``; ``interval = 0`` (a checkpoint at every output)
+    drops the growth term and keeps only the write-cost bound.
+    """
+    growth = CHECKPOINT_GROWTH * elapsed if interval > 0 else 0.0
+    return since_last >= max(interval, growth, CHECKPOINT_SPACING * write_cost)
 
 
 def run(
@@ -349,8 +382,8 @@ def run(
         nonlocal last_checkpoint, write_cost
         np.copyto(good_peaks[0], sim.h_max)
         np.copyto(good_peaks[1], sim.speed_max)
-        # Every `interval` seconds, but never more than ~10 % of the wall time spent writing.
-        if write and time.perf_counter() - last_checkpoint >= max(interval, CHECKPOINT_SPACING * write_cost):
+        now = time.perf_counter()
+        if write and checkpoint_due(now - last_checkpoint, now - t0, interval, write_cost):
             started = time.perf_counter()
             save_partial(next_output, "incomplete")
             last_checkpoint = time.perf_counter()

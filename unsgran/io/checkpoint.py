@@ -18,8 +18,8 @@ call and the continued run takes exactly the steps the uninterrupted one would:
 - the resolved case (TOML), the case file and its folder, and a digest of the mesh, so that
   a checkpoint is never applied to another case or another mesh.
 
-The file is a plain ``.npz`` (no pickles) written atomically, so a crash while writing
-leaves the previous checkpoint intact.
+The file is a plain compressed ``.npz`` (no pickles) written atomically, so a crash while
+writing leaves the previous checkpoint intact; there is only ever the latest one.
 """
 
 from __future__ import annotations
@@ -133,7 +133,8 @@ def capture(sim: Simulation, case: Case, rec: Record, next_output: int, retried_
 
 
 def save(ckpt: Checkpoint, path: str | Path) -> Path:
-    """Write ``ckpt`` to ``path`` atomically (``.npz``, uncompressed: it is rewritten often)."""
+    """Write ``ckpt`` to ``path`` atomically (``.npz``, deflate-compressed: dry cells and the
+    pore variables of a dry run are zeros, which compress to almost nothing)."""
     path = Path(path)
     payload: dict[str, np.ndarray] = {
         "format": np.array(FORMAT),
@@ -147,7 +148,7 @@ def save(ckpt: Checkpoint, path: str | Path) -> Path:
     for f in dataclasses.fields(Record):
         payload[f"record.{f.name}"] = np.asarray(getattr(ckpt.record, f.name), dtype=np.float64)
     with atomic_path(path) as temporary, open(temporary, "wb") as stream:
-        np.savez(stream, **payload)
+        np.savez_compressed(stream, **payload)
     return path
 
 

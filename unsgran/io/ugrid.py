@@ -21,20 +21,36 @@ Layout
 - Optional grid mapping ``projected_coordinate_system`` with ``crs_wkt`` (CF),
   ``spatial_ref`` (GDAL) and ``wkt`` (MDAL/QGIS reads this name) attributes.
 
-Time units: why plain ``"s"``
------------------------------
-``time`` has ``units = "s"``, ``standard_name = "time"``, ``axis = "T"``. xarray decodes a
-variable to datetime64 when its units contain ``" since "`` (on by default), and to
-timedelta64 only when the units are one of the spelled-out names ``"seconds"``,
-``"days"``, ... (``xarray.coding.times.TIME_UNITS``; on by default in older releases, off
-by default in recent ones such as 2026.9, and on again with ``decode_timedelta=True``).
-The UDUNITS symbol ``"s"`` matches neither rule, so ``time`` reads back as plain float64
-seconds under every decoding setting, and xugrid (which opens files through xarray) sees
-the same. The cost: CF wants a reference epoch for
-``standard_name = "time"``, and MDAL (QGIS mesh layers) only understands
-``"<unit> since <epoch>"`` and otherwise assumes hours, so QGIS's time slider shows seconds
-labelled as hours. ParaView's ``vtkNetCDFUGRIDReader`` reads the raw numbers and is
-unaffected.
+Time units: seconds since a reference
+-------------------------------------
+``time`` holds the output times in seconds from the release (0 at the first output), with
+``units = "seconds since YYYY-MM-DD hh:mm:ss"`` (UTC; the reference is ``[time]
+reference``, default :data:`DEFAULT_REFERENCE`), ``calendar = "standard"``,
+``standard_name = "time"``, ``axis = "T"``. The reference is written with a space between
+date and time and without a zone suffix: MDAL (QGIS mesh layers) splits the units at
+spaces and reads ``YYYY-MM-DD`` and ``hh:mm:ss`` as separate words (an ISO ``T`` would
+lose the time of day), and takes plain ``"s"`` for hours. xarray decodes such a variable
+to datetime64 (the reference plus the seconds) unless ``decode_times=False``;
+:func:`read_result` passes ``decode_times=False`` so that unsgran's own readers see
+float64 seconds. ParaView's ``vtkNetCDFUGRIDReader`` reads the raw numbers.
+
+Precision
+---------
+The fields on (time, face) (``h``, ``velocity_x/_y/_z``, ``speed`` and the extra face
+variables) are float32 by default (``precision="single"``): 7 significant digits, far
+below the discretisation error, and half the size. Everything a budget or a position
+needs stays float64: node and face coordinates, elevations, ``time``, ``h_max``,
+``speed_max`` and every time series (``volume``, ``outflow_volume``, ...).
+
+CRS
+---
+The grid mapping ``projected_coordinate_system`` carries the WKT three times (``crs_wkt``
+for CF and xarray/xugrid, as given; ``spatial_ref`` for GDAL and ``wkt`` for MDAL as ASCII
+WKT1 when the given text is not ASCII, see :func:`ascii_wkt`), the CF grid-mapping
+parameters (``grid_mapping_name``, ... from pyproj) and, when the CRS has an EPSG code,
+``epsg`` (int) and ``EPSG_code`` (``"EPSG:32632"``), which MDAL also reads. The node
+coordinates carry ``grid_mapping`` too: MDAL looks the CRS variable up from the first
+``node_coordinates`` variable.
 
 Viewer notes
 ------------
@@ -64,6 +80,11 @@ FACE_NODE_DIM = "mesh2d_nMax_face_nodes"
 TIME_DIM = "time"
 CRS_VAR = "projected_coordinate_system"
 CONVENTIONS = "CF-1.11 UGRID-1.0"
+#: Reference of the time axis when the case gives none ([time] reference): the Unix epoch.
+DEFAULT_REFERENCE = "1970-01-01T00:00:00Z"
+#: (time, face) fields stored as float32 with precision="single" (plus extra face variables).
+SINGLE_FIELDS = ("h", "velocity_x", "velocity_y", "velocity_z", "speed")
+PRECISIONS = {"single": np.float32, "double": np.float64}
 
 #: zlib level for face variables: level 1 gets most of the gain at a fraction of the cost.
 COMPRESSION_LEVEL = 1
@@ -205,6 +226,62 @@ def _extra_variables(
     return variables
 
 
+def parse_reference(text: str) -> datetime.datetime:
+    """An ISO 8601 date-time as an aware UTC datetime (no zone given: UTC).
+
+    Raises ValueError for text that is not ISO 8601."""
+    value = datetime.datetime.fromisoformat(text.strip())
+    if value.tzinfo is None:
+        value = value.replace(tzinfo=datetime.UTC)
+    return value.astimezone(datetime.UTC)
+
+
+def time_units(reference: str = DEFAULT_REFERENCE) -> str:
+    """CF units of ``time``: ``"seconds since YYYY-MM-DD hh:mm:ss"`` in UTC (MDAL's spelling)."""
+    moment = parse_reference(reference)
+    stamp = moment.strftime("%Y-%m-%d %H:%M:%S")
+    if moment.microsecond:
+        stamp += f"{moment.microsecond / 1e6:.6f}".lstrip("0").rstrip("0")
+    return f"seconds since {stamp}"
+
+
+def ascii_wkt(crs_wkt: str) -> str:
+    """``crs_wkt`` if it is ASCII, else the same CRS as ASCII WKT1 (GDAL flavour).
+
+    A non-ASCII text attribute (WKT2 spells angles with "°") is stored as NC_STRING, which
+    MDAL's ``nc_get_att_text`` cannot read: QGIS then shows the mesh without a CRS."""
+    if crs_wkt.isascii():
+        return crs_wkt
+    try:
+        from pyproj import CRS
+
+        text = CRS.from_wkt(crs_wkt).to_wkt("WKT1_GDAL")
+    except Exception:  # noqa: BLE001 - not expressible in WKT1: keep the original
+        return crs_wkt
+    return text if text is not None and text.isascii() else crs_wkt
+
+
+def crs_attributes(crs_wkt: str) -> dict[str, object]:
+    """Attributes of the grid-mapping variable for ``crs_wkt`` (see the module docstring)."""
+    attrs: dict[str, object] = {"long_name": "projected coordinate system of x and y"}
+    cf: dict[str, object] = {}
+    epsg = None
+    try:
+        from pyproj import CRS
+
+        crs = CRS.from_wkt(crs_wkt)
+        epsg = crs.to_epsg()
+        cf = {k: v for k, v in crs.to_cf().items() if k not in ("crs_wkt", "spatial_ref")}
+    except Exception:  # noqa: BLE001 - a WKT pyproj cannot read or map to CF: what it could
+        pass
+    attrs.update(cf)
+    text = ascii_wkt(crs_wkt)
+    attrs.update(crs_wkt=crs_wkt, spatial_ref=text, wkt=text)  # CF, GDAL, MDAL (QGIS)
+    if epsg is not None:
+        attrs.update(epsg=np.int32(epsg), EPSG_code=f"EPSG:{epsg}")
+    return attrs
+
+
 def build_dataset(
     *,
     nodes: np.ndarray,
@@ -222,6 +299,8 @@ def build_dataset(
     extra_time_vars: Mapping[str, ExtraVar] | None = None,
     crs_wkt: str | None = None,
     title: str = "unsgran shallow granular flow result",
+    time_reference: str = DEFAULT_REFERENCE,
+    precision: str = "single",
 ) -> xr.Dataset:
     """Assemble the CF/UGRID result dataset of a run (in memory; see :func:`write_result`).
 
@@ -245,6 +324,10 @@ def build_dataset(
     extra_time_vars : name -> (values (n_time,), units, long_name), e.g. ``outflow_volume``.
     crs_wkt : well-known text of the projected CRS of x, y; omitted from the file if None.
     title : the ``title`` global attribute.
+    time_reference : ISO 8601 date-time of t = 0 (UTC if no zone is given), for the units
+        of ``time`` (see the module docstring).
+    precision : ``"single"`` (float32) or ``"double"`` (float64) for the (time, face)
+        fields; everything else is float64.
 
     Returns
     -------
@@ -274,6 +357,10 @@ def build_dataset(
     peak_speed = _as_float_array("speed_max", speed_max, (n_face,))
     total_volume = _as_float_array("volume", volume, (n_time,))
     global_attrs = _checked_global_attrs(attrs or {})
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
+    field_dtype = PRECISIONS[precision]
+    units = time_units(time_reference)
 
     face_time = (TIME_DIM, FACE_DIM)
     connectivity = xr.DataArray(
@@ -332,34 +419,31 @@ def build_dataset(
         dims=(TIME_DIM,),
         attrs={"units": "m3", "long_name": "total flow volume in the domain"},
     )
-    variables.update(_extra_variables(extra_face_vars, face_time, (n_time, n_face), True))
+    extra_faces = _extra_variables(extra_face_vars, face_time, (n_time, n_face), True)
+    variables.update(extra_faces)
     variables.update(_extra_variables(extra_time_vars, (TIME_DIM,), (n_time,), False))
+    for name in (*SINGLE_FIELDS, *extra_faces):
+        variables[name] = variables[name].astype(field_dtype)
 
-    if crs_wkt is not None:
-        variables[CRS_VAR] = xr.DataArray(
-            np.int32(0),
-            attrs={
-                "long_name": "projected coordinate system of x and y",
-                "crs_wkt": crs_wkt,  # CF
-                "spatial_ref": crs_wkt,  # GDAL
-                "wkt": crs_wkt,  # MDAL (QGIS)
-            },
-        )
-        for variable in variables.values():
-            if "mesh" in variable.attrs:
-                variable.attrs["grid_mapping"] = CRS_VAR
-
+    time_attrs = {
+        "units": units,
+        "calendar": "standard",
+        "standard_name": "time",
+        "long_name": "time",
+        "axis": "T",
+    }
     coordinates = {
-        TIME_DIM: xr.DataArray(
-            time_s,
-            dims=(TIME_DIM,),
-            attrs={"units": "s", "standard_name": "time", "long_name": "time", "axis": "T"},
-        ),
+        TIME_DIM: xr.DataArray(time_s, dims=(TIME_DIM,), attrs=time_attrs),
         "mesh2d_node_x": _coordinate(NODE_DIM, node_xyz[:, 0], "x", "mesh nodes"),
         "mesh2d_node_y": _coordinate(NODE_DIM, node_xyz[:, 1], "y", "mesh nodes"),
         "mesh2d_face_x": _coordinate(FACE_DIM, centroids[:, 0], "x", "face centroids"),
         "mesh2d_face_y": _coordinate(FACE_DIM, centroids[:, 1], "y", "face centroids"),
     }
+    if crs_wkt is not None:
+        variables[CRS_VAR] = xr.DataArray(np.int32(0), attrs=crs_attributes(crs_wkt))
+        for variable in (*variables.values(), *coordinates.values()):
+            if "mesh" in variable.attrs or variable.dims in ((NODE_DIM,), (FACE_DIM,)):
+                variable.attrs["grid_mapping"] = CRS_VAR
     version = unsgran_version()
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     dataset_attrs: dict[str, str | int | float] = {
@@ -409,8 +493,9 @@ def write_result(ds: xr.Dataset, path: str | os.PathLike[str]) -> Path:
 def read_result(path: str | os.PathLike[str]) -> xr.Dataset:
     """Read a result file fully into memory and close it (the file can then be replaced).
 
-    ``decode_timedelta=False`` is explicit so that no variable is ever turned into
-    timedelta64, whatever the installed xarray's default is.
+    ``time`` stays float64 seconds from the release (``decode_times=False``; its units
+    attribute names the reference), and ``decode_timedelta=False`` is explicit so that no
+    variable is ever turned into timedelta64, whatever the installed xarray's default is.
     """
-    with xr.open_dataset(path, engine="netcdf4", decode_timedelta=False) as ds:
+    with xr.open_dataset(path, engine="netcdf4", decode_times=False, decode_timedelta=False) as ds:
         return ds.load()

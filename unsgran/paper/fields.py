@@ -42,7 +42,7 @@ class ChuteResult:
 
     def __init__(self, path: str | Path, problem: str):
         self.path = Path(path)
-        self.ds = xr.open_dataset(self.path, engine="netcdf4", decode_timedelta=False)
+        self.ds = xr.open_dataset(self.path, engine="netcdf4", decode_times=False, decode_timedelta=False)
         self.profile = profile_for(problem.split("-")[0])
         self.coords = ChuteCoordinates.of(self.ds, self.profile)
         self.times = self.ds["time"].values

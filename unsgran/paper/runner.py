@@ -185,7 +185,9 @@ def remeasure(outcome: RunOutcome, out: Path) -> None:
         return
     path = out / outcome.metrics
     stored = json.loads(path.read_text())
-    with xr.open_dataset(out / outcome.folder / "result.nc", engine="netcdf4", decode_timedelta=False) as ds:
+    with xr.open_dataset(
+        out / outcome.folder / "result.nc", engine="netcdf4", decode_times=False, decode_timedelta=False
+    ) as ds:
         metrics = compute_metrics(ds, outcome.problem, outcome.scheme, shock=outcome.problem == "II")
     keep = {k: stored[k] for k in ("case_toml", "run_wall_time_s", "run_cpu_time_s") if k in stored}
     path.write_text(json.dumps(metrics.to_dict() | keep, indent=1))
