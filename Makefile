@@ -4,6 +4,8 @@
 #   make demo [ARGS="--quick"]   the paper's test problems -> paper-out/
 #   make test                    every test, the slow validation runs too (what CI runs)
 #   make test-fast               skip the tests marked slow
+#   make test-qgis               the QGIS test (installs Debian's python3-qgis + qgis with apt if missing)
+#   make qgis-plugin             build/unsgran_qgis.zip, for QGIS's "Install from ZIP"
 #   make lint                    ruff check + ruff format --check
 #   make bench [ARGS=...]        triangle-updates/s (benchmarks/throughput.py --help)
 #   make bench-anuga [ARGS=...]  unsgran vs ANUGA (benchmarks/vs_anuga.py; ANUGA in its own .venv-bench)
@@ -18,10 +20,12 @@ ARGS   ?=
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help venv demo test test-fast lint format bench bench-anuga clean distclean
+.PHONY: help venv demo test test-fast test-qgis qgis-plugin lint format bench bench-anuga clean distclean
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+QGIS_PYTHON ?= /usr/bin/python3
 
 help:
-	@echo "make demo [ARGS=--quick] | test | test-fast | lint | bench [ARGS=...] | bench-anuga [ARGS=...] | clean | distclean"
+	@echo "make demo [ARGS=--quick] | test | test-fast | test-qgis | qgis-plugin | lint | bench [ARGS=...] | bench-anuga [ARGS=...] | clean | distclean"
 
 venv: $(STAMP)
 
@@ -62,6 +66,19 @@ test: $(STAMP)
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" $(PYTEST_ARGS)
+
+# QGIS's Python bindings are built for the system Python: the test runs them in a subprocess.
+test-qgis: $(STAMP)
+	@$(QGIS_PYTHON) -c 'import qgis.core' 2>/dev/null || { \
+	  echo "QGIS not found for $(QGIS_PYTHON); installing python3-qgis and qgis with apt-get"; \
+	  $(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y python3-qgis qgis; }
+	UNSGRAN_QGIS_PYTHON=$(QGIS_PYTHON) $(BIN)/python -m pytest -q -s tests/test_qgis.py tests/test_qgis_command.py $(PYTEST_ARGS)
+
+qgis-plugin:
+	@mkdir -p build
+	find qgis_plugin -name __pycache__ -type d -prune -exec rm -rf {} +
+	cd qgis_plugin && rm -f ../build/unsgran_qgis.zip && $(PYTHON) -m zipfile -c ../build/unsgran_qgis.zip unsgran_qgis
+	@echo "build/unsgran_qgis.zip: QGIS > Plugins > Manage and Install Plugins > Install from ZIP"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
