@@ -50,7 +50,7 @@ def read_footprint(path: str | Path, crs_wkt: str | None, threshold: float | Non
     if not path.is_file():
         raise CaseError(f"footprint result {path} does not exist")
     try:
-        ds = xr.open_dataset(path, engine="netcdf4", decode_timedelta=False)
+        ds = xr.open_dataset(path, engine="netcdf4", decode_times=False, decode_timedelta=False)
     except (OSError, ValueError) as err:
         raise CaseError(f"{path}: cannot read it as a result.nc ({err})") from None
     with ds:
