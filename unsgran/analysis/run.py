@@ -68,24 +68,29 @@ def read_run(path: str | Path, name: str | None = None) -> RunData:
     """
     import xarray as xr
 
-    from unsgran.io.export import crs_of, default_threshold, density_of
+    from unsgran.io.export import crs_of, default_threshold, density_of, speed_series
 
     path = Path(path)
     if not path.is_file():
         raise CaseError(f"result file {path} does not exist")
     try:
-        ds = xr.open_dataset(path, engine="netcdf4", decode_timedelta=False)
+        ds = xr.open_dataset(path, engine="netcdf4", decode_times=False, decode_timedelta=False)
     except (OSError, ValueError) as err:
         raise CaseError(f"{path}: cannot read it as a result.nc ({err})") from None
     with ds:
-        need = ("mesh2d_node_x", "mesh2d_node_y", "mesh2d_node_z", "mesh2d_face_nodes", "h", "speed", "h_max")
+        need = ("mesh2d_node_x", "mesh2d_node_y", "mesh2d_node_z", "mesh2d_face_nodes", "h", "h_max")
         if missing := [v for v in need if v not in ds]:
             raise CaseError(f"{path}: not an unsgran result.nc (no {missing}); give the result of a run")
+        speed = speed_series(ds)  # speed, or |velocity| ([output] variables may leave speed out)
+        if speed is None:
+            raise CaseError(
+                f"{path} has neither speed nor velocity_x/_y/_z ([output] variables left them out)"
+            )
         nodes = np.column_stack([ds[f"mesh2d_node_{c}"].values for c in "xyz"]).astype(float)
         outflow = float(ds["outflow_volume"].values[-1]) if "outflow_volume" in ds else 0.0
         return RunData(
             name=name or run_name(path), nodes=nodes, faces=ds["mesh2d_face_nodes"].values.astype(np.int64),
             times=ds["time"].values.astype(float), h=ds["h"].values.astype(float),
-            speed=ds["speed"].values.astype(float), h_max=ds["h_max"].values.astype(float),
+            speed=np.asarray(speed, dtype=float), h_max=ds["h_max"].values.astype(float),
             density=density_of(ds), outflow=outflow, threshold=default_threshold(ds), crs_wkt=crs_of(ds),
         )  # fmt: skip
