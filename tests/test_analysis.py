@@ -147,6 +147,11 @@ def test_analyse_command_writes_the_table_and_compares_runs(tmp_path, capsys):
     )
     for name in ("analysis.md", "path.geojson", "profile.png", "map_long.png", "map_short.png"):
         assert (out / name).stat().st_size > 200, name
+    write_polygons(tmp_path / "short.geojson", [shapely.LineString([(30, 0), (300, 0)])])
+    assert main(["analyse", str(first), "--path", str(tmp_path / "short.geojson"), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "the runout point lies at the end of the path (station 270.0 m)" in err
+    assert "the release top lies before the start of the path" in err
     assert main([*args[:2], "--threshold", "3", "--out", str(out)]) == 2
     assert "no face reached h_max >= 3 m" in capsys.readouterr().err
     write_polygons(tmp_path / "area.geojson", [shapely.box(0, -1, 400, 1)])

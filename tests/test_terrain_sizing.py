@@ -104,6 +104,9 @@ def test_case_builds_a_valid_data_mesh_and_names_bad_keys(tmp_path):
         with pytest.raises(CaseError, match=words) as err:
             build_case_terrain_mesh(case(**build), build, tmp_path / "bad.msh")
         assert "c.toml: [mesh] build" in str(err.value) and not (tmp_path / "bad.msh").exists()
+    near_edge = {"outline": "valid-data", "outline_margin": 40.0, "size": 10.0}  # outline from x = 42 m
+    with pytest.raises(MeshError, match="of the release polygons lie outside the valid-data outline"):
+        build_case_terrain_mesh(case(**near_edge), near_edge, tmp_path / "bad.msh")
 
 
 def test_estimate_matches_gmsh_and_the_limit_refuses(tmp_path, capsys):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 
@@ -54,6 +55,9 @@ def _analyse(args: argparse.Namespace) -> int:
     else:
         line, source = com_path(runs[0]), f"centre-of-mass track of {runs[0].name}"
     analyses = [analyse(run, line, args.threshold, source) for run in runs]
+    for analysis in analyses:
+        for note in analysis.notes:
+            print(f"unsgran analyse: warning: {note}", file=sys.stderr)
     out = args.out if args.out is not None else args.result.parent / "analysis"
     written = write_report(analyses, runs, out)
     print(table_markdown(analyses), end="")

@@ -93,6 +93,7 @@ class Analysis:
     max_speed_ms: float
     max_pressure_kpa: float
     profile: Profile = field(repr=False)
+    notes: tuple[str, ...] = ()
 
     def row(self) -> dict[str, float | str]:
         """The table row: scalars only."""
@@ -173,6 +174,7 @@ def analyse(
     track = centre_of_mass_track(run.h[[0, -1]], area3, centroids)
     s_com = stations(path, track[:, :2])
     volumes = run.h[[0, -1]] @ area3
+    notes = path_notes(run.name, path, s_run, s_top)
     v_peak = peak_speed(run.h, run.speed, thr)
     pressure = 1e-3 * run.density * v_peak**2
     return Analysis(
@@ -187,8 +189,26 @@ def analyse(
         deposit_volume_m3=float(volumes[1]), outflow_volume_m3=run.outflow,
         max_thickness_m=float(run.h_max.max()), max_speed_ms=float(v_peak.max()),
         max_pressure_kpa=float(pressure.max()),
-        profile=profile_along(run, path, v_peak, pressure, affected),
+        profile=profile_along(run, path, v_peak, pressure, affected), notes=notes,
     )  # fmt: skip
+
+
+def path_notes(name: str, path: LineString, s_run: float, s_top: float) -> tuple[str, ...]:
+    """Warnings when the path is too short for the run: the runout point or the release
+    top fall on an end of it (points beyond the ends project onto them)."""
+    tol = 1e-9 * max(path.length, 1.0)
+    notes = []
+    if s_run >= path.length - tol:
+        notes.append(
+            f"{name}: the runout point lies at the end of the path (station {s_run:.1f} m); the flow may "
+            "reach beyond it: extend the path past the deposit"
+        )
+    if s_top <= tol:
+        notes.append(
+            f"{name}: the release top lies before the start of the path; the runout length and α are "
+            "too short: start the path above the release"
+        )
+    return tuple(notes)
 
 
 def profile_along(

@@ -134,6 +134,8 @@ def terrain_mesh_from_files(
             raise ValueError("an outline margin applies to outline = 'valid-data' only")
         outline_polygon = read_outline(outline, run_crs)
     release_area = read_polygon(release, run_crs, "release polygon") if release is not None else None
+    if str(outline) == VALID_DATA and release_area is not None:
+        _check_release_in_valid_data(release_area, outline_polygon, release)
     obstacle_polygons = [p for path in obstacles for p in read_features(path, run_crs, "obstacle").polygons()]
     open_geometry = (
         shapely.union_all(read_features(open_boundary, run_crs, "open boundary", lines=True).geometries)
@@ -147,6 +149,18 @@ def terrain_mesh_from_files(
         raster, outline_polygon, spec, release_area, obstacle_polygons, open_geometry, verbose,
         max_elements=max_elements, log=log,
     )  # fmt: skip
+
+
+def _check_release_in_valid_data(release_area, outline_polygon, release) -> None:
+    from unsgran.errors import MeshError
+
+    outside = release_area.difference(outline_polygon).area
+    if outside > 1e-9 * release_area.area:
+        raise MeshError(
+            f"{release}: {outside / release_area.area:.1%} of the release polygons lie outside the "
+            "valid-data outline; lower the outline margin (outline_margin, --outline-margin) or fill the "
+            "DEM's no-data cells near the release"
+        )
 
 
 def write_terrain_mesh(mesh: TerrainMesh, path: str | Path) -> Path:
