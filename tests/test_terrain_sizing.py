@@ -71,6 +71,10 @@ def test_valid_data_outline_keeps_no_data_holes_as_obstacles():
     assert len(outline.interiors) == 1 and "1 no-data hole(s)" in note
     hole = shapely.Polygon(outline.interiors[0])
     assert hole.contains(shapely.box(140, -2, 152, 10))
+    voids = dem.values.copy()
+    voids[13:28:7, 12:69:8] = np.nan  # 3 x 8 single-cell voids 28 m x 32 m apart: 24 separate holes
+    with pytest.raises(CaseError, match="24 no-data holes inside the valid-data area"):
+        valid_data_outline(dataclasses.replace(dem, values=voids), size=10.0)
 
 
 def test_case_builds_a_valid_data_mesh_and_names_bad_keys(tmp_path):

@@ -6,7 +6,8 @@ that every point of the domain samples valid cells only (bilinear sampling reach
 cell beyond the cell a point lies in) plus an optional ``margin`` [m], and simplified so
 that its segments are about a mesh size long rather than one DEM cell (a staircase).
 No-data cells inside the patch stay holes of the outline: they become ``obstacle``
-boundaries (walls) of the mesh.
+boundaries (walls) of the mesh; more than :data:`MAX_HOLES` of them (scattered voids)
+are an error that asks to fill them.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from unsgran.errors import CaseError
 from unsgran.terrain.raster import Raster
 
 VALID_DATA = "valid-data"
+#: More no-data holes than this inside the valid-data area are an error (fill them).
+MAX_HOLES = 20
 
 
 def simplify_tolerance(dem: Raster, size: float) -> float:
@@ -71,6 +74,13 @@ def valid_data_outline(dem: Raster, size: float, margin: float = 0.0) -> tuple[P
     if not isinstance(outline, Polygon) or not outline.is_valid:
         outline = shrunk
     outline = orient(outline, 1.0)
+    if len(outline.interiors) > MAX_HOLES:
+        x, y = shapely.Polygon(outline.interiors[0]).centroid.coords[0]
+        raise CaseError(
+            f"{dem.source}: {len(outline.interiors)} no-data holes inside the valid-data area (the first "
+            f"near x {x:.1f}, y {y:.1f}); each would become an obstacle of the mesh. Fill them "
+            f"(gdal_fillnodata, QGIS Fill NoData) — at most {MAX_HOLES} are kept as obstacles"
+        )
     valid_area = float(valid.sum()) * dem.dx * dem.dy
     others = len(parts) - 1
     note = (
