@@ -56,8 +56,9 @@ def test_workflow_example_from_a_collared_dem_to_the_analysis_table(tmp_path, ca
     rows = list(csv.DictReader((out / "analysis.csv").open()))
     assert [r["run"] for r in rows] == ["fine", "coarse"]
     for row in rows:
-        # released and kept: no open boundary reached
-        assert float(row["deposit_volume_m3"]) == pytest.approx(float(row["release_volume_m3"]), rel=1e-9)
+        # released and kept: no open boundary reached (the CSV has 6 significant digits)
+        assert float(row["outflow_volume_m3"]) == 0.0
+        assert float(row["deposit_volume_m3"]) == pytest.approx(float(row["release_volume_m3"]), rel=2e-6)
         # the energy line: the centre of mass stops near tan(angle) = tan(phi_bed = 15°)
         assert abs(float(row["com_angle_deg"]) - 15.0) < 1.5
         assert 5.0 < float(row["alpha_deg"]) < float(row["com_angle_deg"])  # the front goes farther
