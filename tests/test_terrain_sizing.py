@@ -250,3 +250,28 @@ def test_exports_of_a_local_run_carry_no_crs_and_say_so(tmp_path, caplog):
     assert "carry no geographic CRS" in caplog.text
     with rasterio.open(tmp_path / "rasters" / "peak_thickness.tif") as src:
         assert src.crs is None and src.read(1, masked=True).max() == 1.0
+
+
+def test_a_case_takes_the_release_crs_or_none_when_local(tmp_path, caplog):
+    from unsgran.case import Case
+    from unsgran.terrain.dem import case_crs_wkt
+
+    dem = dataclasses.replace(slope_dem(PROFILE, (-20, -70, 320, 70), 4.0), crs_wkt=None)
+    write_dem(tmp_path / "bare.tif", dem)
+    write_polygons(tmp_path / "release.gpkg", [shapely.Point(50, 0).buffer(15)], crs=UTM32)
+    write_polygons(tmp_path / "lab.gpkg", [shapely.Point(50, 0).buffer(15)], crs=None)
+
+    def case(release: str, **terrain) -> Case:
+        data = {
+            "mesh": {"file": "m.msh"}, "terrain": {"dem": "bare.tif", **terrain},
+            "release": {"polygon": release, "polygon_thickness": 2.0}, "material": {"phi_bed": 20.0},
+            "time": {"end": 1.0, "output_interval": 1.0},
+        }  # fmt: skip
+        return Case.from_dict(data, base_dir=tmp_path, source="c.toml")
+
+    with caplog.at_level("WARNING", logger="unsgran"):
+        assert CRS.from_user_input(case_crs_wkt(case("release.gpkg"))) == CRS.from_epsg(32632)
+    assert "taking EPSG:32632 (WGS 84 / UTM zone 32N) from the release polygons" in caplog.text
+    assert case_crs_wkt(case("lab.gpkg", crs="local")) is None
+    with pytest.raises(CaseError, match="has no coordinate reference system"):
+        case_crs_wkt(case("lab.gpkg"))
