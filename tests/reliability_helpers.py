@@ -44,7 +44,7 @@ east = "open"
 """
 
 #: Attributes that legitimately differ between two runs of the same case.
-RUN_SPECIFIC_ATTRS = frozenset({"history", "solver_wall_time_s", "total_wall_time_s"})
+RUN_SPECIFIC_ATTRS = frozenset({"history", "solver_wall_time_s", "compile_wall_time_s", "total_wall_time_s"})
 
 
 def write_slope_mesh(path: Path, nx: int = 25, ny: int = 10) -> Path:

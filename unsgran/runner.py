@@ -45,6 +45,9 @@ class Prepared:
     sim: Simulation
     output_times: np.ndarray
     initial_volume: float
+    #: Wall time [s] of setting up the solver: Numba compilation of the kernels (or loading
+    #: them from the cache) and one warm-up call of each (:class:`Simulation` does it).
+    compile_time: float = 0.0
 
 
 def load_raw_mesh(case: Case) -> RawMesh:
@@ -160,7 +163,9 @@ def prepare(case: Case | str | Path) -> Prepared:
     check_input_files(case)
     mesh = build_mesh(apply_dem(case, load_raw_mesh(case)))
     check_boundaries(case, mesh)
+    started = time.perf_counter()
     sim = Simulation(mesh, model_of(case), numerics_of(case), case["boundaries"])
+    compile_time = time.perf_counter() - started
     h0 = initial_thickness(case, mesh)
     ratio = case["material"].get("pore_pressure_ratio")
     if isinstance(ratio, str):  # a raster of the initial pore-pressure ratio
@@ -169,7 +174,7 @@ def prepare(case: Case | str | Path) -> Prepared:
     sim.set_state(h0, pore_pressure_ratio=ratio)
     if sim.entraining:
         sim.set_erodible(erodible_depth(case, mesh))
-    return Prepared(case, mesh, sim, output_times(case), sim.volume())
+    return Prepared(case, mesh, sim, output_times(case), sim.volume(), compile_time)
 
 
 def erodible_depth(case: Case, mesh: Mesh) -> np.ndarray | float:
@@ -199,6 +204,7 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         "riemann_solver": sim.numerics.riemann,
         "steps": sim.steps,
         "solver_wall_time_s": sim.wall_time,
+        "compile_wall_time_s": p.compile_time,
         "end_time_s": sim.time,
         "initial_volume_m3": p.initial_volume,
         "relative_volume_error": budget / supplied if supplied > 0 else 0.0,

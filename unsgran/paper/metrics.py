@@ -150,6 +150,8 @@ class RunMetrics:
     solver_wall_time_s: float
     steps: int
     shock: Shock | None = None
+    #: solver set-up [s]: Numba compilation (or cache load) and warm-up (NaN: not recorded)
+    compile_wall_time_s: float = float("nan")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -220,6 +222,7 @@ def compute_metrics(ds: xr.Dataset, problem: str, scheme: str, shock: bool = Fal
         outflow_cm3=1e6 * float(ds["outflow_volume"].values[-1]),
         relative_volume_error=float(a["relative_volume_error"]),
         solver_wall_time_s=float(a["solver_wall_time_s"]),
+        compile_wall_time_s=float(a.get("compile_wall_time_s", float("nan"))),
         steps=int(a["steps"]),
         shock=detect_shock(ds, coords) if shock else None,
     )

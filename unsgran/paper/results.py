@@ -19,7 +19,8 @@ except PackageNotFoundError:  # a source tree that is not installed
 
 RUN_COLUMNS = (
     "run", "faces", "runout s [m]", "front stops [s]", "time to rest [s]", "creep [m/s]",
-    "max deposit [mm]", "V0 [cm³]", "volume error", "solver [s]", "run [s]", "CPU [s]", "steps",
+    "max deposit [mm]", "V0 [cm³]", "volume error", "compile [s]", "solve [s]", "run [s]", "CPU [s]",
+    "steps",
 )  # fmt: skip
 
 
@@ -35,8 +36,9 @@ def run_row(label: str, m: RunMetrics, outcome: RunOutcome) -> list[str]:
     return [
         label, f"{m.n_faces:,}", fmt(m.runout_m), fmt(m.front_stop_time_s, ".2f"), rest,
         fmt(m.creep_speed_m_s, ".3f"), fmt(m.max_deposit_mm, ".1f"), fmt(m.initial_volume_cm3, ".1f"),
-        fmt(m.relative_volume_error, ".1e"), fmt(m.solver_wall_time_s, ".1f"),
-        fmt(outcome.wall_time_s, ".1f"), fmt(outcome.cpu_time_s or None, ".0f"), f"{m.steps:,}",
+        fmt(m.relative_volume_error, ".1e"), fmt(m.compile_wall_time_s, ".1f"),
+        fmt(m.solver_wall_time_s, ".1f"), fmt(outcome.wall_time_s, ".1f"),
+        fmt(outcome.cpu_time_s or None, ".0f"), f"{m.steps:,}",
     ]  # fmt: skip
 
 
