@@ -123,7 +123,9 @@ def test_estimate_matches_gmsh_and_the_limit_refuses(tmp_path, capsys):
         assert estimate == pytest.approx(len(mesh.raw.triangles), rel=0.1), spec
     with pytest.raises(MeshError, match="more than the limit of 100"):
         dem_mesh(dem, outline, SizeSpec(size=8.0), max_elements=100)
-    write_dem(tmp_path / "dem.tif", dem)
+    from unsgran.io.export_raster import write_geotiff
+
+    write_geotiff(tmp_path / "dem.tif", dem, nodata=-9999.0, dtype="float64")  # a collar of -9999
     out = tmp_path / "m.msh"
     args = [
         "mesh",
@@ -141,6 +143,7 @@ def test_estimate_matches_gmsh_and_the_limit_refuses(tmp_path, capsys):
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "estimated" in printed and "outline = valid-data" in printed and out.is_file()
+    assert plan_area(read_mesh(out)) == pytest.approx(outline.area, rel=1e-9)  # the same outline
 
 
 def test_zone_sizes_are_fine_within_the_margin_and_graded_beyond():
