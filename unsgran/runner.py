@@ -294,7 +294,7 @@ log = logging.getLogger("unsgran")
 #: Periodic checkpoints are at least this many times their own write time apart.
 CHECKPOINT_SPACING = 9.0
 #: ... and at least this fraction of the wall time the run has taken so far apart, so that
-#: a run of any length writes a few dozen checkpoints and a crash loses at most a fifth.
+#: a run of any length writes a few dozen checkpoints and a crash loses at most a quarter.
 CHECKPOINT_GROWTH = 0.25
 
 
