@@ -16,7 +16,14 @@ from unsgran.cli import main
 from unsgran.errors import CaseError
 from unsgran.paper import cases, metrics
 from unsgran.paper.fields import ChuteResult
-from unsgran.paper.figures import isopach_levels
+from unsgran.paper.figures import (
+    distinct_slices,
+    interval_text,
+    isopach_levels,
+    isopach_step_mm,
+    shock_colour_limit,
+    slice_factor,
+)
 from unsgran.paper.metrics import edge_positions, front_stop_time, shock_candidates
 from unsgran.paper.order import SHOCK_PHASE, run_excess_tv
 
@@ -143,6 +150,56 @@ def test_isopach_levels_are_millimetres():
     assert many[0] == pytest.approx(1e-3) and len(many) <= 32
 
 
+def test_isopach_interval_and_the_title_that_states_it():
+    assert isopach_step_mm(0.025) == 1 and isopach_step_mm(0.2) == 7 and isopach_step_mm(0.038) == 2
+    assert interval_text([1, 1, 1]) == "1-mm isopachs"
+    assert interval_text([7, 2, 1, 2]) == "isopachs every 1-7 mm (per row: see its label)"
+
+
+class _Frozen:
+    """A run whose outputs stop at ``last`` [s] (at rest): later snapshots repeat it."""
+
+    def __init__(self, last: float):
+        self.last = last
+
+    def snapshot(self, t: float):
+        from unsgran.paper.fields import Snapshot
+
+        return Snapshot(t, min(t, self.last), np.zeros(1), t > self.last)
+
+
+def test_slices_repeating_a_resting_deposit_are_left_out():
+    slices = [0.0, 0.5, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5]
+    columns = [("a", _Frozen(1.07)), ("b", _Frozen(1.35))]
+    assert distinct_slices(columns, slices) == [0.0, 0.5, 1.0, 1.1, 1.2, 1.3, 1.4]  # 1.5 = 1.4
+    assert distinct_slices([("a", _Frozen(0.4))], slices) == [0.0, 0.5]
+    assert distinct_slices([("a", _Frozen(9.0))], slices) == slices
+
+
+def test_slice_exaggeration_shows_thin_rows():
+    assert slice_factor(0.04, 0.3) == 3.0  # the paper's x3 where the mass is thick
+    assert slice_factor(0.005, 0.3) == 10.0  # 5 mm on a 30 cm drop: x10 draws it 5 cm thick
+    assert slice_factor(1e-5, 0.3) == 100.0  # at most x100
+    for h in (0.001, 0.004, 0.02):
+        k = slice_factor(h, 0.3)
+        assert k * h >= 0.12 * 0.3 or k == 100.0
+
+
+def test_shock_colour_scale_ignores_the_initial_wedge():
+    from unsgran.paper.metrics import Shock
+
+    times = np.linspace(0.0, 1.0, 11)
+    h = np.full((11, 5), 0.005)
+    h[:2, 1] = 0.2  # the initial wedge, 200 mm
+    h[5:, 3] = 0.035  # the shock, 35 mm
+    window = np.ones(5, bool)
+    shock = Shock(formation_time=0.42, disappearance_time=0.9, times=[0.5], positions=[1.0])
+    m = type("M", (), {"shock": shock})()
+    assert shock_colour_limit(times, h, m, window) == pytest.approx(0.035)
+    m.shock = None  # no shock: from a fifth of the time on
+    assert shock_colour_limit(times, h, m, window) == pytest.approx(0.035)
+
+
 # --- the quick run of everything -------------------------------------------------------
 
 
@@ -173,6 +230,11 @@ def test_quick_run_writes_results_report_and_figures(quick_run):
     for link in (line for line in report.splitlines() if line.startswith("![")):
         assert (out / link.split("](")[1].rstrip(")")).is_file()
     assert "Orientation check" in report
+    assert "| compile [s] | solve [s] | run [s] |" in report  # Numba set-up apart from the time loop
+    for run in runs:
+        if run["status"] == "ok":
+            m = _metrics(out, run)
+            assert 0 < m["compile_wall_time_s"] < m["run_wall_time_s"], run["folder"]
 
 
 @pytest.mark.slow

@@ -63,7 +63,9 @@ def _figures(res: Results, key: str, done: Sequence[tuple[str, str]]) -> str:
             f"Problem {key}",
             obelisk=p.obelisk is not None,
         )
-        parts.append(figure_link(path, res.out, f"Problem {key}: 1-mm isopachs, schemes side by side"))
+        parts.append(
+            figure_link(path, res.out, f"Problem {key}: isopachs (interval per row), schemes side by side")
+        )
         per_panel = 5 if len(p.slices) > 10 else 2
         path = figures.slice_figure(
             columns, p.slices, fig_dir / f"{name}_slices.png", f"Problem {key}", per_panel
