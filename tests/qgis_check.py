@@ -97,6 +97,13 @@ def main(config: dict) -> dict:
             "UNSGRAN_EXECUTABLE": exe,
         },
     )
+    from processing.core.ProcessingConfig import ProcessingConfig
+
+    ProcessingConfig.setSettingValue("UNSGRAN_EXECUTABLE", exe)  # the provider's setting, no parameter
+    report["via_setting"] = run(
+        "unsgran:exporthazardmaps", {"RESULT": result, "OUT_DIR": os.path.join(out, "setting")}
+    )
+    ProcessingConfig.setSettingValue("UNSGRAN_EXECUTABLE", "")
     report["missing_executable"] = run(
         "unsgran:exporthazardmaps",
         {"RESULT": result, "OUT_DIR": os.path.join(out, "x"), "UNSGRAN_EXECUTABLE": "/nonexistent/unsgran"},

@@ -149,6 +149,12 @@ def test_analyse_along_a_path_runs_or_says_why(report):
         assert analyse["loaded"]["unsgran analysis"]["valid"]
 
 
+def test_executable_from_the_processing_setting(report):
+    via = report["via_setting"]
+    assert "error" not in via, via
+    assert via["loaded"]["peak_thickness"]["valid"]
+
+
 def test_missing_executable_is_a_clear_error(report):
     assert "cannot start /nonexistent/unsgran" in report["missing_executable"]["error"]
 

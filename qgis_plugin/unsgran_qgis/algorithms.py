@@ -32,7 +32,6 @@ from qgis.core import (
     QgsProcessingParameterRasterLayer,
     QgsProcessingParameterString,
     QgsRasterLayer,
-    QgsSettings,
     QgsVectorLayer,
 )
 
@@ -68,8 +67,8 @@ class UnsgranAlgorithm(QgsProcessingAlgorithm):
     def add_executable_parameter(self):
         p = QgsProcessingParameterString(
             self.EXECUTABLE,
-            "unsgran executable (a command line; default: the QGIS setting unsgran/executable, "
-            "$UNSGRAN_EXECUTABLE, or unsgran on the PATH)",
+            "unsgran executable (a command line; default: the Processing setting of the unsgran "
+            "provider, $UNSGRAN_EXECUTABLE, or unsgran on the PATH)",
             optional=True,
         )
         p.setFlags(p.flags() | QgsProcessingParameterDefinition.FlagAdvanced)
@@ -79,7 +78,7 @@ class UnsgranAlgorithm(QgsProcessingAlgorithm):
         """Run ``unsgran ARGS``; return its standard output; raise on failure."""
         given = self.parameterAsString(parameters, self.EXECUTABLE, context)
         try:
-            command = executable_command(given, QgsSettings().value(SETTING_KEY, "", type=str))
+            command = executable_command(given, _setting())
         except UnsgranNotFound as err:
             raise QgsProcessingException(str(err)) from None
         command = [*command, *args]
@@ -146,6 +145,15 @@ class UnsgranAlgorithm(QgsProcessingAlgorithm):
         context.addLayerToLoadOnCompletion(
             layer.id(), QgsProcessingContext.LayerDetails(name, context.project())
         )
+
+
+def _setting() -> str:
+    """The provider's Processing setting of the unsgran executable ("" when unset)."""
+    try:
+        from processing.core.ProcessingConfig import ProcessingConfig
+    except ImportError:  # QGIS without the Processing plugin
+        return ""
+    return ProcessingConfig.getSetting(SETTING_KEY) or ""
 
 
 class MeshDem(UnsgranAlgorithm):

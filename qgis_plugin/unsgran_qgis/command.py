@@ -2,9 +2,10 @@
 
 The algorithms never import unsgran: QGIS's Python rarely has its dependencies (Numba,
 gmsh, xarray). They run ``unsgran`` in a subprocess instead, found from (in this order)
-the algorithm's "unsgran executable" parameter, the ``UNSGRAN_EXECUTABLE`` environment
-variable, the QGIS setting ``unsgran/executable``, or ``unsgran`` on the PATH. The value
-is a command line, so ``/path/to/venv/bin/python -m unsgran.cli`` works too.
+the algorithm's "unsgran executable" parameter, the Processing setting
+``UNSGRAN_EXECUTABLE`` (Settings > Options > Processing > Providers > unsgran), the
+``UNSGRAN_EXECUTABLE`` environment variable, or ``unsgran`` on the PATH. The value is a
+command line, so ``/path/to/venv/bin/python -m unsgran.cli`` works too.
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 ENV_VARIABLE = "UNSGRAN_EXECUTABLE"
-SETTING_KEY = "unsgran/executable"
+#: Name of the Processing setting (stored by QGIS as Processing/Configuration/<name>).
+SETTING_KEY = "UNSGRAN_EXECUTABLE"
 #: ``unsgran run``'s progress lines end their simulated time with "(NN %)".
 PERCENT = re.compile(r"\((\d+(?:\.\d+)?) %\)")
 
@@ -40,9 +42,9 @@ def executable_command(*candidates: str | None) -> list[str]:
         return [found]
     raise UnsgranNotFound(
         "unsgran was not found: install it (pip install unsgran) and give its path in the "
-        f"algorithm's 'unsgran executable' parameter, the QGIS setting {SETTING_KEY}, or the "
-        f"environment variable {ENV_VARIABLE} (a command line such as "
-        "'/path/to/venv/bin/python -m unsgran.cli' works too)"
+        "algorithm's 'unsgran executable' parameter, the Processing setting (Settings > Options > "
+        f"Processing > Providers > unsgran), or the environment variable {ENV_VARIABLE} (a command "
+        "line such as '/path/to/venv/bin/python -m unsgran.cli' works too)"
     )
 
 

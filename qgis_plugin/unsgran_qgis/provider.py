@@ -3,10 +3,34 @@
 from qgis.core import QgsProcessingProvider
 
 from .algorithms import AnalysePath, ExportHazardMaps, MeshDem, RunCase
+from .command import SETTING_KEY
 
 
 class UnsgranProvider(QgsProcessingProvider):
-    """Processing provider ``unsgran`` (Toolbox > unsgran)."""
+    """Processing provider ``unsgran`` (Toolbox > unsgran), with the setting of the unsgran
+    executable under Settings > Options > Processing > Providers > unsgran."""
+
+    def load(self):
+        from processing.core.ProcessingConfig import ProcessingConfig, Setting
+
+        ProcessingConfig.settingIcons[self.name()] = self.icon()
+        ProcessingConfig.addSetting(
+            Setting(
+                self.name(),
+                SETTING_KEY,
+                "unsgran executable (a command line, e.g. /path/to/venv/bin/unsgran; empty: "
+                "$UNSGRAN_EXECUTABLE or unsgran on the PATH)",
+                "",
+            )
+        )
+        ProcessingConfig.readSettings()
+        self.refreshAlgorithms()
+        return True
+
+    def unload(self):
+        from processing.core.ProcessingConfig import ProcessingConfig
+
+        ProcessingConfig.removeSetting(SETTING_KEY)
 
     def loadAlgorithms(self):  # noqa: N802 - QGIS API name
         for algorithm in (MeshDem(), RunCase(), ExportHazardMaps(), AnalysePath()):
