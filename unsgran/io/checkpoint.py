@@ -36,6 +36,7 @@ import numpy as np
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError
 from unsgran.io.atomic import atomic_path
+from unsgran.io.checkpoint_checks import check_fields
 from unsgran.mesh import Mesh
 from unsgran.solver import Record, Simulation
 
@@ -153,7 +154,8 @@ def save(ckpt: Checkpoint, path: str | Path) -> Path:
 
 
 def load(path: str | Path) -> Checkpoint:
-    """Read a checkpoint; :class:`CheckpointError` if it is missing, corrupt or foreign."""
+    """Read a checkpoint; :class:`CheckpointError` if it is missing, corrupt or foreign, or
+    a field fails :func:`unsgran.io.checkpoint_checks.check_fields`."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(
@@ -164,6 +166,7 @@ def load(path: str | Path) -> Checkpoint:
         with np.load(path, allow_pickle=False) as data:
             if "format" not in data or str(data["format"]) != FORMAT:
                 raise CheckpointError(f"{path} is not an unsgran checkpoint of format {FORMAT}")
+            check_fields(data, path)  # dtype, shape, finiteness, ranges of every field
             record = Record(
                 **{
                     f.name: _as_list(data[f"record.{f.name}"])
