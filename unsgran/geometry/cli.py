@@ -11,6 +11,7 @@ import numpy as np
 
 from unsgran.errors import UnsgranError
 from unsgran.geometry._common import min_angles_deg
+from unsgran.geometry.limits import DEFAULT_MAX_CELLS, check_build
 from unsgran.geometry.sizing import DEFAULT_MAX_ELEMENTS
 from unsgran.io.meshfile import write_mesh
 from unsgran.mesh.raw import RawMesh
@@ -76,6 +77,12 @@ def register_cli(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPar
     parser.add_argument("--ly", type=float, help="rectangle: width along y [m]")
     parser.add_argument("--slope", type=float, help="rectangle: inclination [degrees]")
     parser.add_argument("-o", "--output", type=Path, required=True, help="output .msh file")
+    parser.add_argument(
+        "--max-cells",
+        type=float,
+        default=DEFAULT_MAX_CELLS,
+        help=f"refuse a mesh estimated above this many triangles (default {DEFAULT_MAX_CELLS:,})",
+    )
     parser.add_argument("-v", "--verbose", action="store_true", help="show gmsh's log")
     _add_terrain_options(parser)
     parser.set_defaults(func=run_mesh)
@@ -202,6 +209,7 @@ def run_mesh(args: argparse.Namespace) -> int:
             raise ValueError("give what to mesh (flume, plane, rectangle) or --dem DEM --outline POLY")
         if given := [flag for flag in _terrain_given(args) if flag != "--dem"]:
             raise ValueError(f"{', '.join(given)} need --dem")
+        _check_arguments(args)
         raw = BUILDERS[args.kind](args)
         path = write_mesh(raw, args.output)
     except (UnsgranError, ValueError) as exc:
@@ -209,6 +217,21 @@ def run_mesh(args: argparse.Namespace) -> int:
         return 1
     print(_summary(raw, path))
     return 0
+
+
+def _check_arguments(args: argparse.Namespace) -> None:
+    """The numbers given, before gmsh sees them (:mod:`unsgran.geometry.limits`)."""
+    build = {
+        name: value
+        for name, value in (("size", args.size), ("lx", args.lx), ("ly", args.ly), ("slope_deg", args.slope))
+        if value is not None
+    }
+    if args.obelisk is not None:
+        build["obelisk"] = args.obelisk
+    try:
+        check_build(args.kind, build, f"mesh {args.kind}", max_cells=args.max_cells)
+    except UnsgranError as err:
+        raise ValueError(str(err).replace("[mesh] max_cells", "--max-cells")) from None
 
 
 def _summary(raw: RawMesh, path: Path) -> str:

@@ -187,5 +187,6 @@ def _embed_frustum_edges(frustum: Frustum, surface: int) -> None:
 
 
 def _check_size(size: float) -> None:
-    if not size > 0.0:
-        raise ValueError(f"size (target edge length) must be positive, got {size}")
+    # Before gmsh sees it: a NaN size meshes for ever, an infinite one aborts gmsh.
+    if not (size > 0.0 and np.isfinite(size)):
+        raise ValueError(f"size (target edge length) must be a finite number > 0 m, got {size}")
