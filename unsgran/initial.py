@@ -84,10 +84,19 @@ def thickness_from_expression(mesh: Mesh, expr: str, where: str = "[release] exp
 
     The formula sees the coordinates x, y, z [m] and every node field of the mesh (for
     chute meshes ``s``, the arclength the paper's initial conditions use), interpolated
-    linearly. Negative values count as 0.
+    linearly (except fields named like a function or a constant, which do not shadow
+    them). Negative values count as 0.
     """
     fields = {"x": mesh.nodes[:, 0], "y": mesh.nodes[:, 1], "z": mesh.nodes[:, 2]}
-    fields.update({k: v for k, v in mesh.node_data.items() if k not in fields})
+    # A node field named like a function or constant (``where``, ``e``) does not shadow it:
+    # the formula's functions mean the same on every mesh.
+    fields.update(
+        {
+            k: v
+            for k, v in mesh.node_data.items()
+            if k not in fields and k not in FUNCTIONS and k not in CONSTANTS
+        }
+    )
     code = compile_expression(expr, set(fields), where)
     tri = mesh.triangles
     env = {name: SUB_POINTS @ values[tri].T for name, values in fields.items()}  # (n_sub, n_cell)

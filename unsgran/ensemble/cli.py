@@ -70,6 +70,8 @@ def _ensemble(args: argparse.Namespace) -> int:
         )
     if args.workers is not None and args.workers < 1:
         raise UnsgranError(f"--workers {args.workers}: give at least 1")
+    if args.scheduler is not None:
+        check_scheduler_address(args.scheduler)
     ensemble = load_ensemble(
         args.case, vary=args.vary, sample=args.sample, members=args.members, seed=args.seed,
         thresholds=args.thresholds, percentiles=args.percentiles, retries=args.retries,
@@ -103,3 +105,22 @@ def _ensemble(args: argparse.Namespace) -> int:
         )
         return 1
     return 0
+
+
+#: Scheduler protocols unsgran ensemble connects with: tcp (the default of dask) and inproc.
+#: tls:// needs certificates and ucx:// the ucx-py package, neither of which it configures.
+SCHEDULER_PROTOCOLS = ("tcp", "inproc")
+
+
+def check_scheduler_address(address: str) -> None:
+    """``--scheduler`` is ``tcp://HOST:PORT`` (or ``HOST:PORT``), checked before anything runs."""
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme not in SCHEDULER_PROTOCOLS:
+        raise UnsgranError(
+            f"--scheduler {address}: the {scheme}:// protocol is not supported (it needs security or "
+            "transport settings unsgran ensemble does not make); give the scheduler's tcp://HOST:PORT address"
+        )
+    if scheme == "tcp" and not rest.strip():
+        raise UnsgranError(f"--scheduler {address}: no host; give tcp://HOST:PORT, e.g. tcp://10.0.0.5:8786")

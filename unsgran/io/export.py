@@ -34,7 +34,7 @@ import xarray as xr
 
 from unsgran.errors import CaseError
 from unsgran.io.export_files import atomic_with_suffix
-from unsgran.io.export_raster import NODATA, write_geotiff
+from unsgran.io.export_raster import NODATA, check_grid_size, write_geotiff
 from unsgran.terrain.raster import Raster
 
 DEFAULT_DENSITY = 1600.0  # [kg/m^3], the case default
@@ -160,7 +160,13 @@ def export_grid(
         if grid == "dem" and cell_size is None:
             x0, y0, dx, dy, nx, ny = recorded
             return _crop(x0, y0, dx, dy, nx, ny, x, y, crs)
+    if cell_size is not None and not (math.isfinite(cell_size) and cell_size > 0):
+        raise CaseError(
+            f"--cell-size / [output] raster_cell_size = {cell_size!r}; expected a finite size > 0 [m]"
+        )
     cell = mesh_cell_size(ds) if cell_size is None else float(cell_size)
+    # before allocating it: a tiny cell would ask for terabytes
+    check_grid_size(max(1.0, (x.max() - x.min()) / cell), max(1.0, (y.max() - y.min()) / cell), cell)
     ox, oy = (recorded[0], recorded[1]) if recorded is not None else (0.0, 0.0)
     left = ox + math.floor((x.min() - ox) / cell) * cell
     top = oy + math.ceil((y.max() - oy) / cell) * cell
@@ -276,6 +282,27 @@ def write_runout(ds: xr.Dataset, path: str | Path, threshold: float, source: str
     return final
 
 
+#: Variables every result file has (unsgran.io.ugrid.build_dataset; [output] variables keeps h).
+RESULT_VARIABLES = ("mesh2d_node_x", "mesh2d_node_y", "mesh2d_face_nodes", "h", "h_max", "time")
+
+
+def read_result_checked(path: Path) -> xr.Dataset:
+    """:func:`unsgran.io.ugrid.read_result`, with a one-line :class:`CaseError` for a file that is
+    truncated, not NetCDF, or NetCDF but no unsgran result."""
+    from unsgran.io.ugrid import read_result
+
+    try:
+        ds = read_result(path)
+    except (OSError, ValueError, RuntimeError, KeyError, TypeError) as err:
+        raise CaseError(
+            f"{path}: not a readable NetCDF result ({type(err).__name__}: {str(err)[:200]}); it is truncated "
+            "or no result.nc of unsgran — run the case again (an interrupted run keeps a valid result.nc)"
+        ) from None
+    if missing := [v for v in RESULT_VARIABLES if v not in ds.variables]:
+        raise CaseError(f"{path}: a NetCDF file but no unsgran result: it lacks {missing}")
+    return ds
+
+
 def export_result(
     result: str | Path | xr.Dataset,
     out_dir: str | Path,
@@ -287,17 +314,25 @@ def export_result(
     grid: str = "mesh",
 ) -> list[Path]:
     """``unsgran export``: hazard rasters + runout polygon and/or the ParaView series
-    (``dem``, ``cell_size``, ``grid``: see :func:`export_grid`)."""
-    from unsgran.io.ugrid import read_result
+    (``dem``, ``cell_size``, ``grid``: see :func:`export_grid`).
 
+    ``cell_size`` [m] and ``threshold`` [m] must be finite and > 0; the grid's memory is
+    estimated before it is allocated (:func:`check_grid_size`).
+    """
     if isinstance(result, xr.Dataset):
         ds, source = result, ""
     else:
         path = Path(result)
         if not path.is_file():
             raise CaseError(f"result file {path} does not exist")
-        ds, source = read_result(path), str(path)
+        ds, source = read_result_checked(path), str(path)
+    if threshold is not None and not (math.isfinite(threshold) and threshold > 0):
+        raise CaseError(
+            f"--threshold / [output] threshold = {threshold!r}; expected a finite thickness > 0 [m]"
+        )
     folder = Path(out_dir)
+    if folder.exists() and not folder.is_dir():
+        raise CaseError(f"--out {folder} is a file, not a folder; give a folder (it is created if missing)")
     folder.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     if rasters:

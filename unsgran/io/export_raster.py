@@ -6,10 +6,28 @@ from pathlib import Path
 
 import numpy as np
 
+from unsgran.errors import CaseError
 from unsgran.io.atomic import atomic_path, write_text_atomic
 from unsgran.terrain.raster import Raster
 
 NODATA = -9999.0  # GIS-friendly no-data value of the hazard rasters
+
+#: Largest export grid [cells]: each raster is held as float64 a few times over while written.
+MAX_GRID_CELLS = 200_000_000
+#: Bytes of memory per grid cell while the five rasters are made (values, face index, copies).
+BYTES_PER_GRID_CELL = 40
+
+
+def check_grid_size(nx: float, ny: float, cell_size: float) -> None:
+    """:class:`CaseError` before allocating an export grid of more than :data:`MAX_GRID_CELLS`
+    (``nx``, ``ny``: its columns and rows, possibly not yet rounded, or infinite)."""
+    cells = float(nx) * float(ny)
+    if not cells <= MAX_GRID_CELLS:
+        raise CaseError(
+            f"--cell-size / [output] raster_cell_size = {cell_size:g} m gives a {ny:.3g} x {nx:.3g} grid "
+            f"({cells:.3g} cells, ~{cells * BYTES_PER_GRID_CELL / 1e9:.3g} GB of memory), more than "
+            f"{MAX_GRID_CELLS:.3g} cells; use a larger cell size"
+        )
 
 
 def write_geotiff(

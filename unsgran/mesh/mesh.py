@@ -170,6 +170,11 @@ class Mesh:
         )
 
 
+#: Node coordinates beyond this magnitude [m] are refused (Earth's projected coordinates
+#: stay below 1e8 m; larger values are a broken file, and they defeat the duplicate test).
+MAX_COORDINATE = 1e9
+
+
 def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
     """Validate a :class:`RawMesh` and compute everything the solver needs.
 
@@ -193,6 +198,12 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
     if not np.isfinite(nodes).all():
         bad = np.flatnonzero(~np.isfinite(nodes).all(1))
         raise MeshError(f"{src}: nodes {bad[:10].tolist()} have NaN or infinite coordinates")
+    if (far := np.flatnonzero(np.abs(nodes).max(axis=1) > MAX_COORDINATE)).size:
+        raise MeshError(
+            f"{src}: {far.size} nodes lie more than {MAX_COORDINATE:g} m from the origin (first node "
+            f"{int(far[0])} at {nodes[far[0]].tolist()}); no terrain is that large — fix the coordinates, "
+            "or reproject the mesh to a projected CRS in metres"
+        )
     tri = np.ascontiguousarray(raw.triangles, dtype=np.int64)
     check_indices(tri, len(nodes), src)
     check_nodes(nodes, tri, src)

@@ -127,28 +127,85 @@ def read_raster(path: str | Path) -> Raster:
         )  # fmt: skip
 
 
+#: Largest ESRI ASCII grid read [cells] (8 bytes each in memory, plus the text).
+MAX_ASCII_CELLS = 400_000_000
+
+
+def _header_number(path: Path, key: str, text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise CaseError(
+            f"{path}: ESRI ASCII header {key} = {text!r} is not a number; fix the header"
+        ) from None
+
+
 def _read_ascii_grid(path: Path) -> Raster:
+    """An ESRI ASCII grid; every header entry checked before any value is read."""
     header = {}
-    with path.open() as fh:
-        for _ in range(6):
-            pos = fh.tell()
-            parts = fh.readline().split()
-            if len(parts) != 2 or parts[0][0].isdigit() or parts[0][0] in "-+.":
-                fh.seek(pos)
-                break
-            header[parts[0].lower()] = float(parts[1])
-        try:
-            values = np.loadtxt(fh, ndmin=2)
-        except ValueError as err:
-            raise CaseError(f"{path}: cannot read the grid values: {err}") from None
-    need = {"ncols", "nrows", "cellsize"}
-    if not need <= set(header) or not ({"xllcorner", "xllcenter"} & set(header)):
-        raise CaseError(f"{path}: ESRI ASCII header needs ncols, nrows, xllcorner/yllcorner, cellsize")
-    ny, nx, d = int(header["nrows"]), int(header["ncols"]), header["cellsize"]
+    try:
+        with path.open(encoding="ascii") as fh:
+            for _ in range(6):
+                pos = fh.tell()
+                parts = fh.readline().split()
+                if len(parts) != 2 or parts[0][0].isdigit() or parts[0][0] in "-+.":
+                    fh.seek(pos)
+                    break
+                header[parts[0].lower()] = _header_number(path, parts[0], parts[1])
+            ny, nx, d, x0, yll = _ascii_geometry(path, header)
+            try:
+                values = np.loadtxt(fh, ndmin=2)
+            except ValueError as err:
+                raise CaseError(f"{path}: cannot read the grid values: {err}") from None
+    except UnicodeDecodeError as err:
+        raise CaseError(
+            f"{path}: not an ESRI ASCII grid (byte {err.start} is not ASCII text); give a text .asc grid "
+            "or a GeoTIFF"
+        ) from None
     if values.shape != (ny, nx):
         raise CaseError(f"{path}: header says {ny} x {nx} values, file has {values.shape}")
+    prj = path.with_suffix(".prj")
+    crs = prj.read_text(errors="replace") if prj.exists() else None
+    return Raster(values, x0, yll + ny * d, d, d, header.get("nodata_value"), crs, str(path))
+
+
+def _ascii_geometry(path: Path, header: dict) -> tuple[int, int, float, float, float]:
+    """(nrows, ncols, cellsize [m], x of the left edge [m], y of the bottom edge [m])."""
+    missing = [k for k in ("ncols", "nrows", "cellsize") if k not in header]
+    missing += [
+        f"{a}/{b}"
+        for a, b in (("xllcorner", "xllcenter"), ("yllcorner", "yllcenter"))
+        if not {a, b} & set(header)
+    ]
+    if missing:
+        raise CaseError(
+            f"{path}: ESRI ASCII header needs ncols, nrows, xllcorner/yllcorner, cellsize; missing "
+            f"{', '.join(missing)}"
+        )
+    for key in ("ncols", "nrows"):
+        v = header[key]
+        if not (np.isfinite(v) and v >= 1 and v == int(v)):
+            raise CaseError(f"{path}: ESRI ASCII header {key} = {v:g}; expected a whole number >= 1")
+    cells = header["nrows"] * header["ncols"]  # floats: no huge integers to format
+    if cells > MAX_ASCII_CELLS:
+        raise CaseError(
+            f"{path}: ESRI ASCII header says {header['nrows']:g} x {header['ncols']:g} = {cells:.3g} cells, "
+            f"more than {MAX_ASCII_CELLS:.3g} (~{8 * cells / 1e9:.3g} GB); fix the header, or use a GeoTIFF"
+        )
+    ny, nx = int(header["nrows"]), int(header["ncols"])
+    d = header["cellsize"]
+    if not (np.isfinite(d) and d > 0):
+        raise CaseError(f"{path}: ESRI ASCII header cellsize = {d:g}; expected a finite cell size > 0 [m]")
+    for key in ("xllcorner", "xllcenter", "yllcorner", "yllcenter", "nodata_value"):
+        if key in header and not np.isfinite(header[key]) and key != "nodata_value":
+            raise CaseError(
+                f"{path}: ESRI ASCII header {key} = {header[key]:g}; expected a finite coordinate [m]"
+            )
     x0 = header.get("xllcorner", header.get("xllcenter", 0) - d / 2)
     yll = header.get("yllcorner", header.get("yllcenter", 0) - d / 2)
-    prj = path.with_suffix(".prj")
-    crs = prj.read_text() if prj.exists() else None
-    return Raster(values, x0, yll + ny * d, d, d, header.get("nodata_value"), crs, str(path))
+    if not np.isfinite([x0, yll, x0 + nx * d, yll + ny * d]).all():
+        raise CaseError(
+            f"{path}: ESRI ASCII header puts the grid beyond the largest number (corner {x0:g}, {yll:g}, "
+            f"{ny} x {nx} cells of {d:g}); fix the header"
+        )
+    return ny, nx, d, x0, yll
