@@ -34,6 +34,7 @@ from reliability_helpers import (
 from unsgran.errors import CheckpointError, RunInterrupted
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
+from unsgran.io.lock import LOCK_NAME
 from unsgran.runner import prepare, run
 from unsgran.solver import Record
 from unsgran.supervise import StepGuard, StopFlag, advance, graceful_signals
@@ -210,7 +211,8 @@ def test_checkpoint_write_is_atomic(interrupted, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         checkpoint.save(saved, path)
     assert path.read_bytes() == before
-    assert sorted(p.name for p in interrupted.iterdir()) == [CHECKPOINT_NAME, "result.nc"]
+    names = sorted(p.name for p in interrupted.iterdir() if p.name != LOCK_NAME)
+    assert names == [CHECKPOINT_NAME, "result.nc"]
 
 
 def test_a_fresh_run_over_an_unfinished_one_warns_and_cleans_up(case, interrupted, caplog):

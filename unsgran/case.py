@@ -39,6 +39,10 @@ def _non_negative(v) -> str | None:
     return None if v >= 0 and math.isfinite(v) else "a finite number >= 0"
 
 
+def _small_thickness(v) -> str | None:
+    return None if 0 < v <= 1.0 else "a thickness [m] in (0, 1]"
+
+
 def _angle(v) -> str | None:
     return None if 0 <= v < 90 else "an angle in degrees in [0, 90)"
 
@@ -101,6 +105,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "file": Key((str,), doc="mesh file (gmsh .msh or any triangle mesh meshio reads)"),
         "build": Key(
             (dict,), None, "if the file is missing, build it: {kind = flume|plane|rectangle|dem, ...}"
+        ),
+        "max_cells": Key(
+            NUM,
+            None,
+            "largest number of triangles [mesh] build may make, estimated before meshing (5,000,000)",
+            _positive,
         ),
     },
     "terrain": {
@@ -208,7 +218,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "order": Key((int,), 1, "order of accuracy", _one_of(1, 2)),
         "riemann": Key((str,), "hllc", "Riemann solver", _one_of("hllc", "hll")),
         "cfl": Key(NUM, 0.9, "Courant number on the cell inradius", _cfl),
-        "h_dry": Key(NUM, 1e-6, "thickness [m] below which cells carry no momentum", _positive),
+        "h_dry": Key(
+            NUM, 1e-6, "thickness [m] below which cells carry no momentum, in (0, 1]", _small_thickness
+        ),
         "rest_speed": Key(NUM, 0.0, "speed [m/s] counted as at rest", _non_negative),
         "rest_thickness": Key(
             NUM,
@@ -261,7 +273,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             _one_of("mesh", "dem"),
         ),
         "render_times": Key(
-            (list,), None, "times [s] of the 3-D images (default: 4 spread over the run)", _times
+            (list,), None, "times [s] of the 3-D images, in [0, end] (default: 4 spread over the run)", _times
         ),
         "animation": Key((str,), "mp4", "animation of the rendered flow", _one_of("mp4", "gif", "none")),
         "exaggeration": Key(NUM, 1.0, "vertical exaggeration of the 3-D pictures", _positive),
@@ -316,9 +328,16 @@ class Case:
     def load(cls, path: str | Path) -> Case:
         path = Path(path)
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise CaseError(f"case file {path} does not exist") from None
+        except UnicodeDecodeError as err:
+            raise CaseError(
+                f"{path}: not UTF-8 text (byte {err.start}: {err.object[err.start : err.start + 1]!r}); "
+                "save the case file as UTF-8"
+            ) from None
+        except IsADirectoryError:
+            raise CaseError(f"case file {path} is a folder, not a file") from None
         except OSError as err:
             raise CaseError(f"cannot read case file {path}: {err}") from None
         try:
@@ -411,6 +430,12 @@ def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
         )
     if late := [x for x in t.get("output_times", []) if x > t["end"]]:
         raise CaseError(f"{source}: [time] output_times {late} are after end = {t['end']}")
+    late = [r for r in s["output"].get("render_times", []) if r > t["end"]]
+    if late:
+        raise CaseError(
+            f"{source}: [output] render_times {late} lie after [time] end = {t['end']}; expected times in "
+            f"[0, {t['end']}] s"
+        )
     _check_entrainment(source, s["entrainment"])
     _check_build(source, s["mesh"].get("build"))
 

@@ -17,7 +17,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.resume is not None and args.out is not None and args.out != args.resume:
         raise UnsgranError(f"--resume {args.resume} writes into {args.resume}; leave out --out {args.out}")
     out = args.resume or (args.out if args.out is not None else Path("out") / Path(args.case).stem)
-    ds = run(args.case, out_dir=out, progress=progress_choice(args), resume=args.resume is not None)
+    ds = run(
+        args.case, out_dir=out, progress=progress_choice(args), resume=args.resume is not None,
+        allow_outside=args.allow_outside,
+    )  # fmt: skip
     a = ds.attrs
     print(
         f"{args.case or a['case_file']}: {a['steps']} steps to t = {a['end_time_s']:.4g} s "
@@ -48,9 +51,14 @@ def progress_choice(args: argparse.Namespace) -> bool | None:
 def _check(args: argparse.Namespace) -> int:
     from unsgran.runner import prepare
 
-    p = prepare(args.case)
+    p = prepare(args.case, allow_outside=args.allow_outside)
     print(f"{args.case}: OK — {p.mesh.summary()}; initial volume {p.initial_volume:.6g} m^3")
     return 0
+
+
+ALLOW_OUTSIDE_HELP = (
+    "let [mesh] build write the mesh file outside the case's folder and --out (docs/case-file.md, Paths)"
+)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -66,9 +74,11 @@ def parser() -> argparse.ArgumentParser:
         help="continue the unfinished run in DIR from DIR/checkpoint.npz (bit-identical result)",
     )
     add_progress_options(r)
+    r.add_argument("--allow-outside", action="store_true", help=ALLOW_OUTSIDE_HELP)
     r.set_defaults(func=_run)
     c = sub.add_parser("check", help="validate a case (files, keys, mesh) without running it")
     c.add_argument("case", type=Path)
+    c.add_argument("--allow-outside", action="store_true", help=ALLOW_OUTSIDE_HELP)
     c.set_defaults(func=_check)
     from unsgran.geometry.cli import register_cli
 
@@ -103,9 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     except UnsgranError as err:
         print(f"unsgran {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as err:  # a second signal, or Ctrl-C before a run's loop started
         print(f"unsgran {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return 128 + int(getattr(err, "signum", 2))
 
 
 if __name__ == "__main__":

@@ -30,6 +30,11 @@ class CheckpointError(UnsgranError):
     """A checkpoint is missing, unreadable, or belongs to another case or mesh."""
 
 
+class OutputError(UnsgranError):
+    """The output folder cannot be used: another run holds it, it is a file, or a write
+    failed (a full disk, no permission); the message says what was kept."""
+
+
 class RunInterrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM stopped a run after a whole step; its outputs so far were saved.
 

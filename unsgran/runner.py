@@ -13,19 +13,24 @@ import numpy as np
 from unsgran import geometry, supervise
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError, NumericalError, RunInterrupted
+from unsgran.geometry.limits import DEFAULT_MAX_CELLS, check_build
 from unsgran.initial import thickness_from_expression, to_bed_normal
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
+from unsgran.io.checkpoint_checks import check_against_run
+from unsgran.io.lock import run_lock
 from unsgran.io.meshfile import read_mesh, write_mesh
+from unsgran.io.outdir import check_output_folder, remove_if_unused, written
 from unsgran.mesh import Mesh, RawMesh, build_mesh
 from unsgran.numerics.layout import C_GN
+from unsgran.paths import check_write_path
 from unsgran.physics.entrainment import law_from_keys
 from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
 from unsgran.physics.rheology import rheology_from_keys
 from unsgran.solver import Numerics, Record, Simulation
 from unsgran.terrain import read_raster
 from unsgran.terrain.dem import case_crs_wkt, case_dem, terrain_attrs
-from unsgran.validate import check_boundaries, check_input_files
+from unsgran.validate import check_boundaries, check_input_files, check_outputs, check_release
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -50,26 +55,39 @@ class Prepared:
     compile_time: float = 0.0
 
 
-def load_raw_mesh(case: Case) -> RawMesh:
-    """Read ``[mesh] file``, building it first from ``[mesh] build`` if it is missing."""
+def load_raw_mesh(case: Case, allow_outside: bool = False, out_dir: str | Path | None = None) -> RawMesh:
+    """Read ``[mesh] file``, building it first from ``[mesh] build`` if it is missing.
+
+    The build parameters are checked (and the mesh's cost estimated) before gmsh sees
+    them, and the file may be written only inside the case's folder, ``out_dir`` or the
+    current folder unless ``allow_outside`` (:mod:`unsgran.paths`).
+    """
     spec = case["mesh"]
     path = case.path(spec["file"])
     if not path.exists() and "build" in spec:
         build = dict(spec["build"])
         kind = build.pop("kind", None)
+        where = f"{case.source}: [mesh] build"
+        if kind not in (*MESH_BUILDERS, "dem"):
+            raise CaseError(
+                f"{case.source}: [mesh] build.kind = {kind!r}; choose from {sorted([*MESH_BUILDERS, 'dem'])}"
+            )
+        check_build(kind, build, where, case, max_cells=spec.get("max_cells", DEFAULT_MAX_CELLS))
+        check_write_path(
+            path,
+            f"{case.source}: [mesh] file = {spec['file']!r}",
+            [case.base_dir, out_dir, Path.cwd()],
+            allow_outside,
+        )
         if kind == "dem":  # real terrain from [terrain] dem and polygons (also writes MESH.msh.prj)
             from unsgran.geometry.terrain import build_case_terrain_mesh
 
             build_case_terrain_mesh(case, build, path)
             return read_mesh(path)
-        if kind not in MESH_BUILDERS:
-            raise CaseError(
-                f"{case.source}: [mesh] build.kind = {kind!r}; choose from {sorted([*MESH_BUILDERS, 'dem'])}"
-            )
         try:
             raw = getattr(geometry, kind)(**build)
         except (TypeError, ValueError) as err:
-            raise CaseError(f"{case.source}: [mesh] build: {err}") from None
+            raise CaseError(f"{where}: {err}") from None
         path.parent.mkdir(parents=True, exist_ok=True)
         write_mesh(raw, path)
     return read_mesh(path)
@@ -156,24 +174,45 @@ def output_times(case: Case) -> np.ndarray:
     return times
 
 
-def prepare(case: Case | str | Path) -> Prepared:
-    """Load everything a case names and set up its simulation (kernels compiled)."""
+def prepare(
+    case: Case | str | Path,
+    allow_outside: bool = False,
+    out_dir: str | Path | None = None,
+    build_missing: bool = True,
+) -> Prepared:
+    """Load everything a case names and set up its simulation (kernels compiled).
+
+    Every input check (files, mesh, boundary groups, release, rasters) runs before the
+    kernels are compiled, so that ``unsgran check`` reports a bad input at once.
+    ``allow_outside`` lets a ``[mesh] build`` write outside the case's folder, ``out_dir``
+    and the current folder (see :mod:`unsgran.paths`); without ``build_missing`` (a resumed run,
+    whose case comes from a checkpoint) a missing mesh file is an error, not built.
+    """
     if not isinstance(case, Case):
         case = Case.load(case)
     check_input_files(case)
-    mesh = build_mesh(apply_dem(case, load_raw_mesh(case)))
+    if not build_missing and not case.path(case["mesh"]["file"]).is_file():
+        raise CheckpointError(
+            f"{case.source}: [mesh] file {case.path(case['mesh']['file'])} of the run to resume is gone; "
+            "restore it (a resumed run builds no mesh), or start afresh without --resume"
+        )
+    raw = load_raw_mesh(case, allow_outside=allow_outside, out_dir=out_dir)
+    mesh = build_mesh(apply_dem(case, raw))
     check_boundaries(case, mesh)
-    started = time.perf_counter()
-    sim = Simulation(mesh, model_of(case), numerics_of(case), case["boundaries"])
-    compile_time = time.perf_counter() - started
+    check_outputs(case, mesh)
     h0 = initial_thickness(case, mesh)
+    check_release(case, mesh, h0)
     ratio = case["material"].get("pore_pressure_ratio")
     if isinstance(ratio, str):  # a raster of the initial pore-pressure ratio
         c = mesh.cell_centroid
         ratio = np.clip(read_raster(case.path(ratio)).sample(c[:, 0], c[:, 1], "cell centroid"), 0.0, None)
+    depth = erodible_depth(case, mesh) if "law" in case["entrainment"] else None
+    started = time.perf_counter()  # every input is checked: now compile the kernels
+    sim = Simulation(mesh, model_of(case), numerics_of(case), case["boundaries"])
+    compile_time = time.perf_counter() - started
     sim.set_state(h0, pore_pressure_ratio=ratio)
     if sim.entraining:
-        sim.set_erodible(erodible_depth(case, mesh))
+        sim.set_erodible(depth)
     return Prepared(case, mesh, sim, output_times(case), sim.volume(), compile_time)
 
 
@@ -317,6 +356,7 @@ def run(
     progress: bool | None = None,
     write: bool = True,
     resume: bool = False,
+    allow_outside: bool = False,
 ) -> xr.Dataset:
     """Run a case and return its result dataset (the content of ``result.nc``).
 
@@ -329,40 +369,64 @@ def run(
     write : write ``result.nc`` (atomically: it appears complete or not at all) and, every
         ``[output] checkpoint_interval`` seconds, a partial ``result.nc`` plus ``checkpoint.npz``.
     resume : continue the unfinished run in ``out_dir`` from its ``checkpoint.npz``; the
-        result is bit-identical to that of the run had it not been interrupted.
+        result is bit-identical to that of the run had it not been interrupted. The
+        checkpoint is validated field by field first, and a resumed run builds no mesh.
+    allow_outside : let ``[mesh] build`` write its file outside the case's folder,
+        ``out_dir`` and the current folder (:mod:`unsgran.paths`).
+
+    With ``write``, the run holds ``out_dir`` for its whole life (:mod:`unsgran.io.lock`):
+    a second run into the same folder is refused with :class:`OutputError`.
 
     Raises
     ------
     RunInterrupted : SIGINT or SIGTERM stopped the run after a whole step; ``result.nc``
         (the outputs so far) and ``checkpoint.npz`` were written first.
-    NumericalError : a fault that no smaller time step avoided; ``result.nc`` then holds
-        the outputs up to the last good one.
+    NumericalError : a fault that no smaller time step avoided, or a speed above the
+        energy bound (:class:`unsgran.supervise.SpeedBound`); ``result.nc`` then holds the
+        outputs up to the last good one.
+    OutputError : the output folder is in use, unusable, or a write failed (full disk).
     """
     t0 = time.perf_counter()
+    if resume and out_dir is None:
+        raise CheckpointError("resume needs the output folder of the unfinished run (--resume DIR)")
+    if not resume and not isinstance(case, Case):
+        case = Case.load(case)  # its name is the default folder's
+    folder = Path(out_dir) if out_dir is not None else Path("out") / case.name
+    if not write:
+        return _run(case, folder, progress, False, resume, allow_outside, t0)
+    created = not folder.exists()
+    check_output_folder(folder, case if isinstance(case, Case) else None, resume)
+    try:
+        with run_lock(folder):
+            return _run(case, folder, progress, True, resume, allow_outside, t0)
+    except BaseException:
+        if created:  # a bad input leaves no folder behind
+            remove_if_unused(folder)
+        raise
+
+
+def _run(case, folder: Path, progress, write: bool, resume: bool, allow_outside: bool, t0: float):
+    """:func:`run` once the output folder is checked and held."""
     saved = None
     if resume:
-        if out_dir is None:
-            raise CheckpointError("resume needs the output folder of the unfinished run (--resume DIR)")
-        where = Path(out_dir) / CHECKPOINT_NAME
+        where = folder / CHECKPOINT_NAME
         saved = checkpoint.load(where)
         case = saved.case(case, str(where))
-    p = prepare(case)
-    folder = Path(out_dir) if out_dir is not None else Path("out") / p.case.name
+    p = prepare(case, allow_outside=allow_outside, out_dir=folder, build_missing=not resume)
     sim, rec, start = p.sim, Record(), 0
+    bound = supervise.SpeedBound.of(sim, p.case["physics"]["gravity"])
     if saved is not None:
+        check_against_run(saved, sim, p.output_times, str(folder / CHECKPOINT_NAME))
         checkpoint.restore(saved, sim, str(folder / CHECKPOINT_NAME))
         rec, start = saved.record, saved.next_output
     guard = supervise.StepGuard(
         sim,
         dt_floor=supervise.DT_COLLAPSE * max(float(p.output_times[-1]), 1.0),
         retried_steps=int(saved.counters.get("retried_steps", 0)) if saved is not None else 0,
+        speed_bound=bound,
     )
-    if write:
-        folder.mkdir(parents=True, exist_ok=True)
-        if saved is None and (folder / CHECKPOINT_NAME).exists():
-            log.warning(
-                "unsgran: %s holds an unfinished run; starting afresh (--resume continues it)", folder
-            )
+    if write and saved is None and (folder / CHECKPOINT_NAME).exists():
+        log.warning("unsgran: %s holds an unfinished run; starting afresh (--resume continues it)", folder)
     interval = float(p.case["output"].get("checkpoint_interval", 60.0))
     last_checkpoint, write_cost = time.perf_counter(), 0.0
     # Peaks as of the last output: a failing step may have folded a bad state into them.
@@ -377,12 +441,14 @@ def run(
             np.copyto(sim.speed_max, good_peaks[1])
         else:
             state = checkpoint.capture(sim, p.case, rec, next_output, guard.retried_steps)
-            checkpoint.save(state, folder / CHECKPOINT_NAME)
+            with written(folder / CHECKPOINT_NAME, folder):
+                checkpoint.save(state, folder / CHECKPOINT_NAME)
         if rec.times:
             from unsgran.io.ugrid import write_result
 
             ds = _dataset(p, rec, guard, t0, status, **attrs)
-            write_result(ds, folder / "result.nc")
+            with written(folder / "result.nc", folder):
+                write_result(ds, folder / "result.nc")
 
     def on_output(next_output: int) -> None:
         nonlocal last_checkpoint, write_cost
@@ -402,7 +468,10 @@ def run(
                 stop_at_rest=p.case["time"]["stop_at_rest"], on_output=on_output, progress=progress,
             )  # fmt: skip
         except supervise.Interrupted as stop:
-            save_partial(stop.next_output, "interrupted")
+            try:
+                save_partial(stop.next_output, "interrupted")
+            except KeyboardInterrupt as again:  # a second signal while saving
+                raise RunInterrupted(_stopped_at_once(again, sim, folder, write), _signum(again)) from None
             raise RunInterrupted(
                 _interrupted_message(stop.signum, sim, rec, folder, write), stop.signum
             ) from None
@@ -410,19 +479,48 @@ def run(
             save_partial(0, "failed", failure=str(err))
             kept = f" Wrote {folder / 'result.nc'} with the {len(rec.times)} outputs up to t = "
             raise NumericalError(
-                f"{err}{kept}{rec.times[-1]:.6g} s." if write and rec.times else str(err)
+                f"{err}{kept}{rec.times[-1]:.6g} s." if write and rec.times else str(err),
+                dt=err.dt,
+                cells=err.cells,
             ) from None
+        except RunInterrupted:
+            raise
+        except KeyboardInterrupt as again:  # the second signal: stopped at once, mid-step
+            raise RunInterrupted(_stopped_at_once(again, sim, folder, write), _signum(again)) from None
         ds = _dataset(p, rec, guard, t0, "complete")
         if write:
             from unsgran.io.ugrid import write_result
 
-            write_result(ds, folder / "result.nc")
+            with written(folder / "result.nc", folder):
+                write_result(ds, folder / "result.nc")
             (folder / CHECKPOINT_NAME).unlink(missing_ok=True)
     if write:  # after the signal handlers are gone: Ctrl-C stops an export at once
         from unsgran.io.export import write_outputs
 
-        write_outputs(p.case, ds, folder)  # [output] rasters / vtu / render
+        with written(folder, folder):
+            write_outputs(p.case, ds, folder)  # [output] rasters / vtu / render
     return ds
+
+
+def _signum(err: BaseException) -> int:
+    import signal
+
+    return int(getattr(err, "signum", signal.SIGINT))
+
+
+def _stopped_at_once(err: BaseException, sim: Simulation, folder: Path, write: bool) -> str:
+    """Message for a run stopped by a second signal: what is kept and how to go on."""
+    import signal
+
+    name = signal.Signals(_signum(err)).name
+    head = f"stopped at once by a second {name} at t = {sim.time:.6g} s"
+    ckpt = folder / CHECKPOINT_NAME
+    if write and ckpt.is_file():
+        return (
+            f"{head}; {ckpt} (the last checkpoint) and {folder / 'result.nc'} are kept as last written; "
+            f"continue with: unsgran run --resume {folder}"
+        )
+    return f"{head}; no checkpoint was written yet, so nothing can be resumed: run the case afresh"
 
 
 def _dataset(

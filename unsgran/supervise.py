@@ -10,9 +10,11 @@ both give bit-identical results):
 - *Watchdogs* after every step: a non-finite state that slipped through the step's own
   checks, and a time step collapsing towards zero (a blow-up that has not produced an
   Inf yet), stop the run with a diagnosis naming the cells.
+- *Energy bound* at every output: a speed no release on this terrain can reach (see
+  :class:`SpeedBound`) stops the run with a fault naming the cells.
 - *Signals*: SIGINT / SIGTERM only set a flag; the loop finishes the step in progress and
   then raises :class:`Interrupted`, so the caller saves a consistent state. A second
-  signal stops at once (``KeyboardInterrupt``).
+  signal stops at once (:class:`SecondSignal`, a ``KeyboardInterrupt``).
 - An ``on_output(next_index)`` callback after every recorded output (checkpoints).
 
 Restarting from a checkpoint needs only the state arrays, the counters, the record and
@@ -56,6 +58,14 @@ class Interrupted(Exception):
         self.next_output = next_output
 
 
+class SecondSignal(KeyboardInterrupt):
+    """A second SIGINT / SIGTERM: stop at once; ``signum`` is that signal's number."""
+
+    def __init__(self, signum: int):
+        super().__init__(f"signal {signum}")
+        self.signum = signum
+
+
 @dataclass
 class StopFlag:
     """Set by the signal handler: the number of the first signal received, or None."""
@@ -67,8 +77,8 @@ class StopFlag:
 def graceful_signals(signums: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM)) -> Iterator[StopFlag]:
     """Turn the first SIGINT / SIGTERM into a flag the loop checks between steps.
 
-    A second signal raises ``KeyboardInterrupt`` at once (atomic writes in progress then
-    leave no partial file). Outside the main thread signals cannot be caught: the flag
+    A second signal raises :class:`SecondSignal` (a ``KeyboardInterrupt``) at once (atomic
+    writes in progress then leave no partial file). Outside the main thread signals cannot be caught: the flag
     stays unset and the default behaviour applies. The previous handlers come back on exit.
     """
     flag = StopFlag()
@@ -78,7 +88,7 @@ def graceful_signals(signums: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM))
 
     def handler(signum, frame):
         if flag.signum is not None:
-            raise KeyboardInterrupt
+            raise SecondSignal(signum)
         flag.signum = signum
 
     previous = {s: signal.signal(s, handler) for s in signums}
@@ -89,6 +99,66 @@ def graceful_signals(signums: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM))
             signal.signal(s, h if h is not None else signal.SIG_DFL)
 
 
+#: The energy bound is exceeded when a speed is above this many times the bound.
+SPEED_MARGIN = 1.5
+#: Cells thinner than this fraction of the largest initial thickness are left out of the
+#: speed check (a thin film at a spreading front may move fast without carrying energy).
+SPEED_CHECK_FRACTION = 0.01
+
+
+@dataclass(frozen=True)
+class SpeedBound:
+    """The fastest speed a run can physically reach, and the cells it is checked on.
+
+    Energy conservation with friction only removing energy: material that drops by at
+    most ``drop`` [m] (bed relief plus erodible depth) cannot exceed sqrt(2 g drop), plus
+    the speed it started with, plus the shallow-water front speed 2 sqrt(g h0) of its own
+    thickness h0 [m] (a dam break on a flat bed). The check flags speeds above
+    :data:`SPEED_MARGIN` times that sum [m/s], in cells at least ``min_thickness`` [m]
+    thick.
+    """
+
+    speed: float  # [m/s], the margin included
+    min_thickness: float  # [m]
+    parts: str  # how the bound was made, for the message
+
+    @classmethod
+    def of(cls, sim: Simulation, gravity: float) -> SpeedBound:
+        """The bound for ``sim`` in its initial state."""
+        mesh = sim.mesh
+        bed = mesh.nodes[:, 2] + mesh.node_bed_offset
+        drop = float(np.ptp(bed)) if len(bed) else 0.0
+        if sim.entraining:
+            drop += float(np.max(sim.erodible, initial=0.0))
+        h = sim.prim[:, L.P_H]
+        h0 = float(np.max(h, initial=0.0))
+        v0 = float(np.max(np.hypot(sim.prim[:, L.P_U1], sim.prim[:, L.P_U2]), initial=0.0))
+        free_fall = math.sqrt(2.0 * gravity * drop)
+        front = 2.0 * math.sqrt(gravity * h0)
+        bound = SPEED_MARGIN * (free_fall + v0 + front)
+        parts = (
+            f"{SPEED_MARGIN:g} x (sqrt(2 g dz) = {free_fall:.3g} m/s for a drop dz = {drop:.4g} m, + initial "
+            f"speed {v0:.3g} m/s, + front speed 2 sqrt(g h0) = {front:.3g} m/s)"
+        )
+        return cls(bound, max(SPEED_CHECK_FRACTION * h0, 10.0 * sim.numerics.h_dry), parts)
+
+    def check(self, sim: Simulation) -> None:
+        """:class:`NumericalError` naming the cells faster than the bound."""
+        h = sim.prim[:, L.P_H]
+        speed = np.hypot(sim.prim[:, L.P_U1], sim.prim[:, L.P_U2])
+        bad = np.flatnonzero((h >= self.min_thickness) & ~(speed <= self.speed))
+        if bad.size == 0:
+            return
+        worst = int(bad[np.argmax(speed[bad])])
+        raise NumericalError(
+            f"physically impossible result at t = {sim.time:.6g} s, step {sim.steps}: {bad.size} cells "
+            f"({bad[:10].tolist()}) move faster than the energy bound {self.speed:.4g} m/s = {self.parts}; "
+            f"fastest: {speed[worst]:.4g} m/s, {_describe_cell(sim, worst)}. Check the mesh and the "
+            "release there (near-vertical slopes, DEM spikes) or try a smaller [numerics] cfl.",
+            cells=tuple(int(c) for c in bad[:100]),
+        )
+
+
 @dataclass
 class StepGuard:
     """``sim.step`` with retries and watchdogs.
@@ -96,11 +166,13 @@ class StepGuard:
     sim : the simulation (its ``step`` leaves the state untouched when it raises).
     dt_floor : smallest acceptable CFL step [s] (see :data:`DT_COLLAPSE`).
     retried_steps : steps that needed a retry so far (restored from checkpoints).
+    speed_bound : checked at every output (before it is recorded), if given.
     """
 
     sim: Simulation
     dt_floor: float
     retried_steps: int = 0
+    speed_bound: SpeedBound | None = None
 
     def step(self, dt_limit: float) -> float:
         """One step no longer than ``dt_limit`` [s]; returns its dt [s]."""
@@ -179,6 +251,8 @@ def advance(
                 if bar is not None:
                     bar.update(sim.time - bar.n)
             sim.wall_time = spent + time.perf_counter() - started
+            if guard.speed_bound is not None:
+                guard.speed_bound.check(sim)
             # Simulation's own recording, so both loops record exactly the same things.
             sim.record(rec)
             if stop_at_rest and sim.steps > 0 and sim.at_rest():

@@ -8,9 +8,14 @@ and the fix.
 
 from __future__ import annotations
 
+import numpy as np
+
 from unsgran.case import Case
 from unsgran.errors import CaseError
 from unsgran.mesh import Mesh
+
+#: Thickest release accepted [m]: the largest landslides are a few hundred metres thick.
+MAX_RELEASE_THICKNESS = 10_000.0
 
 #: Case keys that name an input file: (section, key, what the file is).
 FILE_KEYS = (
@@ -18,6 +23,7 @@ FILE_KEYS = (
     ("release", "raster", "release thickness raster"),
     ("release", "polygon", "release polygon file"),
     ("material", "pore_pressure_ratio", "pore-pressure ratio raster"),
+    ("entrainment", "erodible_depth", "erodible depth raster"),
 )
 
 
@@ -54,3 +60,46 @@ def check_boundaries(case: Case, mesh: Mesh) -> None:
             f"groups {list(mesh.group_names)}; use those names (groups not named are walls), or tag "
             "the boundary curves with physical groups of those names in gmsh"
         )
+
+
+def check_release(case: Case, mesh: Mesh, h0: np.ndarray) -> None:
+    """The release puts some material on the mesh, and no absurdly thick layer.
+
+    ``h0`` : initial bed-normal thickness per cell [m]. A zero volume means the release
+    lies outside the mesh (another CRS, a typo in a coordinate) or is negative everywhere:
+    the run would end at once "at rest", which is never what was meant.
+    """
+    rel = case["release"]
+    key = next(k for k in ("expression", "raster", "polygon") if k in rel)
+    what = f"{case.source}: [release] {key} = {rel[key]!r}"
+    volume = float(np.dot(h0, mesh.cell_area))
+    if not volume > 0.0:
+        lo, hi = mesh.nodes.min(axis=0), mesh.nodes.max(axis=0)
+        raise CaseError(
+            f"{what} puts no material on the mesh (initial volume {volume:g} m^3): the release lies "
+            f"outside the mesh (x {lo[0]:.6g}..{hi[0]:.6g}, y {lo[1]:.6g}..{hi[1]:.6g}, z {lo[2]:.6g}.."
+            f"{hi[2]:.6g} m) or is <= 0 everywhere — check its coordinates and CRS"
+        )
+    top = float(np.max(h0))
+    if not top <= MAX_RELEASE_THICKNESS:
+        cell = int(np.argmax(h0))
+        raise CaseError(
+            f"{what} is {top:.4g} m thick at cell {cell} {mesh.cell_centroid[cell].round(3).tolist()}; "
+            f"expected at most {MAX_RELEASE_THICKNESS:g} m — check the units (metres) of the release"
+        )
+
+
+def check_outputs(case: Case, mesh: Mesh) -> None:
+    """``[output]`` asks for nothing the end of the run could not make: the raster grid of a
+    ``raster_cell_size`` [m] over the mesh fits in memory (render_times are checked
+    against [time] end with the case itself)."""
+    out = case["output"]
+    size = out.get("raster_cell_size")
+    if out["rasters"] and size is not None and "dem" not in case["terrain"]:
+        from unsgran.io.export_raster import check_grid_size
+
+        extent = mesh.nodes.max(axis=0) - mesh.nodes.min(axis=0)
+        try:
+            check_grid_size(max(1.0, extent[0] / size), max(1.0, extent[1] / size), size)
+        except CaseError as err:
+            raise CaseError(f"{case.source}: {err}") from None
