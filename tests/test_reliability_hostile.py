@@ -28,7 +28,7 @@ from reliability_helpers import CASE, single_thread, write_case, write_slope_mes
 
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError, NumericalError
-from unsgran.geometry.limits import DEFAULT_MAX_CELLS, check_build, estimate_cells
+from unsgran.geometry.limits import DEFAULT_MAX_ELEMENTS, check_build, estimate_cells
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
 from unsgran.io.checkpoint_checks import check_against_run
@@ -333,7 +333,7 @@ def test_checkpoint_fields_property(interrupted, prepared, tmp_path_factory, fie
 BUILD_TRIALS = {
     "size-tiny": (
         '{ kind = "rectangle", lx = 1.0, ly = 0.4, size = 1e-5 }',
-        ["would have about", "GB", "max_cells"],
+        ["would have about", "GB", "max_elements in [mesh] build"],
     ),
     "lx-nan": ('{ kind = "rectangle", lx = nan, ly = 0.4, size = 0.1 }', ["lx = nan", "finite"]),
     "size-inf": ('{ kind = "rectangle", lx = 1.0, ly = 0.4, size = inf }', ["size = inf", "finite"]),
@@ -352,8 +352,8 @@ BUILD_TRIALS = {
     "flume-size-tiny": ('{ kind = "flume", size = 1e-6 }', ["would have about"]),
     "plane-size-inf": ('{ kind = "plane", size = inf }', ["size = inf"]),
     "over-own-limit": (
-        '{ kind = "rectangle", lx = 1.0, ly = 0.4, size = 0.05 }\nmax_cells = 100',
-        ["max_cells = 100"],
+        '{ kind = "rectangle", lx = 1.0, ly = 0.4, size = 0.05, max_elements = 100 }',
+        ["max_elements = 100"],
     ),
 }
 
@@ -374,8 +374,8 @@ def test_bad_mesh_build_is_refused_before_gmsh(tmp_path, name, command):
     assert {k: v for k, v in snapshot(tmp_path, skip=tmp_path / "out").items()} == before
 
 
-def test_raising_max_cells_lets_the_mesh_be_built(tmp_path):
-    build = '{ kind = "rectangle", lx = 1.0, ly = 0.4, size = 0.05 }\nmax_cells = 1000'
+def test_raising_max_elements_lets_the_mesh_be_built(tmp_path):
+    build = '{ kind = "rectangle", lx = 1.0, ly = 0.4, size = 0.05, max_elements = 1000 }'
     case = write_case(
         tmp_path, text=edited('file = "slope.msh"', braces(f'file = "built.msh"\nbuild = {build}'))
     )
@@ -383,11 +383,17 @@ def test_raising_max_cells_lets_the_mesh_be_built(tmp_path):
     assert proc.returncode == 0 and (tmp_path / "built.msh").is_file(), proc.stderr
 
 
+def test_one_default_limit_for_every_mesh_kind():
+    from unsgran.geometry import limits, sizing
+
+    assert limits.DEFAULT_MAX_ELEMENTS == sizing.DEFAULT_MAX_ELEMENTS
+
+
 def test_unsgran_mesh_checks_its_numbers(tmp_path):
     proc = unsgran("mesh", "rectangle", "--lx", "1", "--ly", "nan", "--size", "0.1", "-o", tmp_path / "m.msh")
     one_line_error(proc, ["ly = nan"], code=1)
     proc = unsgran("mesh", "rectangle", "--lx", "1", "--ly", "1", "--size", "1e-5", "-o", tmp_path / "m.msh")
-    one_line_error(proc, ["would have about", "--max-cells"], code=1)
+    one_line_error(proc, ["would have about", "--max-elements"], code=1)
     assert not (tmp_path / "m.msh").exists()
 
 
@@ -399,7 +405,9 @@ BUILD_NUMBERS = st.one_of(
 @settings(max_examples=300, deadline=None)
 @given(
     kind=st.sampled_from(["rectangle", "flume", "plane"]),
-    build=st.dictionaries(st.sampled_from(["lx", "ly", "size", "x0", "y0", "slope_deg"]), BUILD_NUMBERS),
+    build=st.dictionaries(
+        st.sampled_from(["lx", "ly", "size", "x0", "y0", "slope_deg", "max_elements"]), BUILD_NUMBERS
+    ),
 )
 def test_build_parameters_property(kind, build):
     """Whatever numbers a build gets, what passes the check is finite and in range, and
@@ -414,7 +422,7 @@ def test_build_parameters_property(kind, build):
         if key in ("lx", "ly", "size"):
             assert value > 0
     cells = estimate_cells(kind, build)
-    assert cells is None or cells <= DEFAULT_MAX_CELLS
+    assert cells is None or cells <= build.get("max_elements", DEFAULT_MAX_ELEMENTS)
 
 
 # -- 4. readers and exporters ------------------------------------------------------------------
@@ -511,8 +519,9 @@ def test_export_options_are_checked_before_allocating(result_file, tmp_path, opt
     assert not (tmp_path / "exp").exists() or not any((tmp_path / "exp").rglob("*.tif"))
 
 
+@pytest.mark.parametrize("command", ["export", "render"])
 @pytest.mark.parametrize("content", ["truncated", "text", "other-netcdf", "folder"])
-def test_export_of_a_broken_result_file(result_file, tmp_path, content):
+def test_export_of_a_broken_result_file(result_file, tmp_path, content, command):
     path = tmp_path / "result.nc"
     if content == "truncated":
         data = result_file.read_bytes()
@@ -523,8 +532,9 @@ def test_export_of_a_broken_result_file(result_file, tmp_path, content):
         xr.Dataset({"a": ("x", np.arange(3.0))}).to_netcdf(path)
     else:
         path.mkdir()
-    proc = unsgran("export", path, "--out", tmp_path / "exp", timeout=60)
+    proc = unsgran(command, path, "--out", tmp_path / "exp", timeout=60)
     one_line_error(proc, [str(path)])
+    assert not (tmp_path / "exp").exists()
 
 
 def test_run_out_is_a_file_or_holds_a_folder_named_result_nc(tmp_path):

@@ -106,12 +106,6 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "build": Key(
             (dict,), None, "if the file is missing, build it: {kind = flume|plane|rectangle|dem, ...}"
         ),
-        "max_cells": Key(
-            NUM,
-            None,
-            "largest number of triangles [mesh] build may make, estimated before meshing (5,000,000)",
-            _positive,
-        ),
     },
     "terrain": {
         "dem": Key((str,), None, "DEM raster (GeoTIFF or ESRI ASCII) sampled at the nodes for z"),

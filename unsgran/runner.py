@@ -13,7 +13,7 @@ import numpy as np
 from unsgran import geometry, supervise
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError, NumericalError, RunInterrupted
-from unsgran.geometry.limits import DEFAULT_MAX_CELLS, check_build
+from unsgran.geometry.limits import check_build
 from unsgran.initial import thickness_from_expression, to_bed_normal
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
@@ -72,7 +72,7 @@ def load_raw_mesh(case: Case, allow_outside: bool = False, out_dir: str | Path |
             raise CaseError(
                 f"{case.source}: [mesh] build.kind = {kind!r}; choose from {sorted([*MESH_BUILDERS, 'dem'])}"
             )
-        check_build(kind, build, where, case, max_cells=spec.get("max_cells", DEFAULT_MAX_CELLS))
+        check_build(kind, build, where)
         check_write_path(
             path,
             f"{case.source}: [mesh] file = {spec['file']!r}",
@@ -84,6 +84,7 @@ def load_raw_mesh(case: Case, allow_outside: bool = False, out_dir: str | Path |
 
             build_case_terrain_mesh(case, build, path)
             return read_mesh(path)
+        build.pop("max_elements", None)  # the limit, checked above: no argument of the builder
         try:
             raw = getattr(geometry, kind)(**build)
         except (TypeError, ValueError) as err:

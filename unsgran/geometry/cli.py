@@ -11,7 +11,7 @@ import numpy as np
 
 from unsgran.errors import UnsgranError
 from unsgran.geometry._common import min_angles_deg
-from unsgran.geometry.limits import DEFAULT_MAX_CELLS, check_build
+from unsgran.geometry.limits import check_build
 from unsgran.geometry.sizing import DEFAULT_MAX_ELEMENTS
 from unsgran.io.meshfile import write_mesh
 from unsgran.mesh.raw import RawMesh
@@ -77,12 +77,6 @@ def register_cli(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPar
     parser.add_argument("--ly", type=float, help="rectangle: width along y [m]")
     parser.add_argument("--slope", type=float, help="rectangle: inclination [degrees]")
     parser.add_argument("-o", "--output", type=Path, required=True, help="output .msh file")
-    parser.add_argument(
-        "--max-cells",
-        type=float,
-        default=DEFAULT_MAX_CELLS,
-        help=f"refuse a mesh estimated above this many triangles (default {DEFAULT_MAX_CELLS:,})",
-    )
     parser.add_argument("-v", "--verbose", action="store_true", help="show gmsh's log")
     _add_terrain_options(parser)
     parser.set_defaults(func=run_mesh)
@@ -121,7 +115,8 @@ TERRAIN_OPTIONS = {
         type=float, help="h_max [m] that counts as reached (default: the earlier run's hazard threshold)"
     ),
     "--max-elements": dict(
-        type=int, help=f"refuse meshes estimated above this many triangles (default {DEFAULT_MAX_ELEMENTS:,})"
+        type=int,
+        help=f"refuse meshes (any kind) estimated above this many triangles ({DEFAULT_MAX_ELEMENTS:,})",
     ),
     "--crs": dict(help="CRS of a DEM whose file has none, e.g. EPSG:32632, or 'local' (metres, no CRS)"),
     "--reproject": dict(
@@ -207,7 +202,7 @@ def run_mesh(args: argparse.Namespace) -> int:
             return 0
         if args.kind is None:
             raise ValueError("give what to mesh (flume, plane, rectangle) or --dem DEM --outline POLY")
-        if given := [flag for flag in _terrain_given(args) if flag != "--dem"]:
+        if given := [flag for flag in _terrain_given(args) if flag not in ("--dem", "--max-elements")]:
             raise ValueError(f"{', '.join(given)} need --dem")
         _check_arguments(args)
         raw = BUILDERS[args.kind](args)
@@ -228,10 +223,12 @@ def _check_arguments(args: argparse.Namespace) -> None:
     }
     if args.obelisk is not None:
         build["obelisk"] = args.obelisk
+    if args.max_elements is not None:
+        build["max_elements"] = args.max_elements
     try:
-        check_build(args.kind, build, f"mesh {args.kind}", max_cells=args.max_cells)
+        check_build(args.kind, build, f"mesh {args.kind}", option="--max-elements")
     except UnsgranError as err:
-        raise ValueError(str(err).replace("[mesh] max_cells", "--max-cells")) from None
+        raise ValueError(str(err)) from None
 
 
 def _summary(raw: RawMesh, path: Path) -> str:

@@ -4,7 +4,9 @@ gmsh given a NaN length meshes for ever, given an infinite size aborts the inter
 and given a tiny size fills the memory; so every numeric argument of ``[mesh] build`` (and
 of ``unsgran mesh``) is checked to be finite and in range, and the number of triangles the
 mesh would have is estimated from its area and edge length and compared against a limit
-the user can raise (``[mesh] max_cells``, ``unsgran mesh --max-cells``).
+the user can raise (``max_elements`` in ``[mesh] build``, ``unsgran mesh --max-elements``).
+DEM meshes (``kind = "dem"``) estimate their own count from their size grid
+(:mod:`unsgran.geometry.sizing`); here their numbers are checked only.
 """
 
 from __future__ import annotations
@@ -13,8 +15,9 @@ import math
 
 from unsgran.errors import CaseError
 
-#: Default largest mesh built [triangles] (the paper's meshes have 80,000).
-DEFAULT_MAX_CELLS = 5_000_000
+#: Default largest mesh built [triangles] (the paper's meshes have 80,000): the same as
+#: :data:`unsgran.geometry.sizing.DEFAULT_MAX_ELEMENTS` (not imported: that needs shapely).
+DEFAULT_MAX_ELEMENTS = 500_000
 #: Triangles per unit of area / size^2: equilateral triangles of edge s have area sqrt(3)/4 s^2.
 TRIANGLES_PER_SIZE2 = 4.0 / math.sqrt(3.0)
 #: Memory per triangle [bytes] to mesh and run (gmsh, topology, state, outputs), roughly.
@@ -38,6 +41,7 @@ RANGES = {
     "steep_size": _LENGTH,
     "steep_angle": (0.0, 90.0, False),
     "max_turn": (0.0, 180.0, False),
+    "max_elements": (1.0, 1e15, True),
 }
 #: Areas [m^2] of the fixed domains of the paper's builders (unsgran.geometry.paper).
 CHUTE_AREAS = {"flume": 2.2 * 0.2, "plane": 2.2 * 0.6}
@@ -60,7 +64,7 @@ def check_number(name: str, value, where: str) -> None:
         raise CaseError(f"{where}: {name} = {value!r}; expected a finite number in {low}, {hi:g})")
 
 
-def estimate_cells(kind: str, build: dict, case=None) -> float | None:
+def estimate_cells(kind: str, build: dict) -> float | None:
     """Estimated number of triangles of a build, or None when it cannot be told cheaply."""
     if kind == "rectangle" and all(isinstance(build.get(k), int | float) for k in ("lx", "ly", "size")):
         return TRIANGLES_PER_SIZE2 * build["lx"] * build["ly"] / build["size"] / build["size"]
@@ -73,41 +77,25 @@ def estimate_cells(kind: str, build: dict, case=None) -> float | None:
             return None
         factor = 1.3 if build.get("obelisk") == "bump" else 1.0  # the refinement around the bump
         return factor * TRIANGLES_PER_SIZE2 * CHUTE_AREAS[kind] / size / size  # no underflow to 0
-    if kind == "dem" and case is not None and isinstance(build.get("outline"), str):
-        return _terrain_cells(build, case)
     return None
 
 
-def _terrain_cells(build: dict, case) -> float | None:
-    """The outline's area at ``size`` plus the release's at ``refine_release``."""
-    try:
-        from unsgran.terrain.polygons import read_outline, read_polygon
+def check_build(kind, build: dict, where: str, option: str = "max_elements in [mesh] build") -> None:
+    """:class:`CaseError` for a build argument out of range, or a mesh estimated above
+    ``build["max_elements"]`` (default :data:`DEFAULT_MAX_ELEMENTS`) triangles.
 
-        outline = read_outline(case.path(build["outline"]), None)
-        cells = outline.area / float(build["size"]) / float(build["size"])
-        release = build.get("release", case["release"].get("polygon"))
-        fine = build.get("refine_release")
-        if isinstance(release, str) and isinstance(fine, int | float):
-            cells += read_polygon(case.path(release), None, "release").area / float(fine) / float(fine)
-    except Exception:  # unreadable inputs: the builder reports them with its own message
-        return None
-    return TRIANGLES_PER_SIZE2 * cells
-
-
-def check_build(kind, build: dict, where: str, case=None, max_cells: float = DEFAULT_MAX_CELLS) -> None:
-    """:class:`CaseError` for a build argument out of range or a mesh over ``max_cells``.
-
-    ``where`` starts the message (e.g. ``"case.toml: [mesh] build"``); the limit's fix
-    names ``[mesh] max_cells``.
+    ``where`` starts the message (e.g. ``"case.toml: [mesh] build"``); ``option`` is how
+    the user raises the limit.
     """
     for name, value in build.items():
         check_number(name, value, where)
+    limit = build.get("max_elements", DEFAULT_MAX_ELEMENTS)
     try:
-        cells = estimate_cells(kind, build, case) if isinstance(kind, str) else None
+        cells = estimate_cells(kind, build) if isinstance(kind, str) else None
     except (ZeroDivisionError, OverflowError):
         cells = math.inf
-    if cells is not None and not cells <= max_cells:
+    if cells is not None and not cells <= limit:
         raise CaseError(
-            f"{where}: this mesh would have {cost(cells)}, more than [mesh] max_cells = {max_cells:.3g}; "
-            "use a larger size, or raise [mesh] max_cells if you mean it"
+            f"{where}: this mesh would have {cost(cells)}, more than max_elements = {limit:,.0f}; use a "
+            f"larger size, or raise {option} if you mean it"
         )

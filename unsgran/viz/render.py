@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from unsgran.errors import CaseError
 from unsgran.io.export import default_threshold
 from unsgran.viz.files import atomic_with_suffix
 from unsgran.viz.maps import context_dem, hillshade, light_vector, peak_maps
@@ -208,9 +209,13 @@ def render_result(
     Returns the files written: ``flow_t<time>s.png``, ``flow.mp4`` / ``flow.gif``,
     ``maps/<field>.png``.
     """
-    from unsgran.io.ugrid import read_result
+    from unsgran.io.export import read_result_checked
 
-    ds = result if isinstance(result, xr.Dataset) else read_result(result)
+    ds = result if isinstance(result, xr.Dataset) else read_result_checked(Path(result))
+    if threshold is not None and not (math.isfinite(threshold) and threshold > 0):
+        raise CaseError(
+            f"--threshold / [output] threshold = {threshold!r}; expected a finite thickness > 0 [m]"
+        )
     if animation not in ("mp4", "gif", "none"):
         raise ValueError(f"animation must be 'mp4', 'gif' or 'none', not {animation!r}")
     folder = Path(out_dir)
