@@ -216,15 +216,18 @@ def slice_figure(
 
     k is 3 (the paper's) or, in a row whose flow would be thinner than SLICE_VISIBLE of
     the bed's drop, the next factor of :data:`SLICE_FACTORS` that shows it; the legend
-    and the title say which.
+    and the title say which. Slices repeating a resting deposit are left out, as in
+    :func:`isopach_figure`.
     """
-    groups = slice_groups(slices, per_panel)
+    shown = distinct_slices(columns, slices)
+    groups = slice_groups(shown, per_panel)
     runs = [r for _, r in columns]
-    s0, s1 = _s_window(runs, slices)
+    s0, s1 = _s_window(runs, shown)
     bx, bz = runs[0].profile.xz(np.linspace(s0, s1, 800))
     drop = float(bz.max() - bz.min())
     thickest = [max(_surface(run, t, s0, s1)[5] for run in runs for t in group) for group in groups]
     factors = [slice_factor(h, drop) for h in thickest]
+    per_row = [f", h ×{f:g}" if len(set(factors)) > 1 else "" for f in factors]
     curves = [
         [[_surface(run, t, s0, s1, factors[i]) for t in group] for i, group in enumerate(groups)]
         for run in runs
@@ -247,7 +250,7 @@ def slice_figure(
             for k, (text, x, z, top_x, top_z, _) in enumerate(group_curves):
                 colour = f"C{k % 10}"
                 ax.fill(np.r_[x, top_x[::-1]], np.r_[z, top_z[::-1]], color=colour, alpha=0.35, lw=0)
-                ax.plot(top_x, top_z, color=colour, lw=0.7, label=f"{text}, h ×{factors[i]:g}")
+                ax.plot(top_x, top_z, color=colour, lw=0.7, label=text + per_row[i])
             ax.set_ylim(bz.min() - 0.01, bz.min() + heights[i])
             ax.set_aspect("equal")
             ax.legend(fontsize=6, loc="upper right", frameon=False)
@@ -262,7 +265,9 @@ def slice_figure(
     else:
         listed = ", ".join(f"×{f:g}" for f in sorted(set(factors)))
         how = f"thickness along the bed normal exaggerated {listed} (per row, in the legend)"
-    _suptitle(fig, f"{title}: centreline x–z slices, {how}")
+    dropped = len(slices) - len(shown)
+    tail = f"; {dropped} later slices at rest as the last one left out" if dropped else ""
+    _suptitle(fig, f"{title}: centreline x–z slices, {how}{tail}")
     fig.savefig(path, dpi=110)
     return path
 
