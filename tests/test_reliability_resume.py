@@ -203,11 +203,11 @@ def test_checkpoint_write_is_atomic(interrupted, monkeypatch):
     before = path.read_bytes()
     saved = checkpoint.load(path)
 
-    def savez_then_die(stream, **arrays):
+    def savez_then_die(stream, arrays):
         stream.write(b"PK\x03\x04 half a zip")
         raise OSError("disk full")
 
-    monkeypatch.setattr(np, "savez_compressed", savez_then_die)
+    monkeypatch.setattr(checkpoint, "write_npz", savez_then_die)
     with pytest.raises(OSError, match="disk full"):
         checkpoint.save(saved, path)
     assert path.read_bytes() == before

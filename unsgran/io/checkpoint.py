@@ -133,6 +133,19 @@ def capture(sim: Simulation, case: Case, rec: Record, next_output: int, retried_
     )
 
 
+#: zlib level of the checkpoint's members: level 1 writes as fast as no compression (less
+#: to write) and gets ~90 % of level 6's gain (70k faces x 76 outputs: 262 MB -> 19 MB).
+COMPRESSION_LEVEL = 1
+
+
+def write_npz(stream, arrays: dict[str, np.ndarray], level: int = COMPRESSION_LEVEL) -> None:
+    """``numpy.savez_compressed`` at zlib ``level``: a zip of ``NAME.npy`` members (no pickles)."""
+    with zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED, compresslevel=level) as archive:
+        for name, values in arrays.items():
+            with archive.open(f"{name}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(values), allow_pickle=False)
+
+
 def save(ckpt: Checkpoint, path: str | Path) -> Path:
     """Write ``ckpt`` to ``path`` atomically (``.npz``, deflate-compressed: dry cells and the
     pore variables of a dry run are zeros, which compress to almost nothing)."""
@@ -149,7 +162,7 @@ def save(ckpt: Checkpoint, path: str | Path) -> Path:
     for f in dataclasses.fields(Record):
         payload[f"record.{f.name}"] = np.asarray(getattr(ckpt.record, f.name), dtype=np.float64)
     with atomic_path(path) as temporary, open(temporary, "wb") as stream:
-        np.savez_compressed(stream, **payload)
+        write_npz(stream, payload)
     return path
 
 
