@@ -284,6 +284,16 @@ def test_a_checkpoint_whose_case_builds_a_mesh_elsewhere_writes_nothing(interrup
     assert not elsewhere.exists()
 
 
+def test_a_checkpoint_whose_case_asks_for_a_huge_raster_is_refused_before_running(interrupted, tmp_path):
+    with np.load(interrupted / CHECKPOINT_NAME) as data:
+        toml = str(data["case_toml"])
+    toml = edited("rasters = false", "rasters = true\nraster_cell_size = 1e-07", toml)
+    out = tampered(interrupted, tmp_path / "out", case_toml=np.array(toml))
+    before = (out / "result.nc").read_bytes()
+    one_line_error(unsgran("run", "--resume", out, "-q"), ["raster_cell_size = 1e-07", "larger cell size"])
+    assert (out / "result.nc").read_bytes() == before and (out / CHECKPOINT_NAME).is_file()
+
+
 # Hypothesis: any value in any checkpoint field is either accepted (and then in range)
 # or refused with a CheckpointError naming that field -- never another exception.
 FIELD_VALUES = st.one_of(
@@ -605,6 +615,11 @@ CULPRIT_TRIALS = {
         ["[release] expression", "no material", "<= 0 everywhere"],
     ),
     "release-1e300": (RELEASE, 'expression = "1e300"', ["[release] expression", "at most 10000 m"]),
+    "gravity-1e300": (
+        "[time]",
+        "[physics]\ngravity = 1e300\n\n[time]",
+        ["[physics] gravity", "at most 1e+12"],
+    ),
     "h_dry-1e300": ("[time]", "[numerics]\nh_dry = 1e300\n\n[time]", ["[numerics] h_dry", "(0, 1]"]),
     "render_times-1e308": (
         "[output]",
