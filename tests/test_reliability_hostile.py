@@ -721,6 +721,13 @@ def test_the_energy_bound_of_a_case(tmp_path):
     assert bound.speed == pytest.approx(1.5 * (math.sqrt(2 * 9.81 * drop) + 2 * math.sqrt(9.81 * h0)))
     ds = run(case, out_dir=tmp_path / "out", progress=False)
     assert float(ds["speed"].max()) < bound.speed / 3
+    # Savage-Hutter earth pressure: the front speed grows with sqrt(k_passive)
+    from unsgran.physics.earth_pressure import savage_hutter_coefficients
+
+    text = edited("phi_int = 30.0", 'phi_int = 30.0\nearth_pressure = "savage-hutter"')
+    sh = SpeedBound.of(prepare(write_case(tmp_path / "sh", text=text)).sim, 9.81)
+    k = savage_hutter_coefficients(30.0, 25.0)[1]
+    assert sh.speed == pytest.approx(1.5 * (math.sqrt(2 * 9.81 * drop) + 2 * math.sqrt(k * 9.81 * h0)))
 
 
 # -- 7. paths ------------------------------------------------------------------------------------

@@ -112,10 +112,11 @@ class SpeedBound:
 
     Energy conservation with friction only removing energy: material that drops by at
     most ``drop`` [m] (bed relief plus erodible depth) cannot exceed sqrt(2 g drop), plus
-    the speed it started with, plus the shallow-water front speed 2 sqrt(g h0) of its own
-    thickness h0 [m] (a dam break on a flat bed). The check flags speeds above
-    :data:`SPEED_MARGIN` times that sum [m/s], in cells at least ``min_thickness`` [m]
-    thick.
+    the speed it started with, plus the shallow-water front speed 2 sqrt(k g h0) of its own
+    thickness h0 [m] (a dam break on a flat bed; k the largest earth-pressure coefficient,
+    the passive one with ``earth_pressure = "savage-hutter"``, else 1). The check flags
+    speeds above :data:`SPEED_MARGIN` times that sum [m/s], in cells at least
+    ``min_thickness`` [m] thick.
     """
 
     speed: float  # [m/s], the margin included
@@ -133,12 +134,18 @@ class SpeedBound:
         h = sim.prim[:, L.P_H]
         h0 = float(np.max(h, initial=0.0))
         v0 = float(np.max(np.hypot(sim.prim[:, L.P_U1], sim.prim[:, L.P_U2]), initial=0.0))
+        material = sim.model.material
+        k = 1.0
+        if getattr(material, "earth_pressure", "hydrostatic") == "savage-hutter":
+            from unsgran.physics.earth_pressure import savage_hutter_coefficients
+
+            k = max(1.0, *savage_hutter_coefficients(material.phi_int_deg, material.phi_bed_deg))
         free_fall = math.sqrt(2.0 * gravity * drop)
-        front = 2.0 * math.sqrt(gravity * h0)
+        front = 2.0 * math.sqrt(k * gravity * h0)
         bound = SPEED_MARGIN * (free_fall + v0 + front)
         parts = (
             f"{SPEED_MARGIN:g} x (sqrt(2 g dz) = {free_fall:.3g} m/s for a drop dz = {drop:.4g} m, + initial "
-            f"speed {v0:.3g} m/s, + front speed 2 sqrt(g h0) = {front:.3g} m/s)"
+            f"speed {v0:.3g} m/s, + front speed 2 sqrt(k g h0) = {front:.3g} m/s with k = {k:.3g})"
         )
         return cls(bound, max(SPEED_CHECK_FRACTION * h0, 10.0 * sim.numerics.h_dry), parts)
 
