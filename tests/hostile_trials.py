@@ -340,7 +340,8 @@ TRIALS: dict[str, dict[str, tuple[Callable[[Path], list[str]], int]]] = {
             2,
         ),
         "threshold nan": (with_case("[output]", "[output]\nthreshold = nan"), 2),
-        "gravity 1e300": (with_case("[time]", "[physics]\ngravity = 1e300\n\n[time]"), 2),
+        # check accepts it (gravity has no sharp upper limit), the run fails at its first step
+        "run gravity 1e300": (with_case("[time]", "[physics]\ngravity = 1e300\n\n[time]", command="run"), 2),
     },
 }
 

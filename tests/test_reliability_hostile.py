@@ -615,11 +615,6 @@ CULPRIT_TRIALS = {
         ["[release] expression", "no material", "<= 0 everywhere"],
     ),
     "release-1e300": (RELEASE, 'expression = "1e300"', ["[release] expression", "at most 10000 m"]),
-    "gravity-1e300": (
-        "[time]",
-        "[physics]\ngravity = 1e300\n\n[time]",
-        ["[physics] gravity", "at most 1e+12"],
-    ),
     "h_dry-1e300": ("[time]", "[numerics]\nh_dry = 1e300\n\n[time]", ["[numerics] h_dry", "(0, 1]"]),
     "render_times-1e308": (
         "[output]",
@@ -742,6 +737,8 @@ def test_a_mesh_build_may_not_write_outside_the_case_folder(tmp_path, where):
     )
     before = snapshot(tmp_path)
     one_line_error(unsgran("check", case, cwd=case.parent), ["[mesh] file", "outside", "--allow-outside"])
+    vary = ("--vary", "material.phi_bed=20:30:2", "--dry-run", "--out", tmp_path / "case" / "ens")
+    one_line_error(unsgran("ensemble", case, *vary, cwd=case.parent), ["[mesh] file", "outside"])
     assert snapshot(tmp_path) == before
     proc = unsgran("check", case, "--allow-outside", cwd=case.parent)
     assert proc.returncode == 0, proc.stderr

@@ -23,7 +23,7 @@ def test_example_runs_and_renders(tmp_path, name, epsg):
     data["mesh"]["file"] = str(tmp_path / "mesh.msh")  # build the mesh here, not in meshes/
     data["output"]["animation"] = "gif"
     case = Case.from_dict(data, base_dir=EXAMPLES, source=str(path))
-    ds = run(case, out_dir=tmp_path / "out", progress=False, allow_outside=True)  # mesh in tmp_path
+    ds = run(case, out_dir=tmp_path / "out", progress=False)
     assert abs(ds.attrs["relative_volume_error"]) < 1e-12
     assert CRS.from_user_input((tmp_path / "mesh.msh.prj").read_text()) == CRS.from_epsg(epsg)
     out = tmp_path / "out"

@@ -394,11 +394,6 @@ def _resolve_section(
             )
         if spec.check is not None and (problem := spec.check(value)) is not None:
             raise CaseError(f"{source}: [{name}] {key} = {value!r}; expected {problem}")
-        if isinstance(value, int | float) and not isinstance(value, bool) and abs(value) > MAX_MAGNITUDE:
-            raise CaseError(
-                f"{source}: [{name}] {key} = {value!r}; expected a number of magnitude at most "
-                f"{MAX_MAGNITUDE:g} (no quantity of a granular flow in SI units is larger)"
-            )
         out[key] = float(value) if spec.types == NUM else value
     return out
 
@@ -453,10 +448,6 @@ def _check_entrainment(source: str, ent: dict[str, Any]) -> None:
     elif extra := sorted(k for k in ent if k != "erodible_depth"):
         raise CaseError(f"{source}: [entrainment] {extra} need a law")
 
-
-#: Largest magnitude of any number in a case (SI units: 1e12 s is 30,000 years, 1e12 m
-#: beyond the solar system); larger values are typos that would overflow the arithmetic.
-MAX_MAGNITUDE = 1e12
 
 #: Largest number of output times a case may ask for (every output is kept in memory).
 MAX_OUTPUTS = 1_000_000

@@ -8,8 +8,11 @@ The rule (docs/case-file.md, "Paths"):
 - unsgran writes only inside the case file's folder tree, the run's ``--out`` folder, the
   folder it is run from (the current working directory, e.g. a project holding
   ``examples/`` and ``meshes/``) and the Numba cache, unless ``--allow-outside`` is given
-  (``unsgran run``, ``unsgran check``). The one write a case file asks for is
-  ``[mesh] file`` when ``[mesh] build`` builds it;
+  (``unsgran run``, ``unsgran check``, ``unsgran ensemble``). The one write a case file
+  asks for is ``[mesh] file`` when ``[mesh] build`` builds it. The command line enforces
+  the rule; from Python, :func:`unsgran.runner.run` and :func:`~unsgran.runner.prepare`
+  enforce it with ``allow_outside=False`` (their default is True: a script's cases are
+  the script's own);
 - paths stored in a checkpoint are not trusted: a resumed run builds no mesh and writes
   only into the folder it resumes.
 """
@@ -19,8 +22,12 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from unsgran.errors import CaseError
+
+if TYPE_CHECKING:
+    from unsgran.case import Case
 
 
 def inside(path: Path, root: Path) -> bool:
@@ -49,4 +56,22 @@ def check_write_path(
         f"{what}: building it would write {Path(os.path.realpath(path))}, outside {places}; unsgran "
         "writes only inside the case's folder, --out and the current folder — put the mesh there, or "
         "pass --allow-outside"
+    )
+
+
+def check_mesh_target(
+    case: Case, out_dir: str | os.PathLike[str] | None = None, allow_outside: bool = False
+) -> None:
+    """The ``[mesh] file`` that ``[mesh] build`` would build lies inside the case's folder,
+    ``out_dir`` or the current folder (:func:`check_write_path`); nothing to check when the
+    file exists or there is no build."""
+    spec = case["mesh"]
+    path = case.path(spec["file"])
+    if path.exists() or "build" not in spec:
+        return
+    check_write_path(
+        path,
+        f"{case.source}: [mesh] file = {spec['file']!r}",
+        [case.base_dir, out_dir, Path.cwd()],
+        allow_outside,
     )

@@ -23,7 +23,7 @@ from unsgran.io.meshfile import read_mesh, write_mesh
 from unsgran.io.outdir import check_output_folder, remove_if_unused, written
 from unsgran.mesh import Mesh, RawMesh, build_mesh
 from unsgran.numerics.layout import C_GN
-from unsgran.paths import check_write_path
+from unsgran.paths import check_mesh_target
 from unsgran.physics.entrainment import law_from_keys
 from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
 from unsgran.physics.rheology import rheology_from_keys
@@ -55,12 +55,12 @@ class Prepared:
     compile_time: float = 0.0
 
 
-def load_raw_mesh(case: Case, allow_outside: bool = False, out_dir: str | Path | None = None) -> RawMesh:
+def load_raw_mesh(case: Case, allow_outside: bool = True, out_dir: str | Path | None = None) -> RawMesh:
     """Read ``[mesh] file``, building it first from ``[mesh] build`` if it is missing.
 
     The build parameters are checked (and the mesh's cost estimated) before gmsh sees
-    them, and the file may be written only inside the case's folder, ``out_dir`` or the
-    current folder unless ``allow_outside`` (:mod:`unsgran.paths`).
+    them; without ``allow_outside`` the file may be written only inside the case's folder,
+    ``out_dir`` or the current folder (:mod:`unsgran.paths`).
     """
     spec = case["mesh"]
     path = case.path(spec["file"])
@@ -73,12 +73,7 @@ def load_raw_mesh(case: Case, allow_outside: bool = False, out_dir: str | Path |
                 f"{case.source}: [mesh] build.kind = {kind!r}; choose from {sorted([*MESH_BUILDERS, 'dem'])}"
             )
         check_build(kind, build, where)
-        check_write_path(
-            path,
-            f"{case.source}: [mesh] file = {spec['file']!r}",
-            [case.base_dir, out_dir, Path.cwd()],
-            allow_outside,
-        )
+        check_mesh_target(case, out_dir, allow_outside)
         if kind == "dem":  # real terrain from [terrain] dem and polygons (also writes MESH.msh.prj)
             from unsgran.geometry.terrain import build_case_terrain_mesh
 
@@ -177,7 +172,7 @@ def output_times(case: Case) -> np.ndarray:
 
 def prepare(
     case: Case | str | Path,
-    allow_outside: bool = False,
+    allow_outside: bool = True,
     out_dir: str | Path | None = None,
     build_missing: bool = True,
 ) -> Prepared:
@@ -185,9 +180,10 @@ def prepare(
 
     Every input check (files, mesh, boundary groups, release, rasters) runs before the
     kernels are compiled, so that ``unsgran check`` reports a bad input at once.
-    ``allow_outside`` lets a ``[mesh] build`` write outside the case's folder, ``out_dir``
-    and the current folder (see :mod:`unsgran.paths`); without ``build_missing`` (a resumed run,
-    whose case comes from a checkpoint) a missing mesh file is an error, not built.
+    ``allow_outside`` (False from ``unsgran check``) lets a ``[mesh] build`` write outside
+    the case's folder, ``out_dir`` and the current folder (see :mod:`unsgran.paths`);
+    without ``build_missing`` (a resumed run, whose case comes from a checkpoint) a
+    missing mesh file is an error, not built.
     """
     if not isinstance(case, Case):
         case = Case.load(case)
@@ -357,7 +353,7 @@ def run(
     progress: bool | None = None,
     write: bool = True,
     resume: bool = False,
-    allow_outside: bool = False,
+    allow_outside: bool = True,
 ) -> xr.Dataset:
     """Run a case and return its result dataset (the content of ``result.nc``).
 
@@ -373,7 +369,8 @@ def run(
         result is bit-identical to that of the run had it not been interrupted. The
         checkpoint is validated field by field first, and a resumed run builds no mesh.
     allow_outside : let ``[mesh] build`` write its file outside the case's folder,
-        ``out_dir`` and the current folder (:mod:`unsgran.paths`).
+        ``out_dir`` and the current folder (:mod:`unsgran.paths`); ``unsgran run`` passes
+        False unless ``--allow-outside``.
 
     With ``write``, the run holds ``out_dir`` for its whole life (:mod:`unsgran.io.lock`):
     a second run into the same folder is refused with :class:`OutputError`.

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from unsgran.argtypes import number_list
 from unsgran.errors import UnsgranError
+from unsgran.paths import check_mesh_target
 
 _numbers = number_list("numbers", "0.1,0.5,1")
 
@@ -44,6 +45,11 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="use this dask scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: the number of cores)")
     p.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="let [mesh] build write the mesh outside the case's folder, --out and the current folder",
+    )
+    p.add_argument(
         "--thresholds", type=_numbers, help="peak thicknesses [m] for the probabilities (0.1,0.5,1)"
     )
     p.add_argument(
@@ -77,6 +83,7 @@ def _ensemble(args: argparse.Namespace) -> int:
         thresholds=args.thresholds, percentiles=args.percentiles, retries=args.retries,
     )  # fmt: skip
     out = args.out if args.out is not None else Path("out") / f"{args.case.stem}-ensemble"
+    check_mesh_target(ensemble.base_case, out, args.allow_outside)  # before anything is built
     if args.dry_run:
         for m in ensemble.members:
             values = ", ".join(f"{k} = {v:g}" for k, v in m.values.items())

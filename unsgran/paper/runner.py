@@ -127,7 +127,7 @@ def prepare_mesh(spec: RunSpec) -> None:
             flat = structured_rectangle(nx, ny, 2.2, 0.2, 0.0, -0.1, pattern="diagonal")
             write_mesh(map_to_chute(flat, profile_for("I")), path)
         return
-    load_raw_mesh(case, allow_outside=True)  # the paper's own meshes, under its --out
+    load_raw_mesh(case)
 
 
 def execute(spec: RunSpec, out: Path, progress: bool | None, reuse: bool, threads: int | None) -> RunOutcome:
