@@ -701,6 +701,35 @@ def test_a_speed_above_the_energy_bound_is_a_fault_naming_the_cell(tmp_path, mon
         assert (ds["speed"].values < 10).all()
 
 
+def test_a_fast_thin_film_is_reported_once_not_a_fault(tmp_path, monkeypatch, caplog):
+    """A wet cell thinner than 1 % of the release moving faster than the bound (the film
+    at a front, whose desingularised speed means nothing): one warning naming it."""
+    from unsgran.numerics import layout as L
+    from unsgran.runner import run
+    from unsgran.solver import Simulation
+
+    case = write_case(tmp_path, checkpoint=1e9)
+    original = Simulation.step
+    film = []
+
+    def step(self, dt_limit):
+        dt = original(self, dt_limit)
+        if dt >= dt_limit and self.time > 0.15:  # at every output from 0.2 s on
+            h = self.prim[:, L.P_H]
+            thin = np.flatnonzero((h > 2e-5) & (h < 0.005 * h.max()))  # above 10 h_dry, below 1 % h0
+            if thin.size:
+                self.prim[thin[0], L.P_U1] = 500.0
+                film.append(int(thin[0]))
+        return dt
+
+    monkeypatch.setattr(Simulation, "step", step)
+    ds = run(case, out_dir=tmp_path / "out", progress=False)
+    assert ds.attrs["run_status"] == "complete"
+    said = [r.getMessage() for r in caplog.records if "energy bound" in r.getMessage()]
+    assert film, "no thin cell to inject into: the test proves nothing"
+    assert len(said) == 1 and f"cell {film[0]} " in said[0] and "numerical artefact" in said[0], said
+
+
 def test_the_energy_bound_of_a_case(tmp_path):
     """The bound is 1.5 x (free fall over the relief + the front speed of the thickest
     release), and an ordinary run stays well below it at every output."""

@@ -11,7 +11,8 @@ both give bit-identical results):
   checks, and a time step collapsing towards zero (a blow-up that has not produced an
   Inf yet), stop the run with a diagnosis naming the cells.
 - *Energy bound* at every output: a speed no release on this terrain can reach (see
-  :class:`SpeedBound`) stops the run with a fault naming the cells.
+  :class:`SpeedBound`) stops the run with a fault naming the cells; in a thin film at the
+  flow's edge it is reported once as a warning.
 - *Signals*: SIGINT / SIGTERM only set a flag; the loop finishes the step in progress and
   then raises :class:`Interrupted`, so the caller saves a consistent state. A second
   signal stops at once (:class:`SecondSignal`, a ``KeyboardInterrupt``).
@@ -149,13 +150,28 @@ class SpeedBound:
         )
         return cls(bound, max(SPEED_CHECK_FRACTION * h0, 10.0 * sim.numerics.h_dry), parts)
 
-    def check(self, sim: Simulation) -> None:
-        """:class:`NumericalError` naming the cells faster than the bound."""
+    def check(self, sim: Simulation) -> str | None:
+        """:class:`NumericalError` naming the cells at least ``min_thickness`` thick that are
+        faster than the bound; for thinner wet cells (a film at the flow's edge, thicker
+        than 10 h_dry) that are, a warning naming them (returned, not raised), else None."""
         h = sim.prim[:, L.P_H]
         speed = np.hypot(sim.prim[:, L.P_U1], sim.prim[:, L.P_U2])
-        bad = np.flatnonzero((h >= self.min_thickness) & ~(speed <= self.speed))
+        fast = ~(speed <= self.speed)
+        bad = np.flatnonzero((h >= self.min_thickness) & fast)
         if bad.size == 0:
-            return
+            film = np.flatnonzero((h >= 10.0 * sim.numerics.h_dry) & fast)
+            if film.size == 0:
+                return None
+            worst = int(film[np.argmax(speed[film])])
+            xyz = sim.mesh.cell_centroid[worst].round(3).tolist()
+            return (
+                f"unsgran: at t = {sim.time:.6g} s, {film.size} cells thinner than "
+                f"{self.min_thickness:.3g} m ({film[:10].tolist()}) move faster than the energy bound "
+                f"{self.speed:.4g} m/s, fastest {speed[worst]:.4g} m/s in cell {worst} at {xyz} "
+                f"with h = {h[worst]:.3g} m: a film at the flow's edge, whose speed is a numerical artefact "
+                "(it shows in speed and speed_max of result.nc; hazard rasters count h >= threshold only). "
+                "Later outputs are not reported."
+            )
         worst = int(bad[np.argmax(speed[bad])])
         raise NumericalError(
             f"physically impossible result at t = {sim.time:.6g} s, step {sim.steps}: {bad.size} cells "
@@ -180,6 +196,16 @@ class StepGuard:
     dt_floor: float
     retried_steps: int = 0
     speed_bound: SpeedBound | None = None
+    film_reported: bool = False
+
+    def check_output(self) -> None:
+        """The energy bound at an output: a fault for thick cells, one warning for films."""
+        if self.speed_bound is None:
+            return
+        warning = self.speed_bound.check(self.sim)
+        if warning is not None and not self.film_reported:
+            self.film_reported = True
+            log.warning("%s", warning)
 
     def step(self, dt_limit: float) -> float:
         """One step no longer than ``dt_limit`` [s]; returns its dt [s]."""
@@ -258,8 +284,7 @@ def advance(
                 if bar is not None:
                     bar.update(sim.time - bar.n)
             sim.wall_time = spent + time.perf_counter() - started
-            if guard.speed_bound is not None:
-                guard.speed_bound.check(sim)
+            guard.check_output()
             # Simulation's own recording, so both loops record exactly the same things.
             sim.record(rec)
             if stop_at_rest and sim.steps > 0 and sim.at_rest():
