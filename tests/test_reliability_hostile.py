@@ -5,7 +5,8 @@ A battery of bad inputs and faults, one table per class (docs/errors.md lists ev
 message). Each trial runs ``unsgran`` in a subprocess (unless it injects a fault that
 only a patched process can make) and checks: the exit code, exactly one line on stderr
 naming the culprit, no traceback, nothing written outside the run's ``--out`` folder, and
-earlier outputs left intact. ``BATTERY`` counts the trials per class.
+earlier outputs left intact. tests/hostile_trials.py tries more variants of classes 3, 4,
+5 and 7 and prints how many each class handles.
 """
 
 from __future__ import annotations
@@ -794,16 +795,3 @@ def test_a_mesh_build_may_write_inside_the_case_folder(tmp_path):
     )
     proc = unsgran("check", case)
     assert proc.returncode == 0 and (tmp_path / "meshes" / "built.msh").is_file(), proc.stderr
-
-
-#: The battery: trials per class (each parametrized row above is one trial).
-BATTERY = {
-    "1 two runs into one --out": 2,
-    "2 checkpoints": len(CHECKPOINT_TRIALS) + 1 + 150,
-    "3 mesh build": 2 * len(BUILD_TRIALS) + 2 + 300,
-    "4 readers and exporters": len(HEADER_TRIALS) + 3 + 200 + 7 + 4 + 3 + 1 + 3,
-    "5 wrong culprit": len(CULPRIT_TRIALS) + 2,
-    "6 impossible results": 2,
-    "7 paths": 3 * 2 + 1 + 2 + 1,
-    "8 signals": 1,
-}
