@@ -216,6 +216,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
             NUM, 1e-6, "thickness [m] below which cells carry no momentum, in (0, 1]", _small_thickness
         ),
         "rest_speed": Key(NUM, 0.0, "speed [m/s] counted as at rest", _non_negative),
+        "rest_fraction": Key(
+            NUM,
+            0.0,
+            "at rest when the volume moving faster than rest_speed is at most this fraction of "
+            "the volume in the domain (0: nothing may move; 0.001 is a physical choice for "
+            "terrain, where films on slopes steeper than the friction angle slide on)",
+            _fraction,
+        ),
         "rest_thickness": Key(
             NUM,
             0.0,

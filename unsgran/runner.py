@@ -154,7 +154,8 @@ def numerics_of(case: Case) -> Numerics:
     n = case["numerics"]
     return Numerics(
         scheme=n["scheme"], riemann=n["riemann"], order=n["order"], cfl=n["cfl"],
-        h_dry=n["h_dry"], rest_speed=n["rest_speed"], rest_thickness=n["rest_thickness"],
+        h_dry=n["h_dry"], rest_speed=n["rest_speed"], rest_fraction=n["rest_fraction"],
+        rest_thickness=n["rest_thickness"],
     )  # fmt: skip
 
 
@@ -247,6 +248,9 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         "drain_events": sim.drain_events,
         "at_rest": int(sim.at_rest()),
         "moving_volume_m3": sim.moving_volume(),
+        "moving_speed_max_m_s": sim.moving_speed_max(),
+        "rest_speed_m_s": sim.numerics.rest_speed,
+        "rest_fraction": sim.numerics.rest_fraction,
         **terrain_attrs(p.case),
     }
     if sim.entraining:

@@ -368,15 +368,28 @@ class Simulation:
         return _dot(self.q[:, L.HP], self.cgeo[:, L.C_AREA])
 
     def at_rest(self) -> bool:
-        """Every cell at least ``rest_thickness`` thick moves at most ``rest_speed``."""
-        counted = self.prim[:, L.P_H] >= self.numerics.rest_thickness
-        speed = np.hypot(self.prim[counted, L.P_U1], self.prim[counted, L.P_U2])
-        return bool(speed.max(initial=0.0) <= self.numerics.rest_speed)
+        """At rest: the volume that moves faster than ``rest_speed``, over the cells at least
+        ``rest_thickness`` thick, is at most ``rest_fraction`` of the volume in the domain
+        (with the defaults 0: nothing moves at all)."""
+        n = self.numerics
+        moving = self._moving() & (self.prim[:, L.P_H] >= n.rest_thickness)
+        counted = _dot(self.q[moving, L.H], self.cgeo[moving, L.C_AREA]) if moving.any() else 0.0
+        return counted <= n.rest_fraction * self.volume()
+
+    def _moving(self) -> np.ndarray:
+        """(n_cell,) the cells that move faster than ``rest_speed``."""
+        return np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2]) > self.numerics.rest_speed
 
     def moving_volume(self) -> float:
-        """Volume of the material that moves faster than ``rest_speed`` [m^3]."""
-        moving = np.hypot(self.prim[:, L.P_U1], self.prim[:, L.P_U2]) > self.numerics.rest_speed
+        """Volume of the material that moves faster than ``rest_speed`` [m^3], thin or not."""
+        moving = self._moving()
         return _dot(self.q[moving, L.H], self.cgeo[moving, L.C_AREA])
+
+    def moving_speed_max(self) -> float:
+        """The largest speed of the material that moves faster than ``rest_speed`` [m/s]
+        (0 where nothing does)."""
+        moving = self._moving() & (self.q[:, L.H] > 0.0)
+        return float(np.hypot(self.prim[moving, L.P_U1], self.prim[moving, L.P_U2]).max(initial=0.0))
 
     def global_velocity(self) -> np.ndarray:
         """(n_cell, 3) velocity in global x, y, z [m/s]."""

@@ -25,10 +25,12 @@ class Numerics:
     order : 1, or 2 (limited linear reconstruction with SSP-RK2 time stepping).
     cfl : Courant number on the cell inradius, in (0, 1].
     h_dry : thickness [m] below which a cell carries no momentum.
-    rest_speed : speed [m/s] at or below which a cell counts as at rest for stop_at_rest.
-    rest_thickness : thickness [m] below which a cell is left out of the at-rest test: a
-        thin residue that goes on sliding where the bed is steeper than the friction
-        angle (as Savage-Hutter material must) does not keep the run going.
+    rest_speed : speed [m/s] at or below which material counts as at rest.
+    rest_fraction : the run is at rest (stop_at_rest, the ``at_rest`` attribute) when the
+        volume moving faster than rest_speed is at most this fraction of the volume in
+        the domain; 0: nothing may move.
+    rest_thickness : thickness [m] below which a cell is left out of the at-rest test
+        (its moving volume is still reported).
     """
 
     scheme: str = "wave-propagation"
@@ -37,6 +39,7 @@ class Numerics:
     cfl: float = 0.9
     h_dry: float = 1e-6
     rest_speed: float = 0.0
+    rest_fraction: float = 0.0
     rest_thickness: float = 0.0
 
     def edge_kernel_and_binding(self, model: Model) -> tuple[str, float, Binding]:
