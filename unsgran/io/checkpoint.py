@@ -204,13 +204,18 @@ def load(path: str | Path) -> Checkpoint:
         ) from None
 
 
-def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> None:
-    """Put the saved state into ``sim`` (prepared from the same case); checks the mesh."""
+def check_mesh(ckpt: Checkpoint, sim: Simulation, where: str) -> None:
+    """Refuse a checkpoint written for another mesh than the simulation's."""
     if ckpt.mesh_digest != mesh_digest(sim.mesh):
         raise CheckpointError(
             f"{where} was written for another mesh than {sim.mesh.source} (file or [terrain] changed "
             "since); resume with the original mesh, or start afresh without --resume"
         )
+
+
+def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> None:
+    """Put the saved state into ``sim`` (prepared from the same case); checks the mesh."""
+    check_mesh(ckpt, sim, where)
     for name, saved in ckpt.arrays.items():
         target = getattr(sim, name)
         if saved.shape != target.shape:

@@ -136,13 +136,9 @@ def check_fields(data: Mapping[str, np.ndarray], path) -> None:
 
 def check_against_run(ckpt, sim, output_times: np.ndarray, where: str) -> None:
     """Check a loaded checkpoint against the prepared simulation and its output times [s]."""
-    from unsgran.io.checkpoint import mesh_digest
+    from unsgran.io.checkpoint import check_mesh
 
-    if ckpt.mesh_digest != mesh_digest(sim.mesh):
-        raise CheckpointError(
-            f"{where} was written for another mesh than {sim.mesh.source} (file or [terrain] changed "
-            "since); resume with the original mesh, or start afresh without --resume"
-        )
+    check_mesh(ckpt, sim, where)
     for name, saved in ckpt.arrays.items():
         target = getattr(sim, name)
         if saved.shape != target.shape:
