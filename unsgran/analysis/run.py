@@ -66,25 +66,16 @@ def read_run(path: str | Path, name: str | None = None) -> RunData:
 
     Raises :class:`CaseError` when the file is missing or is not an unsgran result.
     """
-    import xarray as xr
-
     from unsgran.io.export import crs_of, default_threshold, density_of, speed_series
+    from unsgran.io.result_file import RESULT_VARIABLES, open_result_file
 
     path = Path(path)
-    if not path.is_file():
-        raise CaseError(f"result file {path} does not exist")
-    try:
-        ds = xr.open_dataset(path, engine="netcdf4", decode_times=False, decode_timedelta=False)
-    except (OSError, ValueError) as err:
-        raise CaseError(f"{path}: cannot read it as a result.nc ({err})") from None
-    with ds:
-        need = ("mesh2d_node_x", "mesh2d_node_y", "mesh2d_node_z", "mesh2d_face_nodes", "h", "h_max")
-        if missing := [v for v in need if v not in ds]:
-            raise CaseError(f"{path}: not an unsgran result.nc (no {missing}); give the result of a run")
+    with open_result_file(path, need=(*RESULT_VARIABLES, "mesh2d_node_z")) as ds:
         speed = speed_series(ds)  # speed, or |velocity| ([output] variables may leave speed out)
         if speed is None:
             raise CaseError(
-                f"{path} has neither speed nor velocity_x/_y/_z ([output] variables left them out)"
+                f"result file {path} has neither speed nor velocity_x/_y/_z: its case's [output] variables "
+                'left them out; run it again with "speed" or "velocity" in [output] variables'
             )
         nodes = np.column_stack([ds[f"mesh2d_node_{c}"].values for c in "xyz"]).astype(float)
         outflow = float(ds["outflow_volume"].values[-1]) if "outflow_volume" in ds else 0.0

@@ -35,6 +35,8 @@ import xarray as xr
 from unsgran.errors import CaseError
 from unsgran.io.export_files import atomic_with_suffix
 from unsgran.io.export_raster import NODATA, check_grid_size, write_geotiff
+from unsgran.io.result_file import RESULT_VARIABLES as RESULT_VARIABLES  # re-exported: scripts import it here
+from unsgran.io.result_file import read_result_file
 from unsgran.terrain.raster import Raster
 
 DEFAULT_DENSITY = 1600.0  # [kg/m^3], the case default
@@ -282,25 +284,8 @@ def write_runout(ds: xr.Dataset, path: str | Path, threshold: float, source: str
     return final
 
 
-#: Variables every result file has (unsgran.io.ugrid.build_dataset; [output] variables keeps h).
-RESULT_VARIABLES = ("mesh2d_node_x", "mesh2d_node_y", "mesh2d_face_nodes", "h", "h_max", "time")
-
-
-def read_result_checked(path: Path) -> xr.Dataset:
-    """:func:`unsgran.io.ugrid.read_result`, with a one-line :class:`CaseError` for a file that is
-    truncated, not NetCDF, or NetCDF but no unsgran result."""
-    from unsgran.io.ugrid import read_result
-
-    try:
-        ds = read_result(path)
-    except (OSError, ValueError, RuntimeError, KeyError, TypeError) as err:
-        raise CaseError(
-            f"{path}: not a readable NetCDF result ({type(err).__name__}: {str(err)[:200]}); it is truncated "
-            "or no result.nc of unsgran — run the case again (an interrupted run keeps a valid result.nc)"
-        ) from None
-    if missing := [v for v in RESULT_VARIABLES if v not in ds.variables]:
-        raise CaseError(f"{path}: a NetCDF file but no unsgran result: it lacks {missing}")
-    return ds
+#: The name scripts import from here: :func:`unsgran.io.result_file.read_result_file`.
+read_result_checked = read_result_file
 
 
 def export_result(
@@ -322,10 +307,7 @@ def export_result(
     if isinstance(result, xr.Dataset):
         ds, source = result, ""
     else:
-        path = Path(result)
-        if not path.is_file():
-            raise CaseError(f"result file {path} does not exist")
-        ds, source = read_result_checked(path), str(path)
+        ds, source = read_result_file(result), str(result)
     if threshold is not None and not (math.isfinite(threshold) and threshold > 0):
         raise CaseError(
             f"--threshold / [output] threshold = {threshold!r}; expected a finite thickness > 0 [m]"

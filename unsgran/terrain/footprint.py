@@ -41,22 +41,12 @@ def read_footprint(path: str | Path, crs_wkt: str | None, threshold: float | Non
     CaseError : the file is not a result, is in another CRS than the DEM, or nothing
         reached the threshold.
     """
-    import xarray as xr
-
     from unsgran.io.export import crs_of, default_threshold
+    from unsgran.io.result_file import open_result_file
     from unsgran.terrain.crs import describe, same_crs
 
     path = Path(path)
-    if not path.is_file():
-        raise CaseError(f"footprint result {path} does not exist")
-    try:
-        ds = xr.open_dataset(path, engine="netcdf4", decode_times=False, decode_timedelta=False)
-    except (OSError, ValueError) as err:
-        raise CaseError(f"{path}: cannot read it as a result.nc ({err})") from None
-    with ds:
-        missing = [v for v in ("h_max", "mesh2d_face_nodes", "mesh2d_node_x", "mesh2d_node_y") if v not in ds]
-        if missing:
-            raise CaseError(f"{path}: not an unsgran result.nc (no {missing}); give the result of a run")
+    with open_result_file(path, role="footprint result") as ds:
         result_crs = crs_of(ds)
         if result_crs is not None and crs_wkt is not None and not same_crs(result_crs, crs_wkt):
             raise CaseError(

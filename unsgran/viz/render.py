@@ -209,9 +209,9 @@ def render_result(
     Returns the files written: ``flow_t<time>s.png``, ``flow.mp4`` / ``flow.gif``,
     ``maps/<field>.png``.
     """
-    from unsgran.io.export import read_result_checked
+    from unsgran.io.result_file import read_result_file
 
-    ds = result if isinstance(result, xr.Dataset) else read_result_checked(Path(result))
+    ds = result if isinstance(result, xr.Dataset) else read_result_file(result)
     if threshold is not None and not (math.isfinite(threshold) and threshold > 0):
         raise CaseError(
             f"--threshold / [output] threshold = {threshold!r}; expected a finite thickness > 0 [m]"
