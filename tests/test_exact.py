@@ -36,8 +36,8 @@ def discontinuity_bound(x: np.ndarray, jumps: list[float]) -> float:
 # ---------------------------------------------------------------- Ritter
 
 
-def test_ritter_front_matches_design_case():
-    # DESIGN.md: h_L = 0.005 m, dam at 5 m on a 10 m strip, t = 6 s -> front at 7.658 m.
+def test_ritter_front_matches_the_catalogue_case():
+    # docs/verification.md: h_L = 0.005 m, dam at 5 m on a 10 m strip, t = 6 s -> front at 7.658 m.
     h_left, x_dam, t = 0.005, 5.0, 6.0
     front = x_dam + 2.0 * np.sqrt(G * h_left) * t
     assert front == pytest.approx(7.658, abs=1e-3)

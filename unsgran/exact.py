@@ -1,4 +1,4 @@
-"""Exact solutions the verification tests compare against (DESIGN.md section 5).
+"""Exact solutions the verification tests compare against (docs/verification.md).
 
 All functions are plain numpy, vectorised over positions, SI units: lengths [m], times
 [s], velocities [m/s], angles in degrees, gravity ``g`` [m/s^2] (default 9.81).
@@ -20,8 +20,9 @@ from scipy.optimize import brentq
 
 G = 9.81  # gravitational acceleration [m/s^2]
 
-#: DESIGN.md: the front is where h crosses 5 % of the reference thickness, in the numerical
-#: and the exact solution alike (a first-order scheme smears the thin tip of a dry front).
+#: The front is where h crosses 5 % of the reference thickness, in the numerical and the
+#: exact solution alike (a first-order scheme smears the thin tip of a dry front; see
+#: docs/verification.md, "Front position").
 FRONT_THRESHOLD_FRACTION = 0.05
 
 
@@ -224,7 +225,7 @@ def front_position(x: ArrayLike, h: ArrayLike, threshold: float) -> float:
     ----------
     x : sample positions [m]; any order, but no two equal after sorting.
     h : thickness at the samples [m].
-    threshold : thickness that defines the front [m], > 0 (DESIGN.md: 5 % of the
+    threshold : thickness that defines the front [m], > 0 (docs/verification.md: 5 % of the
         reference thickness, :data:`FRONT_THRESHOLD_FRACTION`).
 
     Returns

@@ -2,7 +2,7 @@
 
 Vollmöller (2004), section 4.1: a slope of constant inclination Θ0, a transition in
 which Θ falls linearly to 0, and a horizontal runout. The bed curve is
-X(s) = ∫0^s cos Θ ds', Z(s) = -∫0^s sin Θ ds' (DESIGN.md 2.1).
+X(s) = ∫0^s cos Θ ds', Z(s) = -∫0^s sin Θ ds' (docs/physics.md, "Geometry: one frame per triangle").
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Unstructured meshes of the paper's geometries (Vollmöller 2004, sections 4.1-4.2).
 
 Each chute is meshed flat in parameter space (s, y), s the arclength down the chute,
-and then bent onto the bed curve: node (s, y) goes to (X(s), y, Z(s)) (DESIGN.md 2.1).
+and then bent onto the bed curve: node (s, y) goes to (X(s), y, Z(s)) (docs/physics.md,
+"Geometry: one frame per triangle").
 Meshing along the arclength keeps the paper's cell size along the bed, also on the
 slope, and the transition's curvature shows up as the change of normal between cells.
 """

@@ -1,8 +1,9 @@
 """Geometry of a triangulated surface in 3-D: cell frames, areas, edge normals, curvature.
 
-Conventions (DESIGN.md 2.1): each cell is flat with unit normal ``n`` pointing away
-from the ground and an orthonormal tangent frame ``(t1, t2)`` with ``t1 x t2 = n``;
-``t1`` is the projection of the global x axis (or y where x is normal to the cell).
+Conventions (docs/physics.md, "Geometry: one frame per triangle"): each cell is flat
+with unit normal ``n`` pointing away from the ground and an orthonormal tangent frame
+``(t1, t2)`` with ``t1 x t2 = n``; ``t1`` is the projection of the global x axis (or y
+where x is normal to the cell).
 Flow thickness is measured along ``n``; velocity is stored by its ``(t1, t2)``
 components. At an edge, ``nu`` is the unit in-plane normal of each side pointing from
 the left cell to the right cell, given by its ``(t1, t2)`` components in that cell's
@@ -124,7 +125,7 @@ def curvature_tensor(nodes, triangles, centroid, normal, t1, t2, area):
 
     ``u.K.u`` is the centripetal acceleration per unit speed squared that the bed imposes on
     a layer moving with velocity ``u``: positive on a concave bed (a slope running into a
-    flat), where it raises the basal normal stress (DESIGN.md 2.1).
+    flat), where it raises the basal normal stress (docs/physics.md, "Curvature sign").
     """
     nn = node_normals(len(nodes), triangles, normal, area)
     # Components of the node normals in each cell's tangent frame, interpolated linearly.
