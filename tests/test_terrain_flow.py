@@ -4,12 +4,11 @@ flat stops where the energy line says.
 
 Set-up (lab scale; the numerics are scale-free): Coulomb friction, k = 1, releases from
 polygons with a vertical thickness, gmsh meshes of 0.08 m (plan) from ``dem_mesh``.
-Measured (size 0.08 m) with two states of the solver during its development: plane L1
-difference 0.48 % (independent gmsh meshes), < 1e-12 (same triangles); runout at 0 / 30 /
-45 degrees 3.251 / 3.151 / 3.152 m, later 3.141 / 3.151 / 3.151 m (within 1.25 cells),
-centres of mass within 0.014 m; energy line: -0.053 m, later -0.20 m (0.7 / 2.5 cells)
-without the centripetal term, -0.24 / -0.33 m with it (short of the line, as the
-centripetal stress predicts). The offset does not shrink with the cell size (-0.26 m at
+Measured (size 0.08 m): plane L1 difference 0.48 % (independent gmsh meshes), < 1e-12
+(same triangles); runout at 0 / 30 / 45 degrees 3.141 / 3.151 / 3.151 m (within 1.25
+cells), centres of mass within 0.014 m; energy line: -0.20 m (2.5 cells) without the
+centripetal term, -0.24 to -0.33 m with it (short of the line, as the centripetal stress
+predicts). The offset does not shrink with the cell size (-0.26 m at
 0.12 m and at 0.05 m): it is the finite thickness and spreading of the mass.
 """
 

@@ -90,7 +90,7 @@ def parser() -> argparse.ArgumentParser:
     register_render(sub)
     try:
         from unsgran.paper.cli import register_cli as register_paper
-    except ImportError:  # pragma: no cover - the paper package is optional during development
+    except ImportError:  # pragma: no cover - an install without unsgran.paper keeps the other commands
         pass
     else:
         register_paper(sub)

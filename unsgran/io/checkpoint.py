@@ -10,7 +10,7 @@ call and the continued run takes exactly the steps the uninterrupted one would:
 
 - the arrays ``q``, ``prim`` (saved, not recomputed, so the next step sees the same bits),
   ``h_max``, ``speed_max`` and ``eroded`` (the entrained depth; zero without entrainment,
-  and absent from checkpoints written before entrainment existed);
+  and optional on load: a checkpoint without it resumes with none eroded);
 - the counters ``time`` [s], ``steps``, ``outflow_volume`` [m^3], ``drain_events``,
   ``wall_time`` [s], ``retried_steps``, and ``next_output`` (index of the first output time
   not yet recorded);
@@ -52,7 +52,7 @@ COUNTERS = {  # name -> type
     "retried_steps": int,
     "next_output": int,
 }
-#: Arrays and record fields that checkpoints older than entrainment do not have.
+#: Arrays and record fields a checkpoint may lack (they then stay zero: nothing entrained).
 OPTIONAL = ("eroded",)
 OPTIONAL_RECORD = ("eroded", "entrained")
 #: Sections that may differ between the checkpoint's case and the case given to resume:
@@ -110,8 +110,8 @@ class Checkpoint:
 def mesh_digest(mesh: Mesh) -> str:
     """SHA-256 of the mesh nodes, triangles and bed offset (what the solver computes on).
 
-    The triangles are hashed as int64 whatever dtype the mesh holds them in, so that a
-    checkpoint written before the mesh held int32 indices still matches."""
+    The triangles are hashed as int64 whatever dtype the mesh holds them in (int32), so
+    that the digest depends on the mesh, not on its index type."""
     h = hashlib.sha256()
     for a in (mesh.nodes, mesh.triangles.astype(np.int64), mesh.node_bed_offset):
         h.update(np.ascontiguousarray(a).tobytes())

@@ -116,7 +116,8 @@ _RESERVED_NAMES = frozenset(
     }
 )
 
-# A face or time-series variable added by later physics: (values, units, long_name).
+# A face or time-series variable beyond the base set (pore pressure, erosion, budgets):
+# (values, units, long_name).
 ExtraVar = tuple[np.ndarray, str, str]
 
 

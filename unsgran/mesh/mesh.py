@@ -180,7 +180,7 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
 
     With ``reorder`` nodes and cells are renumbered along a space-filling curve for memory
     locality (:mod:`unsgran.mesh.ordering`, about twice the throughput on large gmsh
-    meshes); results then follow that order. Off by default for now: the positivity
+    meshes); results then follow that order. Off by default: the positivity
     safeguard drains cells in index order, so results are valid but not identical
     between numberings, and the reference runs were made in file order.
 
