@@ -11,7 +11,7 @@ Readings of the paper taken here (docs/paper-reproduction.md says why):
 
 - Problems III-V: the cap is ``h0 (1 - (s - sc)^2/0.01 - y^2/0.0049)`` where that is
   positive. The paper prints the support as ``(x - xc)^2/0.01 - (y - yc)^2/0.0049 < 1``;
-  an ellipse needs ``+``, and with the formula clipped at 0 the sign no longer matters.
+  an ellipse needs ``+``, and with the formula clipped at 0 the sign does not matter.
 - Problem IV: the obelisk's faces (ground s ∈ [0.465, 0.535] × y ∈ [-0.035, 0.035]) put
   its centre at (0.5, 0), not at the printed (0.2, 0), which is the cap's centre.
 - Earth pressure: Savage-Hutter active/passive k (the paper discusses k_a/p for problem I).
