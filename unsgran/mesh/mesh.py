@@ -9,7 +9,7 @@ import numpy as np
 
 from unsgran.errors import MeshError
 from unsgran.mesh import geometry as geo
-from unsgran.mesh.ordering import hilbert_renumbered
+from unsgran.mesh import ordering
 from unsgran.mesh.raw import RawMesh
 from unsgran.mesh.topology import INDEX, Topology, as_index, build_topology, check_indices, check_nodes
 
@@ -47,6 +47,13 @@ class Mesh:
     the solver uses but held only by the :class:`unsgran.solver.Simulation`'s packed
     copies. Keep the result when you need it repeatedly; use :meth:`edge_geometry` for
     several edge arrays at once.
+
+    Numbering: the solver's cells and nodes may be renumbered for memory locality
+    (``build_mesh(reorder=True)``). ``file_cell[c]`` is the mesh file's id of solver cell
+    ``c`` and ``file_node[n]`` that of solver node ``n`` (both ``arange`` in file order).
+    Everything a user sees (result.nc, checkpoints, messages naming cells) is in the
+    file's numbering: :meth:`cells_in_file_order`, :meth:`nodes_in_file_order` and
+    :meth:`cells_in_solver_order` convert at those edges, never in the time loop.
     """
 
     source: str
@@ -61,6 +68,8 @@ class Mesh:
     edge_group: np.ndarray
     group_names: tuple[str, ...]
     node_data: dict[str, np.ndarray]
+    file_cell: np.ndarray
+    file_node: np.ndarray
 
     @property
     def n_cell(self) -> int:
@@ -73,6 +82,31 @@ class Mesh:
     @property
     def edge_cells(self) -> np.ndarray:
         return self.topology.edge_cells
+
+    # -- the mesh file's numbering ------------------------------------------------------
+    @property
+    def renumbered(self) -> bool:
+        """Whether the solver's numbering differs from the mesh file's."""
+        n_cell, n_node = np.arange(self.n_cell), np.arange(self.n_node)
+        return not (np.array_equal(self.file_cell, n_cell) and np.array_equal(self.file_node, n_node))
+
+    def cells_in_file_order(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
+        """``values`` (one entry per solver cell along ``axis``) in the mesh file's cell order."""
+        return np.take(np.asarray(values), _inverse(self.file_cell), axis=axis)
+
+    def cells_in_solver_order(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
+        """``values`` (one entry per cell of the mesh file along ``axis``) in the solver's order."""
+        return np.take(np.asarray(values), self.file_cell, axis=axis)
+
+    def nodes_in_file_order(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
+        """``values`` (one entry per solver node along ``axis``) in the mesh file's node order."""
+        return np.take(np.asarray(values), _inverse(self.file_node), axis=axis)
+
+    @property
+    def file_triangles(self) -> np.ndarray:
+        """(n_cell, 3) the triangles as the mesh file numbers them: file node ids, in file
+        cell order (counter-clockwise seen from above, as the solver holds them)."""
+        return self.cells_in_file_order(self.file_node[self.triangles])
 
     # -- geometry computed on access ----------------------------------------------------
     @property
@@ -180,9 +214,13 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
 
     With ``reorder`` nodes and cells are renumbered along a space-filling curve for memory
     locality (:mod:`unsgran.mesh.ordering`, about twice the throughput on large gmsh
-    meshes); results then follow that order. Off by default: the positivity
-    safeguard drains cells in index order, so results are valid but not identical
-    between numberings, and the reference runs were made in file order.
+    meshes); the mesh's arrays then follow that order and ``file_cell`` / ``file_node``
+    map back to the file's ids. Case runs reorder by default (``[mesh] reorder``,
+    :func:`unsgran.runner.prepare`) and write every output in the file's numbering; this
+    function leaves the numbering alone unless asked, so that a caller indexing the
+    solver's arrays by the raw mesh's ids gets what it indexes. The positivity safeguard
+    drains cells in index order, so results agree between numberings to round-off, not
+    bit for bit.
 
     Raises :class:`MeshError` naming the offending cells, nodes or edges for:
     out-of-range or repeated node indices, unused or duplicate nodes, degenerate
@@ -222,8 +260,10 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
             "unsgran models flow over terrain seen "
             "from above — model cliffs and obstacles as holes (wall boundaries) or bed bumps"
         )
+    file_node, file_cell = np.arange(len(nodes)), np.arange(len(tri))
     if reorder:  # after validation, so that errors name the file's own cell and node ids
-        raw = hilbert_renumbered(raw, nodes, tri)
+        file_node, file_cell = ordering.hilbert_orders(nodes, tri)
+        raw = ordering.renumbered(raw, nodes, tri, file_node, file_cell)
         nodes, tri = raw.nodes, raw.triangles
         topo = build_topology(tri, len(nodes), src)
         area, centroid, normal, t1, t2 = geo.cell_frames(nodes, tri, src)
@@ -231,7 +271,7 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
     offset = np.ascontiguousarray(raw.node_data.get("bed_offset", np.zeros(len(nodes))), dtype=float)
     if offset.shape != (len(nodes),) or not np.isfinite(offset).all():
         raise MeshError(f"{src}: node data 'bed_offset' must be one finite value per node")
-    edge_group, names = _boundary_groups(raw, topo, len(nodes))
+    edge_group, names = _boundary_groups(raw, topo, len(nodes), file_node)
     return Mesh(
         source=src,
         nodes=nodes,
@@ -245,11 +285,21 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
         edge_group=edge_group,
         group_names=names,
         node_data={k: np.asarray(v, dtype=float) for k, v in raw.node_data.items()},
+        file_cell=as_index(file_cell, "cell ids", src),
+        file_node=as_index(file_node, "node ids", src),
     )
 
 
-def _boundary_groups(raw: RawMesh, topo: Topology, n_node: int):
-    """Group index of every edge (-1 interior) from the raw mesh's tagged segments."""
+def _inverse(order: np.ndarray) -> np.ndarray:
+    """The inverse of a permutation: ``_inverse(p)[p[i]] == i``."""
+    inverse = np.empty_like(order)
+    inverse[order] = np.arange(len(order), dtype=order.dtype)
+    return inverse
+
+
+def _boundary_groups(raw: RawMesh, topo: Topology, n_node: int, file_node: np.ndarray):
+    """Group index of every edge (-1 interior) from the raw mesh's tagged segments
+    (``file_node``: the file's id of each node, for the message)."""
     edge_group = np.full(topo.n_edge, -1, dtype=INDEX)
     boundary = topo.boundary_edges
     if len(raw.boundary_names) == 0 or len(raw.boundary_edges) == 0:
@@ -267,7 +317,7 @@ def _boundary_groups(raw: RawMesh, topo: Topology, n_node: int):
         where = raw.nodes[topo.edge_nodes[missing[0]]].round(4).tolist()
         raise MeshError(
             f"{raw.source}: {missing.size} boundary edges belong to no boundary group "
-            f"(first between nodes {topo.edge_nodes[missing[0]].tolist()} at {where}); "
+            f"(first between nodes {file_node[topo.edge_nodes[missing[0]]].tolist()} at {where}); "
             f"tag every boundary curve with a physical group (have {list(raw.boundary_names)})"
         )
     return edge_group, tuple(raw.boundary_names)

@@ -34,17 +34,24 @@ def hilbert_key(x: np.ndarray, y: np.ndarray, bits: int = 16) -> np.ndarray:
     return d
 
 
-def hilbert_renumbered(raw: RawMesh, nodes: np.ndarray, triangles: np.ndarray) -> RawMesh:
-    """The same mesh (with ``nodes``/``triangles`` replacing the raw arrays) renumbered
-    along a Hilbert curve of the horizontal coordinates."""
+def hilbert_orders(nodes: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(node_order, cell_order): the old index of each new node and of each new cell when
+    both are sorted along a Hilbert curve of the horizontal coordinates (cells by their
+    node-mean centre; ties keep their old order)."""
     lo = nodes[:, :2].min(axis=0)
     span = float((nodes[:, :2].max(axis=0) - lo).max()) or 1.0
     xy = (nodes[:, :2] - lo) / span
     node_order = np.argsort(hilbert_key(xy[:, 0], xy[:, 1]), kind="stable")
-    new_index = np.empty(len(node_order), dtype=np.int64)
-    new_index[node_order] = np.arange(len(node_order))
     centre = xy[triangles].mean(axis=1)
     cell_order = np.argsort(hilbert_key(centre[:, 0], centre[:, 1]), kind="stable")
+    return node_order, cell_order
+
+
+def renumbered(raw: RawMesh, nodes: np.ndarray, triangles: np.ndarray, node_order, cell_order) -> RawMesh:
+    """The same mesh (with ``nodes``/``triangles`` replacing the raw arrays) with new node i
+    the old node ``node_order[i]`` and new cell k the old cell ``cell_order[k]``."""
+    new_index = np.empty(len(node_order), dtype=np.int64)
+    new_index[node_order] = np.arange(len(node_order))
     return dataclasses.replace(
         raw,
         nodes=np.ascontiguousarray(nodes[node_order]),
@@ -54,3 +61,9 @@ def hilbert_renumbered(raw: RawMesh, nodes: np.ndarray, triangles: np.ndarray) -
         else raw.boundary_edges,
         node_data={k: np.asarray(v)[node_order] for k, v in raw.node_data.items()},
     )
+
+
+def hilbert_renumbered(raw: RawMesh, nodes: np.ndarray, triangles: np.ndarray) -> RawMesh:
+    """The same mesh (with ``nodes``/``triangles`` replacing the raw arrays) renumbered
+    along a Hilbert curve of the horizontal coordinates (:func:`hilbert_orders`)."""
+    return renumbered(raw, nodes, triangles, *hilbert_orders(nodes, triangles))
