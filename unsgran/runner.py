@@ -226,7 +226,8 @@ def erodible_depth(case: Case, mesh: Mesh) -> np.ndarray | float:
 
 
 def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
-    """The result file's dataset for a finished (or interrupted) run."""
+    """The result file's dataset for a finished (or interrupted) run, in the mesh file's
+    numbering of nodes and cells whatever the solver's (``rec`` is in the solver's)."""
     mesh, sim = p.mesh, p.sim
     volume = np.array(rec.volume)
     outflow = np.array(rec.outflow)
@@ -258,16 +259,17 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
     from unsgran.io.ugrid import build_dataset
 
     bed = mesh.nodes[:, 2] + mesh.node_bed_offset * _node_normal_z(mesh)
+    cells, nodes = mesh.cells_in_file_order, mesh.nodes_in_file_order
     ds = build_dataset(
-        nodes=mesh.nodes,
-        triangles=mesh.triangles,
-        face_centroids=mesh.cell_centroid,
-        bed_elevation=bed,
+        nodes=nodes(mesh.nodes),
+        triangles=mesh.file_triangles,
+        face_centroids=cells(mesh.cell_centroid),
+        bed_elevation=nodes(bed),
         times=np.array(rec.times),
-        h=np.array(rec.h),
-        velocity=np.array(rec.velocity),
-        h_max=sim.h_max,
-        speed_max=sim.speed_max,
+        h=_per_output(mesh, rec.h),
+        velocity=_per_output(mesh, rec.velocity),
+        h_max=cells(sim.h_max),
+        speed_max=cells(sim.speed_max),
         volume=volume,
         attrs=attrs,
         extra_time_vars={
@@ -280,6 +282,12 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         precision=p.case["output"]["precision"],
     )
     return _chosen_variables(ds, p.case["output"].get("variables"))
+
+
+def _per_output(mesh: Mesh, fields: list[np.ndarray]) -> np.ndarray:
+    """(n_output, n_cell, ...) the recorded per-cell ``fields`` in the mesh file's cell order."""
+    stacked = np.array(fields)
+    return mesh.cells_in_file_order(stacked, axis=1) if stacked.size else stacked
 
 
 def _chosen_variables(ds: xr.Dataset, chosen: list[str] | None) -> xr.Dataset:
@@ -304,7 +312,8 @@ def _entrainment_fields(p: Prepared, rec: Record) -> dict:
     """erosion_depth face variable (runs with entrainment only)."""
     if not p.sim.entraining:
         return {}
-    return {"erosion_depth": (np.array(rec.eroded), "m", "depth of bed material entrained so far")}
+    eroded = _per_output(p.mesh, rec.eroded)
+    return {"erosion_depth": (eroded, "m", "depth of bed material entrained so far")}
 
 
 def _pore_fields(p: Prepared, rec: Record) -> dict:
@@ -316,11 +325,11 @@ def _pore_fields(p: Prepared, rec: Record) -> dict:
     pairs = [model.pore_pressure(h, hp, gn) for h, hp in zip(rec.h, rec.hp, strict=True)]
     return {
         "pore_pressure_ratio": (
-            np.array([a for a, _ in pairs]),
+            _per_output(p.mesh, [a for a, _ in pairs]),
             "1",
             "basal pore pressure / basal normal stress",
         ),
-        "pore_pressure": (np.array([b for _, b in pairs]), "Pa", "basal pore-fluid pressure p_b"),
+        "pore_pressure": (_per_output(p.mesh, [b for _, b in pairs]), "Pa", "basal pore-fluid pressure p_b"),
     }
 
 
@@ -419,8 +428,8 @@ def _run(case, folder: Path, progress, write: bool, resume: bool, allow_outside:
     bound = supervise.SpeedBound.of(sim, p.case["physics"]["gravity"])
     if saved is not None:
         check_against_run(saved, sim, p.output_times, str(folder / CHECKPOINT_NAME))
-        checkpoint.restore(saved, sim, str(folder / CHECKPOINT_NAME))
-        rec, start = saved.record, saved.next_output
+        rec = checkpoint.restore(saved, sim, str(folder / CHECKPOINT_NAME))
+        start = saved.next_output
     guard = supervise.StepGuard(
         sim,
         dt_floor=supervise.DT_COLLAPSE * max(float(p.output_times[-1]), 1.0),

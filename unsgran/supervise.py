@@ -17,6 +17,9 @@ both give bit-identical results):
   then raises :class:`Interrupted`, so the caller saves a consistent state. A second
   signal stops at once (:class:`SecondSignal`, a ``KeyboardInterrupt``).
 - An ``on_output(next_index)`` callback after every recorded output (checkpoints).
+- *Cell ids*: every message names cells by the mesh file's ids (``Mesh.file_cell``), also
+  when the solver works in a renumbered order (``[mesh] reorder``); the solver's own fault
+  messages are translated on the way through (:func:`in_file_ids`).
 
 Restarting from a checkpoint needs only the state arrays, the counters, the record and
 the index of the next output: the loop keeps no other state.
@@ -27,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import re
 import signal
 import threading
 import time
@@ -166,19 +170,21 @@ class SpeedBound:
             xyz = sim.mesh.cell_centroid[worst].round(3).tolist()
             return (
                 f"unsgran: at t = {sim.time:.6g} s, {film.size} cells thinner than "
-                f"{self.min_thickness:.3g} m ({film[:10].tolist()}) move faster than the energy bound "
-                f"{self.speed:.4g} m/s, fastest {speed[worst]:.4g} m/s in cell {worst} at {xyz} "
+                f"{self.min_thickness:.3g} m ({_file_ids(sim, film)[:10].tolist()}) move faster than the "
+                f"energy bound {self.speed:.4g} m/s, fastest {speed[worst]:.4g} m/s in cell "
+                f"{_file_ids(sim, worst)} at {xyz} "
                 f"with h = {h[worst]:.3g} m: a film at the flow's edge, whose speed is a numerical artefact "
                 "(it shows in speed and speed_max of result.nc; hazard rasters count h >= threshold only). "
                 "Later outputs are not reported."
             )
         worst = int(bad[np.argmax(speed[bad])])
+        named = _file_ids(sim, bad)
         raise NumericalError(
             f"physically impossible result at t = {sim.time:.6g} s, step {sim.steps}: {bad.size} cells "
-            f"({bad[:10].tolist()}) move faster than the energy bound {self.speed:.4g} m/s = {self.parts}; "
+            f"({named[:10].tolist()}) move faster than the energy bound {self.speed:.4g} m/s = {self.parts}; "
             f"fastest: {speed[worst]:.4g} m/s, {_describe_cell(sim, worst)}. Check the mesh and the "
             "release there (near-vertical slopes, DEM spikes) or try a smaller [numerics] cfl.",
-            cells=tuple(int(c) for c in bad[:100]),
+            cells=tuple(int(c) for c in named[:100]),
         )
 
 
@@ -214,7 +220,7 @@ class StepGuard:
         try:
             dt = sim.step(dt_limit)
         except NumericalError as err:
-            dt = self._retry(err, dt_limit, saved)
+            dt = self._retry(in_file_ids(err, sim.mesh), dt_limit, saved)
         if not math.isfinite(float(sim.q.sum())):
             raise NumericalError(diagnose_state(sim, "non-finite values after the step", dt))
         if dt < dt_limit and dt < self.dt_floor:
@@ -245,7 +251,8 @@ class StepGuard:
         raise NumericalError(
             f"{err} Retrying the step with dt down to {RETRY_FACTORS[-1] * dt_failed:.3g} s "
             f"({RETRY_FACTORS[-1]:g} of the failed {dt_failed:.3g} s) did not help either: a smaller time "
-            "step does not avoid this fault."
+            "step does not avoid this fault.",
+            cells=err.cells,
         ) from None
 
 
@@ -308,9 +315,10 @@ def diagnose_state(sim: Simulation, what: str, dt: float) -> str:
     if bad.size == 0:  # finite values whose sum overflows: name the largest
         bad = np.array([int(np.argmax(np.abs(q).max(axis=1)))])
         what = "values so large that their sum overflows"
+    first = int(bad[np.argmin(sim.mesh.file_cell[bad])])  # the lowest file id
     return (
         f"numerical fault at t = {sim.time:.6g} s, step {sim.steps}, dt = {dt:.3g} s: {what} in "
-        f"{bad.size} cells ({bad[:10].tolist()}); {_describe_cell(sim, int(bad[0]))}. "
+        f"{bad.size} cells ({_file_ids(sim, bad)[:10].tolist()}); {_describe_cell(sim, first)}. "
         "Try a smaller [numerics] cfl, a larger h_dry, or check the mesh around that cell."
     )
 
@@ -320,22 +328,54 @@ def diagnose_collapse(sim: Simulation, dt: float) -> str:
     e = int(np.argmax(sim.rate))
     cells = [int(c) for c in sim.edge_cells[e] if c >= 0]
     where = "; ".join(_describe_cell(sim, c) for c in cells)
+    named = [_file_ids(sim, c) for c in cells]
     return (
         f"numerical fault at t = {sim.time:.6g} s, step {sim.steps}: the CFL time step collapsed to "
         f"dt = {dt:.3g} s — the solution is blowing up. Fastest wave at the edge between cells "
-        f"{cells}: {where}. Try a smaller [numerics] cfl or check the mesh there (slivers, spikes "
+        f"{named}: {where}. Try a smaller [numerics] cfl or check the mesh there (slivers, spikes "
         "in the DEM)."
     )
 
 
 def _describe_cell(sim: Simulation, c: int) -> str:
-    topo = sim.mesh.topology
-    nbrs = sorted({int(x) for x in topo.edge_cells[topo.cell_edges[c]].ravel() if x >= 0 and x != c})
+    """Solver cell ``c``, its state and its neighbours', named by the mesh file's ids."""
+    topo, file_cell = sim.mesh.topology, sim.mesh.file_cell
+    nbrs = {int(x) for x in topo.edge_cells[topo.cell_edges[c]].ravel() if x >= 0 and x != c}
+    nbrs = sorted(nbrs, key=lambda n: file_cell[n])
     xyz = sim.mesh.cell_centroid[c].round(5).tolist()
     return (
-        f"cell {c} at {xyz} has state (h, hu, hv, hp) = {sim.q[c].tolist()}, "
-        f"neighbours {nbrs}: {[sim.q[n].tolist() for n in nbrs]}"
+        f"cell {int(file_cell[c])} at {xyz} has state (h, hu, hv, hp) = {sim.q[c].tolist()}, "
+        f"neighbours {[int(file_cell[n]) for n in nbrs]}: {[sim.q[n].tolist() for n in nbrs]}"
     )
+
+
+def _file_ids(sim: Simulation, cells):
+    """The mesh file's ids of solver cells: an int for one cell, else a sorted array."""
+    file_cell = sim.mesh.file_cell
+    if np.ndim(cells) == 0:
+        return int(file_cell[int(cells)])
+    return np.sort(file_cell[np.asarray(cells, dtype=np.int64)])
+
+
+#: Cell ids in the solver's fault message (:meth:`Simulation._diagnose`): "first cell C"
+#: and "neighbours [A, B, C]".
+_SOLVER_IDS = re.compile(r"(?<=first cell )(\d+)|(?<=neighbours \[)([\d, ]*)(?=\])")
+
+
+def in_file_ids(err: NumericalError, mesh) -> NumericalError:
+    """The solver's fault ``err`` naming cells by the mesh file's ids (``err`` itself when
+    the mesh is in the file's numbering): its ``cells`` and the ids its message names."""
+    if not mesh.renumbered:
+        return err
+
+    def file_ids(match: re.Match) -> str:
+        ids = [int(t) for t in match.group(0).replace(",", " ").split()]
+        if not all(0 <= c < mesh.n_cell for c in ids):
+            return match.group(0)
+        return ", ".join(str(int(mesh.file_cell[c])) for c in ids)
+
+    cells = tuple(int(mesh.file_cell[c]) for c in err.cells if 0 <= c < mesh.n_cell)
+    return NumericalError(_SOLVER_IDS.sub(file_ids, str(err)), dt=err.dt, cells=cells)
 
 
 def _first_clause(err: Exception) -> str:

@@ -82,9 +82,10 @@ def check_release(case: Case, mesh: Mesh, h0: np.ndarray) -> None:
         )
     top = float(np.max(h0))
     if not top <= MAX_RELEASE_THICKNESS:
-        cell = int(np.argmax(h0))
+        cell = int(np.argmax(mesh.cells_in_file_order(h0)))  # the mesh file's id
+        centroid = mesh.cells_in_file_order(mesh.cell_centroid)[cell]
         raise CaseError(
-            f"{what} is {top:.4g} m thick at cell {cell} {mesh.cell_centroid[cell].round(3).tolist()}; "
+            f"{what} is {top:.4g} m thick at cell {cell} {centroid.round(3).tolist()}; "
             f"expected at most {MAX_RELEASE_THICKNESS:g} m — check the units (metres) of the release"
         )
 

@@ -16,7 +16,17 @@ call and the continued run takes exactly the steps the uninterrupted one would:
   not yet recorded);
 - the :class:`unsgran.solver.Record` so far (every field, whatever the solver records);
 - the resolved case (TOML), the case file and its folder, and a digest of the mesh, so that
-  a checkpoint is never applied to another case or another mesh.
+  a checkpoint is never applied to another case or another mesh;
+- a digest of the solver's numbering of the cells and nodes (``numbering_digest``).
+
+Every per-cell array (state and record) is stored in the mesh file's cell order, and the
+mesh digest is of the mesh as the file numbers it, whatever numbering the solver works in
+(``[mesh] reorder``): the file means the same to a reader whatever the run's numbering.
+:func:`capture` converts from the solver's numbering and :func:`restore` back; restoring
+refuses a checkpoint whose numbering digest differs from the run's, since the same state
+in another numbering continues correctly but not bit for bit. Checkpoints without the
+digest were written in the file's numbering (before renumbering existed), and their case
+runs in it (:meth:`Checkpoint.case`).
 
 The file is a plain compressed ``.npz`` (no pickles) written atomically, so a crash while
 writing leaves the previous checkpoint intact; there is only ever the latest one.
@@ -36,7 +46,7 @@ import numpy as np
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError
 from unsgran.io.atomic import atomic_path
-from unsgran.io.checkpoint_checks import check_fields
+from unsgran.io.checkpoint_checks import PER_CELL_RECORD, check_fields
 from unsgran.mesh import Mesh
 from unsgran.solver import Record, Simulation
 
@@ -71,6 +81,9 @@ class Checkpoint:
     arrays: dict[str, np.ndarray]
     counters: dict[str, float | int]
     record: Record
+    #: SHA-256 of the solver's numbering (:func:`numbering_digest`); "" in checkpoints
+    #: written before renumbering existed (file numbering).
+    numbering: str = ""
 
     @property
     def time(self) -> float:
@@ -83,9 +96,10 @@ class Checkpoint:
     def case(self, given: Case | str | Path | None = None, where: str = "") -> Case:
         """The case to resume: the checkpoint's own, or ``given`` after checking it is the same."""
         try:
-            saved = Case.from_dict(
-                tomllib.loads(self.case_toml), base_dir=self.base_dir, source=self.case_source
-            )
+            data = tomllib.loads(self.case_toml)
+            if not self.numbering and isinstance(data.get("mesh"), dict):
+                data["mesh"].setdefault("reorder", False)  # written in the file's numbering
+            saved = Case.from_dict(data, base_dir=self.base_dir, source=self.case_source)
         except (CaseError, tomllib.TOMLDecodeError) as err:
             raise CheckpointError(f"{where}: the case stored in the checkpoint is unusable: {err}") from None
         if given is None:
@@ -108,28 +122,53 @@ class Checkpoint:
 
 
 def mesh_digest(mesh: Mesh) -> str:
-    """SHA-256 of the mesh nodes, triangles and bed offset (what the solver computes on).
+    """SHA-256 of the mesh nodes, triangles and bed offset (what the solver computes on),
+    numbered as the mesh file numbers them.
 
     The triangles are hashed as int64 whatever dtype the mesh holds them in (int32), so
     that the digest depends on the mesh, not on its index type."""
     h = hashlib.sha256()
-    for a in (mesh.nodes, mesh.triangles.astype(np.int64), mesh.node_bed_offset):
+    nodes = mesh.nodes_in_file_order
+    for a in (nodes(mesh.nodes), mesh.file_triangles.astype(np.int64), nodes(mesh.node_bed_offset)):
         h.update(np.ascontiguousarray(a).tobytes())
     return h.hexdigest()
 
 
+def numbering_digest(mesh: Mesh) -> str:
+    """SHA-256 of the solver's numbering: the file's id of every solver cell and node."""
+    h = hashlib.sha256()
+    for a in (mesh.file_cell, mesh.file_node):
+        h.update(np.ascontiguousarray(a, dtype=np.int64).tobytes())
+    return h.hexdigest()
+
+
+def _record_cells(rec: Record, convert) -> Record:
+    """``rec`` with every per-cell field converted by ``convert`` (one array per output)."""
+    return Record(
+        **{
+            f.name: [convert(a) for a in getattr(rec, f.name)]
+            if f.name in PER_CELL_RECORD
+            else list(getattr(rec, f.name))
+            for f in dataclasses.fields(Record)
+        }
+    )
+
+
 def capture(sim: Simulation, case: Case, rec: Record, next_output: int, retried_steps: int) -> Checkpoint:
-    """A checkpoint of ``sim`` now (arrays copied), with the outputs recorded so far."""
+    """A checkpoint of ``sim`` now (arrays copied), with the outputs recorded so far
+    (``rec`` in the solver's numbering); its cell arrays are in the mesh file's order."""
     counters = {name: getattr(sim, name) for name in COUNTERS if hasattr(sim, name)}
     counters.update(next_output=next_output, retried_steps=retried_steps)
+    mesh = sim.mesh
     return Checkpoint(
         case_toml=case.to_toml(),
         case_source=str(case.source),
         base_dir=str(Path(case.base_dir).resolve()),
-        mesh_digest=mesh_digest(sim.mesh),
-        arrays={name: getattr(sim, name).copy() for name in ARRAYS},
+        mesh_digest=mesh_digest(mesh),
+        arrays={name: mesh.cells_in_file_order(getattr(sim, name)) for name in ARRAYS},  # copies
         counters=counters,
-        record=rec,
+        record=_record_cells(rec, mesh.cells_in_file_order),
+        numbering=numbering_digest(mesh),
     )
 
 
@@ -157,6 +196,8 @@ def save(ckpt: Checkpoint, path: str | Path) -> Path:
         "base_dir": np.array(ckpt.base_dir),
         "mesh_digest": np.array(ckpt.mesh_digest),
     }
+    if ckpt.numbering:
+        payload["numbering_digest"] = np.array(ckpt.numbering)
     payload.update({f"array.{k}": v for k, v in ckpt.arrays.items()})
     payload.update({f"counter.{k}": np.array(v) for k, v in ckpt.counters.items()})
     for f in dataclasses.fields(Record):
@@ -195,6 +236,7 @@ def load(path: str | Path) -> Checkpoint:
                 arrays={k: data[f"array.{k}"] for k in ARRAYS if f"array.{k}" in data or k not in OPTIONAL},
                 counters={k: t(data[f"counter.{k}"]) for k, t in COUNTERS.items() if f"counter.{k}" in data},
                 record=record,
+                numbering=str(data["numbering_digest"]) if "numbering_digest" in data else "",
             )
     except CheckpointError:
         raise
@@ -205,21 +247,36 @@ def load(path: str | Path) -> Checkpoint:
 
 
 def check_mesh(ckpt: Checkpoint, sim: Simulation, where: str) -> None:
-    """Refuse a checkpoint written for another mesh than the simulation's."""
+    """Refuse a checkpoint written for another mesh than the simulation's, or in another
+    numbering of its cells and nodes."""
     if ckpt.mesh_digest != mesh_digest(sim.mesh):
         raise CheckpointError(
             f"{where} was written for another mesh than {sim.mesh.source} (file or [terrain] changed "
             "since); resume with the original mesh, or start afresh without --resume"
         )
+    mesh = sim.mesh
+    same = ckpt.numbering == numbering_digest(mesh) if ckpt.numbering else not mesh.renumbered
+    if not same:
+        raise CheckpointError(
+            f"{where} was written with another numbering of the cells of {mesh.source} than this run's "
+            "([mesh] reorder, or another unsgran version's renumbering), so the run would not go on bit "
+            "for bit; resume with the case and unsgran version the run started with, or start afresh "
+            "without --resume"
+        )
 
 
-def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> None:
-    """Put the saved state into ``sim`` (prepared from the same case); checks the mesh."""
+def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> Record:
+    """Put the saved state into ``sim`` (prepared from the same case); checks the mesh.
+    Returns the saved record in the solver's numbering (to record the run's next outputs in)."""
     check_mesh(ckpt, sim, where)
-    for name, saved in ckpt.arrays.items():
+    mesh = sim.mesh
+    for name, in_file_order in ckpt.arrays.items():
         target = getattr(sim, name)
-        if saved.shape != target.shape:
-            raise CheckpointError(f"{where}: {name} has shape {saved.shape}, the simulation {target.shape}")
+        if in_file_order.shape != target.shape:
+            raise CheckpointError(
+                f"{where}: {name} has shape {in_file_order.shape}, the simulation {target.shape}"
+            )
+        saved = mesh.cells_in_solver_order(in_file_order)
         if not target.flags.writeable:  # state this run does not carry (eroded, no entrainment)
             if not np.array_equal(saved, target):
                 raise CheckpointError(f"{where}: {name} is not what this simulation can hold")
@@ -229,6 +286,7 @@ def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> None:
     for name, value in ckpt.counters.items():
         if name not in ("next_output", "retried_steps"):
             setattr(sim, name, value)
+    return _record_cells(ckpt.record, mesh.cells_in_solver_order)
 
 
 def _as_list(values: np.ndarray) -> list:

@@ -6,8 +6,10 @@ Two stages, both raising :class:`CheckpointError` naming the field:
   has the dtype, shape and range it is written with (state arrays float64 and finite,
   thicknesses and peaks >= 0, counters scalar integers or finite floats >= 0, the record's
   series one entry per recorded output, its times increasing), and the stored paths are
-  plain absolute folder names;
-- :func:`check_against_run`, once the case is prepared: the arrays match the mesh, the
+  plain absolute folder names (cells are named by the mesh file's ids: the checkpoint
+  holds them in the file's order);
+- :func:`check_against_run`, once the case is prepared: the mesh and its numbering are
+  the run's (:func:`unsgran.io.checkpoint.check_mesh`), the arrays match the mesh, the
   time lies in [0, end] between the last recorded output and the next, ``next_output`` is
   an output of this case, and the recorded times are this case's output times.
 
@@ -54,6 +56,10 @@ def check_fields(data: Mapping[str, np.ndarray], path) -> None:
             raise _fail(path, name, f"is {v.dtype} of shape {v.shape}, expected a text string")
     if not _DIGEST.fullmatch(str(data["mesh_digest"])):
         raise _fail(path, "mesh_digest", "is not a SHA-256 hex digest")
+    if "numbering_digest" in data:  # optional (checkpoints older than renumbering)
+        v = data["numbering_digest"]
+        if v.dtype.kind != "U" or v.ndim != 0 or not _DIGEST.fullmatch(str(v)):
+            raise _fail(path, "numbering_digest", "is not a SHA-256 hex digest")
     base = str(data["base_dir"])
     if "\x00" in base or not Path(base).is_absolute():
         raise _fail(path, "base_dir", f"= {base!r} is not an absolute folder name")
