@@ -106,6 +106,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "build": Key(
             (dict,), None, "if the file is missing, build it: {kind = flume|plane|rectangle|dem, ...}"
         ),
+        "reorder": Key(
+            (bool,),
+            True,
+            "renumber cells and nodes along a Hilbert curve for memory locality (about 2x faster); "
+            "every output keeps the file's numbering, results agree to round-off",
+        ),
     },
     "terrain": {
         "dem": Key((str,), None, "DEM raster (GeoTIFF or ESRI ASCII) sampled at the nodes for z"),

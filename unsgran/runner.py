@@ -195,7 +195,9 @@ def prepare(
             "restore it (a resumed run builds no mesh), or start afresh without --resume"
         )
     raw = load_raw_mesh(case, allow_outside=allow_outside, out_dir=out_dir)
-    mesh = build_mesh(apply_dem(case, raw))
+    # Renumbered for memory locality ([mesh] reorder): the solver works in that numbering,
+    # every output converts back to the file's (result_dataset, io.checkpoint, supervise).
+    mesh = build_mesh(apply_dem(case, raw), reorder=case["mesh"]["reorder"])
     check_boundaries(case, mesh)
     check_outputs(case, mesh)
     h0 = initial_thickness(case, mesh)
