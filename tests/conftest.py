@@ -91,9 +91,22 @@ def with_bed_offset(raw: RawMesh, offset: np.ndarray) -> RawMesh:
 
 
 @pytest.fixture(scope="session")
-def gmsh_slope() -> Mesh:
-    """Unstructured gmsh rectangle 2 m x 1 m on a 30-degree slope, ~1,900 triangles."""
-    return build_mesh(rectangle(2.0, 1.0, 0.05, slope_deg=30.0))
+def gmsh_slope_raw() -> RawMesh:
+    """Unstructured gmsh rectangle 2 m x 1 m on a 30-degree slope, ~1,900 triangles (raw)."""
+    return rectangle(2.0, 1.0, 0.05, slope_deg=30.0)
+
+
+@pytest.fixture(scope="session")
+def gmsh_slope(gmsh_slope_raw) -> Mesh:
+    """:func:`gmsh_slope_raw` in gmsh's numbering."""
+    return build_mesh(gmsh_slope_raw)
+
+
+@pytest.fixture(scope="session")
+def gmsh_slope_hilbert(gmsh_slope_raw) -> Mesh:
+    """:func:`gmsh_slope_raw` renumbered along a Hilbert curve, as case runs hold their
+    meshes (``[mesh] reorder``, the default)."""
+    return build_mesh(gmsh_slope_raw, reorder=True)
 
 
 @pytest.fixture(scope="session")

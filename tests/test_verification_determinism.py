@@ -4,7 +4,8 @@ once, the cell pass gathers them — race-free, no reductions whose order could 
 
 The case: a paraboloid pile sliding on a 30-degree slope with Coulomb friction 20 deg,
 on the gmsh rectangle, parallel kernels, 1 s (~250 steps), with an open downslope edge
-(the outflow counter is a sum over edges too). Comparison with ``np.array_equal``: no
+(the outflow counter is a sum over edges too), in gmsh's numbering and in the Hilbert
+numbering case runs use (``[mesh] reorder``). Comparison with ``np.array_equal``: no
 tolerance at all.
 """
 
@@ -47,14 +48,21 @@ def assert_identical(a, b) -> None:
     assert rec_a.outflow == rec_b.outflow
 
 
+NUMBERINGS = ("gmsh_slope", "gmsh_slope_hilbert")
+
+
+@pytest.mark.parametrize("numbering", NUMBERINGS)
 @pytest.mark.parametrize("scheme", SCHEMES)
-def test_two_runs_are_bit_identical(gmsh_slope, scheme):
-    first, second = run(gmsh_slope, scheme), run(gmsh_slope, scheme)
+def test_two_runs_are_bit_identical(request, numbering, scheme):
+    mesh = request.getfixturevalue(numbering)
+    first, second = run(mesh, scheme), run(mesh, scheme)
     assert np.abs(first[1].velocity[-1]).max() > 0.5  # a real flow
     assert_identical(first, second)
 
 
 @pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two threads")
+@pytest.mark.parametrize("numbering", NUMBERINGS)
 @pytest.mark.parametrize("scheme", SCHEMES)
-def test_result_does_not_depend_on_the_thread_count(gmsh_slope, scheme):
-    assert_identical(run(gmsh_slope, scheme, threads=1), run(gmsh_slope, scheme, threads=2))
+def test_result_does_not_depend_on_the_thread_count(request, numbering, scheme):
+    mesh = request.getfixturevalue(numbering)
+    assert_identical(run(mesh, scheme, threads=1), run(mesh, scheme, threads=2))
