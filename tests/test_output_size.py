@@ -72,7 +72,8 @@ def test_checkpoint_is_compressed_and_reads_back(finished):
     again = checkpoint.load(path)
     for name, values in state.arrays.items():
         np.testing.assert_array_equal(again.arrays[name], values)
-    np.testing.assert_array_equal(np.array(again.record.h), np.array(rec.h))  # float64 kept
+    in_file_order = p.mesh.cells_in_file_order(np.array(rec.h), axis=1)  # as checkpoints hold it
+    np.testing.assert_array_equal(np.array(again.record.h), in_file_order)  # float64 kept
 
 
 def test_result_file_is_smaller_in_single_precision(finished):

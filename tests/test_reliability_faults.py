@@ -70,7 +70,7 @@ def test_nan_in_a_cell_is_diagnosed_and_the_outputs_so_far_are_kept(tmp_path, mo
 
     def corrupt(sim):
         c = wet_cell(sim)
-        cells.append(c)
+        cells.append(int(sim.mesh.file_cell[c]))  # messages name the mesh file's ids
         sim.q[c, L.HU] = np.nan
         sim.prim[c, L.P_U1] = np.nan
 
@@ -102,7 +102,7 @@ def test_inf_thickness_is_caught_right_after_the_step(tmp_path, monkeypatch):
 
     def corrupt(sim):
         c = wet_cell(sim)
-        cells.append(c)
+        cells.append(int(sim.mesh.file_cell[c]))  # messages name the mesh file's ids
         sim.q[c, L.H] = np.inf
         sim.prim[c, L.P_H] = np.inf
 
@@ -122,7 +122,7 @@ def test_blow_up_is_stopped_when_the_time_step_collapses(tmp_path, monkeypatch):
 
     def corrupt(sim):
         c = wet_cell(sim)
-        cells.append(c)
+        cells.append(int(sim.mesh.file_cell[c]))  # messages name the mesh file's ids
         sim.q[c, L.HU] = 1e12 * sim.q[c, L.H]
         sim.prim[c, L.P_U1] = 1e12
 

@@ -720,7 +720,7 @@ def test_a_fast_thin_film_is_reported_once_not_a_fault(tmp_path, monkeypatch, ca
             thin = np.flatnonzero((h > 2e-5) & (h < 0.005 * h.max()))  # above 10 h_dry, below 1 % h0
             if thin.size:
                 self.prim[thin[0], L.P_U1] = 500.0
-                film.append(int(thin[0]))
+                film.append(int(self.mesh.file_cell[thin[0]]))  # the mesh file's id
         return dt
 
     monkeypatch.setattr(Simulation, "step", step)
