@@ -52,7 +52,7 @@ import numpy as np
 
 from unsgran.geometry import rectangle
 from unsgran.io.meshfile import read_mesh, write_mesh
-from unsgran.mesh import Mesh, RawMesh, build_mesh, ordering
+from unsgran.mesh import Mesh, RawMesh, build_mesh
 from unsgran.numerics import layout as L
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import SCHEMES, Numerics, Simulation
@@ -128,16 +128,10 @@ def cached_rectangle(n_target: int, slope_deg: float, cache: Path) -> RawMesh:
 
 
 def mesh_for(n_target: int, slope_deg: float, cache: Path, renumber: str) -> Mesh:
-    """An unstructured 1 m x 1 m rectangle of about n_target triangles (cached as .msh)."""
-    raw = cached_rectangle(n_target, slope_deg, cache)
-    if renumber == "hilbert":
-        raw = hilbert_renumbered(raw)
-    return build_mesh(raw)
-
-
-def hilbert_renumbered(raw: RawMesh) -> RawMesh:
-    """The same mesh numbered along a Hilbert curve (what ``build_mesh(reorder=True)`` does)."""
-    return ordering.hilbert_renumbered(raw, np.asarray(raw.nodes, float), np.asarray(raw.triangles))
+    """An unstructured 1 m x 1 m rectangle of about n_target triangles (cached as .msh),
+    in gmsh's numbering (``none``) or renumbered along a Hilbert curve as case runs load
+    their meshes (``hilbert``: ``build_mesh(reorder=True)``, ``[mesh] reorder``)."""
+    return build_mesh(cached_rectangle(n_target, slope_deg, cache), reorder=renumber == "hilbert")
 
 
 def initial_thickness(case: str, mesh: Mesh) -> np.ndarray:
@@ -518,8 +512,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--renumber",
         default="none",
-        help=f"comma-separated, from {list(RENUMBER)}: renumber nodes and cells before build_mesh "
-        "(hilbert: a what-if for cache locality)",
+        help=f"comma-separated, from {list(RENUMBER)}: the mesh in gmsh's numbering (none) or "
+        "renumbered for cache locality as case runs load it (hilbert, [mesh] reorder)",
     )
     ap.add_argument("--order", default="1", help="comma-separated scheme orders, from 1, 2")
     ap.add_argument("--steps", type=int, default=None, help="steps per timed block (default: auto)")

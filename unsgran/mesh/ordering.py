@@ -4,6 +4,10 @@ Mesh generators number triangles in no useful order (gmsh: neighbours thousands 
 indices apart), so every neighbour access of the edge pass misses the cache. Sorting
 cells and nodes along a space-filling curve puts neighbours next to each other in memory;
 the throughput benchmark measured about half the time per step for the same mesh.
+
+Case runs load every mesh this way (``[mesh] reorder``, on by default, applied by
+:func:`unsgran.mesh.build_mesh`); the :class:`unsgran.mesh.Mesh` keeps the file's ids
+(``file_cell``, ``file_node``) and every output converts back to them.
 """
 
 from __future__ import annotations
