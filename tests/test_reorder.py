@@ -129,8 +129,8 @@ def test_a_checkpoint_in_another_numbering_is_refused(cases, tmp_path, monkeypat
     with pytest.raises(CheckpointError, match="another numbering"):
         checkpoint.restore(saved, prepare(on).sim)
 
-    # A checkpoint of before renumbering (no numbering digest, no [mesh] reorder in its
-    # case) was written in the file's numbering: it resumes in that numbering.
+    # Without a numbering digest and without [mesh] reorder in its case, a checkpoint is
+    # one of a run in the file's numbering: it resumes in that numbering.
     saved.numbering = ""
     saved.case_toml = saved.case_toml.replace("reorder = false\n", "")
     checkpoint.save(saved, out / CHECKPOINT_NAME)

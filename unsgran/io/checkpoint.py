@@ -24,9 +24,9 @@ mesh digest is of the mesh as the file numbers it, whatever numbering the solver
 (``[mesh] reorder``): the file means the same to a reader whatever the run's numbering.
 :func:`capture` converts from the solver's numbering and :func:`restore` back; restoring
 refuses a checkpoint whose numbering digest differs from the run's, since the same state
-in another numbering continues correctly but not bit for bit. Checkpoints without the
-digest were written in the file's numbering (before renumbering existed), and their case
-runs in it (:meth:`Checkpoint.case`).
+in another numbering continues correctly but not bit for bit. A checkpoint without the
+digest is one of a run in the file's numbering, and resumes in it (:meth:`Checkpoint.case`
+reads a case without ``[mesh] reorder`` as ``reorder = false`` then).
 
 The file is a plain compressed ``.npz`` (no pickles) written atomically, so a crash while
 writing leaves the previous checkpoint intact; there is only ever the latest one.
@@ -81,8 +81,8 @@ class Checkpoint:
     arrays: dict[str, np.ndarray]
     counters: dict[str, float | int]
     record: Record
-    #: SHA-256 of the solver's numbering (:func:`numbering_digest`); "" in checkpoints
-    #: written before renumbering existed (file numbering).
+    #: SHA-256 of the solver's numbering (:func:`numbering_digest`); "": the file's
+    #: numbering, with the case's ``[mesh] reorder`` false unless it says otherwise.
     numbering: str = ""
 
     @property

@@ -56,7 +56,7 @@ def check_fields(data: Mapping[str, np.ndarray], path) -> None:
             raise _fail(path, name, f"is {v.dtype} of shape {v.shape}, expected a text string")
     if not _DIGEST.fullmatch(str(data["mesh_digest"])):
         raise _fail(path, "mesh_digest", "is not a SHA-256 hex digest")
-    if "numbering_digest" in data:  # optional (checkpoints older than renumbering)
+    if "numbering_digest" in data:  # optional: without it, the file's numbering
         v = data["numbering_digest"]
         if v.dtype.kind != "U" or v.ndim != 0 or not _DIGEST.fullmatch(str(v)):
             raise _fail(path, "numbering_digest", "is not a SHA-256 hex digest")
