@@ -109,9 +109,9 @@ def count_rest_passes(sim) -> list[int]:
     calls: list[int] = []
     release = sim._release
 
-    def counted(prim, second):
+    def counted(prim):
         calls.append(1)
-        release(prim, second)
+        release(prim)
 
     sim._release = counted
     return calls
@@ -119,11 +119,9 @@ def count_rest_passes(sim) -> list[int]:
 
 @pytest.mark.parametrize("order", [1, 2])
 def test_a_lake_at_rest_costs_no_rest_passes_and_a_held_pile_does(order):
-    """Edges of a resting lake balance by themselves (no friction carries a force), so the
-    cell-level rest and release passes, which would add nothing, are skipped; a dry pile
-    on a slope is held by friction, so they run. (With them running on every step the
-    dam break of benchmarks/vs_anuga.py, three quarters a resting lake, was 1.9x slower at
-    order 1.) The lake stays exactly at rest either way."""
+    """A frictionless lake has no static friction to weigh, so the cell-level rest and
+    release passes are skipped (the balance of its edges alone keeps it at rest); a dry
+    pile on a slope is held by friction, so they run, once per edge pass."""
     theta = math.radians(20.0)
     mesh = build_mesh(rectangle(1.0, 0.5, 0.04, slope_deg=20.0))
     z = mesh.cell_centroid[:, 2]

@@ -18,9 +18,11 @@ from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import reconstruction_geometry
 from unsgran.numerics import layout as L
 from unsgran.numerics.active import active_sets
+from unsgran.numerics.balance import balance_pass
 from unsgran.numerics.bind import kernels_for
 from unsgran.numerics.options import RIEMANN_SOLVERS, SCHEMES, Numerics
 from unsgran.numerics.packing import BOUNDARY_KINDS, boundary_kinds, cell_geometry, edge_order, pack_edges
+from unsgran.numerics.rest import release_pass, rest_pass
 from unsgran.physics.model import Model
 from unsgran.progress import progress_bar
 
@@ -98,6 +100,14 @@ class Simulation:
         self._div2 = np.zeros((n if second else 1, 1))
         self._no_peaks = np.zeros(0)  # the cell pass records no peaks of a stage given these
         self._held = np.zeros(n, dtype=np.uint8)  # resting cells their friction holds (rest_pass)
+        self._no_held = np.zeros(0, dtype=np.uint8)  # what the cell pass gets when none is weighed
+        self._held_arg = self._no_held
+        # the hydrostatic fraction alpha of each cell (wave propagation; see numerics.balance)
+        self.balance = np.ones(n)
+        self._folds = numerics.scheme == "wave-propagation"
+        # static friction is weighed at rest (rest_pass) where the material has any
+        rheology = model.material.basal_rheology() if model.switches.basal_friction else None
+        self._hold = self._folds and rheology is not None and rheology.static_friction() > 0.0
         # steps each cell has been quiet (empty among empty neighbours): the passes skip the
         # cells quiet long enough (see unsgran.numerics.active); n_active: those they do not
         self._quiet = np.zeros(n, dtype=np.uint8)
@@ -128,8 +138,8 @@ class Simulation:
         self._find_active()
         self.state_changed()  # the warm-up counted a quiet step that no step took
         self._edges(self.prim)
-        if self.numerics.scheme == "wave-propagation":
-            self._release(self.prim, self.numerics.order == 2)
+        if self._hold:
+            self._release(self.prim)
         self._cell(0.0, self.q, self.prim, self._q_new, self._prim_new, self._no_peaks, self._no_peaks)
         self._drain(1.0, self.q, self.prim, self._q_new, self._prim_new)
         m = self.model
@@ -232,39 +242,39 @@ class Simulation:
                 prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.egeo, self.rgeo,
                 self.numerics.h_dry, fold, self.model.has_pore_variable, self.recon,
             )  # fmt: skip
+        if self._folds:
+            balance_pass(prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self._skip,
+                         self.balance)  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
-        held_edges = self._edge_kernel(
-            *args, self.n_interior, self._skip, self.numerics.h_dry, self.phys,
-            self.model.earth_pressure_params, self.recon, second, self.eflux, self.rate,
+        resting_edges = self._edge_kernel(
+            *args, self.n_interior, self._skip, self.numerics.h_dry, self.phys, self.balance, self.recon,
+            second, self.eflux, self.rate,
         )  # fmt: skip
         k.wall_pass(
-            *args, self.n_interior, self.n_wall_end, self.numerics.h_dry, self.recon, second, fold,
-            self.eflux, self.rate,
+            *args, self.n_interior, self.n_wall_end, self.numerics.h_dry, self.balance, self.recon, second,
+            fold, self.eflux, self.rate,
         )  # fmt: skip
         k.open_pass(*args, self.n_wall_end, len(self.rate), fold, self.eflux, self.rate)
-        if held_edges:
-            self._release(prim, second)
+        self._held_arg = self._no_held
+        if resting_edges and self._hold:
+            self._release(prim)
 
-    def _release(self, prim: np.ndarray, second: bool) -> None:
-        """Give the resting cells whose friction cannot hold them as a whole the force of
-        their held edges (momentum only; see ``rest_pass`` and ``release_pass``)."""
-        k, epress = self.kernels, self.model.earth_pressure_params
-        k.rest_pass(
+    def _release(self, prim: np.ndarray) -> None:
+        """Weigh the resting cells' forces against their static friction and apply the
+        outcome (see :mod:`unsgran.numerics.rest`); the cell pass then holds the held ones."""
+        rest_pass(
             prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
-            self.n_interior, self.n_wall_end, self.numerics.h_dry, epress, second, self.recon, self.eflux,
-            self.rate, self._held, self._skip,
+            self.n_interior, self.n_wall_end, self.eflux, self._held, self._skip,
         )  # fmt: skip
-        k.release_pass(
-            prim, self.cgeo, self.egeo, self.edge_cells, self.n_interior, self.numerics.h_dry, epress,
-            second, self.recon, self._held, self.eflux, self.rate, self._skip,
-        )  # fmt: skip
+        release_pass(prim, self.edge_cells, self.n_interior, self._held, self.eflux, self.rate, self._skip)
+        self._held_arg = self._held
 
     def _cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
         m = self.model
         return self.kernels.cell_pass(
-            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, self.rate, dt,
-            self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
-            q_new, prim_new, h_max, speed_max, self._skip,
+            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, self.balance,
+            self._held_arg, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            m.pore_params, self.phys, q_new, prim_new, h_max, speed_max, self._skip,
         )  # fmt: skip
 
     def _drain(self, dt, q, prim, q_new, prim_new) -> int:
@@ -286,9 +296,9 @@ class Simulation:
             cells = np.arange(self.mesh.n_cell, dtype=self._touched.dtype)
             self._touched = np.zeros(min(4 * n, _touched_cap(self.mesh.n_cell)), dtype=self._touched.dtype)
         return k.recompute_cells(
-            cells, q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux, self.rate,
-            dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params, m.pore_params, self.phys,
-            q_new, prim_new,
+            cells, q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.eflux,
+            self.balance, self._held_arg, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            m.pore_params, self.phys, q_new, prim_new,
         )  # fmt: skip
 
     def _stage(self, dt: float, q, prim, q_new, prim_new, h_max, speed_max) -> None:

@@ -65,8 +65,6 @@ def _module_source(binding: Binding) -> str:
     for seam in SEAMS:
         module, func = getattr(binding, seam).split(":")
         head.append(f"from {module} import {func} as {seam}")
-        if seam == "earth_pressure":  # every law comes with its range at rest
-            head.append(f"from {module} import {func}_range as earth_pressure_range")
     return "\n".join(head) + "\n\n\n" + "\n\n".join(_template_source(n) for n in kernels.TEMPLATES)
 
 

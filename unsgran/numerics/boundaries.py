@@ -10,17 +10,20 @@ import math
 
 from numba import prange
 
-from unsgran.numerics.edge_flux import driving_stress, half_cell_source
+from unsgran.numerics.edge_flux import (
+    balanced_state,
+    cell_potential,
+    driving_stress,
+    edge_potential,
+    half_cell_source,
+)
 from unsgran.numerics.layout import (
-    C_B,
-    C_GN,
     C_INRAD,
-    C_PHI,
-    E_B,
     E_LEN,
     E_NL1,
     E_NL2,
-    E_PHI,
+    E_NR1,
+    E_NR2,
     F_DIV,
     F_MASS,
     F_ML1,
@@ -44,17 +47,29 @@ from unsgran.numerics.riemann import H_EPS, physical_flux
 from unsgran.numerics.templates import from_edge, riemann, template, to_edge, zero_edge
 
 
-@template(parallel=False)
-def wall_edge(eflux, rate, e, h, un, ut, p, kg, sig, length, n1, n2, rate_scale, side):
-    """Reflect one side off the edge (mirror ghost state); no mass or pore flux crosses.
-
-    ``side`` 0 writes the fluctuation into the left cell, 1 into the right cell (whose
-    normal components were passed negated, so the result is negated back).
+@template(parallel=False, inline=True)
+def wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un_e, ut_e, p_e, source, rate_scale):
+    """Cell c, on ``side`` of edge e, against a wall there (mirror ghost state): its
+    fluctuation F(q_e, q_e mirrored) - f(q_c) + s_c, with q_e = (h_e, un_e, ut_e, p_e)
+    its state at the edge (velocity along its outward normal and the tangent, [m/s]) and
+    ``source`` [m^3/s^2] the source of its half cell (as :func:`half_cell_source`, along
+    the outward normal). No mass or pore flux crosses.
     """
+    if side == 0:  # the outward normal of c, in its frame
+        n1 = egeo[e, E_NL1]
+        n2 = egeo[e, E_NL2]
+    else:
+        n1 = -egeo[e, E_NR1]
+        n2 = -egeo[e, E_NR2]
+    kg = prim[c, P_KG]
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-        h, un, ut, p, kg, h, -un, ut, p, kg, 0.0, 0.0
+        h_e, un_e, ut_e, p_e, kg, h_e, -un_e, ut_e, p_e, kg
     )
-    m1, m2 = from_edge(am_n, am_t, n1, n2)
+    un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
+    fe0, fe1, fe2, fe3 = physical_flux(h_e, un_e, ut_e, p_e, kg)
+    fc0, fc1, fc2, fc3 = physical_flux(prim[c, P_H], un, ut, prim[c, P_P], kg)
+    length = egeo[e, E_LEN]
+    m1, m2 = from_edge(am_n + fe1 - fc1 + source, am_t + fe2 - fc2, n1, n2)
     for j in range(eflux.shape[1]):
         eflux[e, j] = 0.0
     if side == 0:
@@ -62,24 +77,26 @@ def wall_edge(eflux, rate, e, h, un, ut, p, kg, sig, length, n1, n2, rate_scale,
         eflux[e, F_ML2] = length * m2
         eflux[e, F_UT] = length * ut
     else:
-        eflux[e, F_MR1] = -length * m1
-        eflux[e, F_MR2] = -length * m2
-        eflux[e, F_UT] = -length * ut
-    eflux[e, F_SIG] = length * sig  # the wall sees the cell's own values (no normal flow)
+        eflux[e, F_MR1] = length * m1
+        eflux[e, F_MR2] = length * m2
+        eflux[e, F_UT] = -length * ut  # F_UT is along the edge's own normal (left -> right)
+    eflux[e, F_SIG] = length * driving_stress(prim, cgeo, c)  # the wall sees the cell's own values
     rate[e] = smax * rate_scale
 
 
 @template(parallel=False)  # few edges: a parallel section would cost more than it saves
-def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, recon, second, fold, eflux, rate):
-    """Reflective (wall) boundary edges.
+def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, second, fold, eflux, rate):
+    """Reflective (wall) boundary edges (:func:`wall_side`).
 
-    At second order the wall reflects the cell's reconstructed midpoint state, and the
-    cell's fluctuation is that of the reflection plus f(q_e) - f(q_c) and, with ``fold``
-    = 1 (wave propagation), the source of the half cell between the centroid and the
-    wall, as at an interior edge (:func:`reconstructed_edge`): a lake at rest against the
-    wall stays balanced, and a uniform layer flowing along a wall feels its whole
-    gravity (without the half cell's share the cells along the wall are pushed sideways
-    and the layer takes a thickness pattern).
+    The cell's state at the wall: at second order its reconstructed midpoint state with
+    the source of the half cell between the centroid and the wall (``fold`` = 1, wave
+    propagation; 0 for the fractional-step scheme); where that is not admissible, and at
+    first order, with wave propagation the balanced state of
+    :func:`unsgran.numerics.edge_flux.balanced_state` (the wall's side at the edge
+    midpoint's potential), and with the fractional-step scheme the cell's own state and
+    no source. So a lake at rest against a wall stays balanced, and a uniform layer
+    along a wall feels its whole weight along the bed (without the half cell's share the
+    cells along the wall are pushed sideways and the layer takes a thickness pattern).
     """
     for e in range(start, stop):
         c = edge_cells[e, 0]
@@ -87,33 +104,26 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, recon, second, f
         if h <= H_EPS:
             zero_edge(eflux, rate, e)
             continue
-        n1 = egeo[e, E_NL1]
-        n2 = egeo[e, E_NL2]
-        un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
-        kg = prim[c, P_KG]
-        length = egeo[e, E_LEN]
-        sig = driving_stress(prim, cgeo, c)
+        un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
         scale = 1.0 / cgeo[c, C_INRAD]
         h_e = recon[e, 0, RE_H] if second and h > h_dry else -1.0  # the gradient pass wrote it
         if h_e >= 0.0:
-            un_e = recon[e, 0, RE_UN]
-            ut_e = recon[e, 0, RE_UT]
-            p_e = recon[e, 0, RE_P]
-            wall_edge(eflux, rate, e, h_e, un_e, ut_e, p_e, kg, sig, length, n1, n2, scale, 0)
-            fe0, fe1, fe2, fe3 = physical_flux(h_e, un_e, ut_e, p_e, kg)
-            fc0, fc1, fc2, fc3 = physical_flux(h, un, ut, prim[c, P_P], kg)
             source = half_cell_source(c, e, h, h_e, cgeo, egeo, fold)
-            d1, d2 = from_edge(fe1 - fc1 + source, fe2 - fc2, n1, n2)
-            eflux[e, F_ML1] += length * d1
-            eflux[e, F_ML2] += length * d2
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, recon[e, 0, RE_UN], recon[e, 0, RE_UT],
+                      recon[e, 0, RE_P], source, scale)  # fmt: skip
+        elif fold != 0.0:
+            phi_star = max(cell_potential(cgeo, c), edge_potential(cgeo, egeo, c, e))
+            h_e, source = balanced_state(prim, cgeo, egeo, balance, c, e, phi_star)
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, un, ut, prim[c, P_P], source, scale)
         else:
-            wall_edge(eflux, rate, e, h, un, ut, prim[c, P_P], kg, sig, length, n1, n2, scale, 0)
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], 0.0, scale)
 
 
 @template(parallel=False)  # few edges: a parallel section would cost more than it saves
 def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, eflux, rate):
     """Open (free outflow) boundary edges: the outside repeats the inside state, so the
-    cell's own flux leaves; where the flow points inwards nothing may enter (a wall).
+    cell's own flux leaves; where the flow points inwards nothing may enter (a wall, with
+    the same source).
 
     With ``fold`` = 1 (wave propagation, whose gravity comes from the edges) the edge
     also carries the source of the half cell between the centroid and the edge,
@@ -132,14 +142,12 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, eflux, rate):
         length = egeo[e, E_LEN]
         un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
         scale = 1.0 / cgeo[c, C_INRAD]
+        drop = edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c)
         if un < 0.0:
-            sig = driving_stress(prim, cgeo, c)
-            wall_edge(eflux, rate, e, h, un, ut, prim[c, P_P], prim[c, P_KG], sig, length, n1, n2, scale, 0)
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], fold * h * drop, scale)
             continue
         for j in range(eflux.shape[1]):
             eflux[e, j] = 0.0
-        gn = cgeo[c, C_GN]
-        drop = egeo[e, E_PHI] + gn * egeo[e, E_B] - cgeo[c, C_PHI] - gn * cgeo[c, C_B]
         source = fold * length * h * drop  # momentum fluctuation into the cell, normal part
         eflux[e, F_ML1] = source * n1
         eflux[e, F_ML2] = source * n2

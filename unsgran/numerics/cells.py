@@ -15,7 +15,6 @@ from unsgran.numerics.active import is_quiet
 from unsgran.numerics.layout import (
     C_AREA,
     C_GN,
-    C_INRAD,
     C_K11,
     C_K12,
     C_K22,
@@ -61,11 +60,15 @@ from unsgran.numerics.templates import (
 from unsgran.physics.entrainment import erosion_rate
 from unsgran.physics.sources import gravity_source
 
+# Relative size below which a cell's velocity divergence is taken as round-off (of the
+# sum of |u_n| |e| over its edges).
+DIV_ROUND_OFF = 1e-12
+
 
 @template(parallel=True)
 def cell_pass(
-    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore, phys,
-    q_new, prim_new, h_max, speed_max, quiet,
+    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo, epress, pore,
+    phys, q_new, prim_new, h_max, speed_max, quiet,
 ):  # fmt: skip
     """Advance every cell but the quiet ones (see :func:`update_cell`,
     :mod:`unsgran.numerics.active`); returns the number of bad cells.
@@ -89,40 +92,46 @@ def cell_pass(
                 if speed > speed_max[c]:
                     speed_max[c] = speed
             bad += update_cell(
-                c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress,
-                pore, phys, q_new, prim_new,
+                c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo,
+                epress, pore, phys, q_new, prim_new,
             )  # fmt: skip
     return bad
 
 
 @template(parallel=False)
 def recompute_cells(
-    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore,
-    phys, q_new, prim_new,
+    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo, epress,
+    pore, phys, q_new, prim_new,
 ):  # fmt: skip
     """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
     bad = 0
     for i in range(len(cells)):
         bad += update_cell(
-            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress,
-            pore, phys, q_new, prim_new,
+            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo,
+            epress, pore, phys, q_new, prim_new,
         )  # fmt: skip
     return bad
 
 
 @template(parallel=False, inline=True)
 def update_cell(
-    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, rate, dt, h_dry, rheo, epress, pore, phys,
-    q_new, prim_new,
+    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo, epress, pore,
+    phys, q_new, prim_new,
 ):  # fmt: skip
     """Gather the edges into cell c, apply the cell sources and basal friction.
 
-    Order: transport (edge fluxes), explicit sources (fractional step only), cross-slope
+    Order: transport (edge fluxes), explicit sources (fractional step: the cell's gravity
+    and bed force at the new thickness; wave propagation: the edges carry them at the
+    thickness of the step's start, and the non-hydrostatic part 1 - alpha of them
+    (``balance``, :mod:`unsgran.numerics.balance`) is brought to the new thickness here,
+    as the fractional-step scheme has it, so that material entering a cell within the
+    step is driven as the cell's own), cross-slope
     internal friction (on moving cells only: at rest the sign of the shear comes from the
     neighbours alone), pore-pressure relaxation, basal friction, basal drag. Basal
     friction (Coulomb or any rheology) may only reduce the momentum, never reverse it: a
     cell whose driving force is below the yield stress stops within the step and has
-    velocity exactly 0. Writes q_new and the primitives prim_new (n_cell, N_PRIM), or,
+    velocity exactly 0; a cell the rest pass holds (``held[c]`` = 1; an empty ``held``:
+    none) keeps zero momentum. Writes q_new and the primitives prim_new (n_cell, N_PRIM), or,
     where prim_new has one column, only the velocity divergence (Heun's second stage,
     whose primitives :func:`average_states` computes from the average). Returns 1 if the
     new state is negative or non-finite, else 0.
@@ -132,6 +141,7 @@ def update_cell(
     dm1 = 0.0
     dm2 = 0.0
     div = 0.0
+    div_scale = 0.0  # sum of |u_n| |e| [m^2/s]: the size of the divergence's round-off
     for k in range(3):
         e = cell_edges[c, k]
         if cell_edge_side[c, k] == 0:
@@ -140,13 +150,18 @@ def update_cell(
             dm1 -= eflux[e, F_ML1]
             dm2 -= eflux[e, F_ML2]
             div += eflux[e, F_DIV]
+            div_scale += abs(eflux[e, F_DIV])
         else:
             dh += eflux[e, F_MASS]
             dp += eflux[e, F_PORE]
             dm1 -= eflux[e, F_MR1]
             dm2 -= eflux[e, F_MR2]
             div -= eflux[e, F_DIV]
+            div_scale += abs(eflux[e, F_DIV])
     area = cgeo[c, C_AREA]
+    # the velocity divergence [1/s]; exactly 0 where it is round-off of a field without
+    # divergence (a uniform flow, a body at rest), so that k is that of no deformation
+    div = div / area if abs(div) > DIV_ROUND_OFF * div_scale else 0.0
     k_dt = dt / area
     h = q[c, H] + k_dt * dh
     hp = q[c, HP] + k_dt * dp
@@ -158,6 +173,10 @@ def update_cell(
         s1, s2 = gravity_source(h, c, cgeo)
         m1 += dt * phys[PH_SOURCE] * s1
         m2 += dt * phys[PH_SOURCE] * s2
+    elif balance[c] < 1.0:
+        s1, s2 = gravity_source(h - q[c, H], c, cgeo)
+        m1 += dt * (1.0 - balance[c]) * s1
+        m2 += dt * (1.0 - balance[c]) * s2
     gn = cgeo[c, C_GN]
     k_earth = earth_pressure(div, epress)
     u1 = prim[c, P_U1]
@@ -177,22 +196,9 @@ def update_cell(
         keep = max(0.0, 1.0 - dt * tau / m_abs)
         m1 *= keep
         m2 *= keep
-    if h <= h_dry:
+    if h <= h_dry or (held.shape[0] != 0 and held[c] == 1):
         m1 = 0.0
         m2 = 0.0
-    else:
-        # No material outruns the fastest wave at its edges by much: a bound (1.5 times
-        # that speed) that resolved flow never reaches, but that keeps the residues of
-        # nearly dry cells in check.
-        cap = (
-            1.5
-            * cgeo[c, C_INRAD]
-            * max(rate[cell_edges[c, 0]], rate[cell_edges[c, 1]], rate[cell_edges[c, 2]])
-        )
-        m_abs = math.sqrt(m1 * m1 + m2 * m2)
-        if cap > 0.0 and m_abs > cap * h:
-            m1 *= cap * h / m_abs
-            m2 *= cap * h / m_abs
     if h > h_dry and phys[PH_DRAG] > 0.0:  # -3 v_f mu u / (rho h), integrated exactly over the step
         decay = math.exp(-dt * phys[PH_DRAG] / (h * h))
         m1 *= decay

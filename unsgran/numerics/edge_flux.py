@@ -1,5 +1,11 @@
-"""The flux of one interior edge: first order between the centroid states, second order
-between the reconstructed midpoint states, and what both store per edge.
+"""The flux of one interior edge and what it stores per edge.
+
+Fractional step: the homogeneous Riemann flux between the two centroid states
+(:func:`plain_edge`). Wave propagation, both orders: the fluctuation into each side is
+``F(q_eL, q_eR) - f(q_c) + s_c`` (:func:`midpoint_edge`), with F the Riemann flux between
+the two sides' states at the edge and s_c the gravity and bed source of the half cell
+between the centroid and the edge; first order takes the balanced edge states of
+:func:`balanced_state`, second order the reconstructed midpoint states.
 
 Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
 and compiled.
@@ -23,6 +29,8 @@ from unsgran.numerics.layout import (
     E_NR2,
     E_PHI,
     F_DIV,
+    F_DL,
+    F_DR,
     F_MASS,
     F_ML1,
     F_ML2,
@@ -47,17 +55,10 @@ from unsgran.numerics.riemann import physical_flux
 from unsgran.numerics.templates import from_edge, riemann, template, to_edge
 
 
-@njit(cache=True, inline="always")
-def potential_drop(cgeo, left, right):
-    """(dphi, gn_mean): the drop of g z + g_n b [m^2/s^2] from the left to the right
-    centroid, and the mean normal gravity [m/s^2]."""
-    gn_mean = 0.5 * (cgeo[left, C_GN] + cgeo[right, C_GN])
-    return cgeo[right, C_PHI] - cgeo[left, C_PHI] + gn_mean * (cgeo[right, C_B] - cgeo[left, C_B]), gn_mean
-
-
 @template(parallel=False, inline=True)
-def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflux, rate):
-    """First-order edge between the two centroid states, with the source dphi folded in."""
+def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, eflux, rate):
+    """First-order edge of the fractional-step scheme: the homogeneous Riemann problem
+    between the two centroid states."""
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     length = egeo[e, E_LEN]
@@ -71,7 +72,7 @@ def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, dphi, gn_mean, eflu
     unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
     pl = prim[left, P_P]
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-        hl, unl, utl, pl, prim[left, P_KG], hr, unr, utr, prim[right, P_P], prim[right, P_KG], dphi, gn_mean
+        hl, unl, utl, pl, prim[left, P_KG], hr, unr, utr, prim[right, P_P], prim[right, P_KG]
     )
     store_edge(
         eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
@@ -104,16 +105,63 @@ def half_cell_source(c, e, h, h_e, cgeo, egeo, fold):
     return 0.5 * (h + h_e) * fold * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))
 
 
+@njit(cache=True, inline="always")
+def balanced_state(prim, cgeo, egeo, balance, c, e, phi_star):
+    """(h_e, s_c): cell c's first-order thickness at edge e [m] and the source of its half
+    cell [m^3/s^2] along the outward normal, for the wave-propagation scheme.
+
+    With alpha = ``balance[c]`` (:func:`unsgran.numerics.balance.balance_pass`), the
+    hydrostatic part alpha of the potential is balanced against the pressure, the rest is
+    applied as the half cell's gravity:
+
+        h_e = max(h - alpha (Phi* - Phi_c) / kg, 0),
+        s_c = kg (h^2 - h_e^2) / 2 + (1 - alpha) h (Phi_e - Phi_c),
+
+    with Phi* [m^2/s^2] the higher potential of the two sides (``phi_star``), Phi_c that
+    of the centroid and Phi_e that of the edge midpoint. alpha = 1 (a lake at rest, its
+    free surface flat) is the hydrostatic reconstruction: both sides see the same state,
+    and the pressure difference it leaves is exactly the source, so no wave arises.
+    alpha = 0 (a layer of uniform thickness) gives h_e = h and s_c = h (Phi_e - Phi_c),
+    whose sum over a triangle's edges is exactly h A grad Phi, the cell's own weight
+    along the bed, whatever the mesh.
+    """
+    h = prim[c, P_H]
+    kg = prim[c, P_KG]
+    phi_c = cell_potential(cgeo, c)
+    alpha = balance[c] if kg > 0.0 else 0.0
+    h_e = h
+    if alpha > 0.0:
+        h_e = max(h - alpha * (phi_star - phi_c) / kg, 0.0)
+    source = 0.5 * kg * (h * h - h_e * h_e) + (1.0 - alpha) * h * (edge_potential(cgeo, egeo, c, e) - phi_c)
+    return h_e, source
+
+
+@template(parallel=False, inline=True)
+def balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, eflux, rate):
+    """First-order wave-propagation edge: :func:`midpoint_edge` between the balanced edge
+    states of the two sides (:func:`balanced_state`) with the centroid velocities."""
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    phi_star = max(cell_potential(cgeo, left), cell_potential(cgeo, right))
+    hle, sl = balanced_state(prim, cgeo, egeo, balance, left, e, phi_star)
+    hre, sr = balanced_state(prim, cgeo, egeo, balance, right, e, phi_star)
+    unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
+    unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
+    midpoint_edge(
+        e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unl, utl, prim[left, P_P], sl,
+        hre, unr, utr, prim[right, P_P], sr, eflux, rate,
+    )  # fmt: skip
+
+
 @template(parallel=False, inline=True)
 def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold, eflux, rate):
     """Second-order edge between the reconstructed midpoint states; False if either side's
     reconstruction is not admissible (negative thickness), for a first-order fallback.
 
-    The midpoint states come from the gradient pass (``recon``, see :func:`gradient_pass`).
-    Per edge the fluctuations are F - f(q_c) + s_c on each side (outward normals), with F
-    the Riemann flux between the two midpoint states at the same point (no potential drop
-    between them) and s_c the source of the half cell between centroid and edge midpoint:
-    a lake at rest gives zero on every edge.
+    The midpoint states come from the gradient pass (``recon``, see :func:`gradient_pass`);
+    the sources are those of the half cells between centroid and edge midpoint,
+    (h_c + h_e)/2 (Phi_e - Phi_c) (times ``fold``: 0 for the fractional-step scheme), see
+    :func:`midpoint_edge`: a lake at rest gives zero on every edge.
     """
     hle = recon[e, 0, RE_H]
     hre = recon[e, 1, RE_H]
@@ -121,24 +169,41 @@ def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold
         return False
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
+    sl = half_cell_source(left, e, prim[left, P_H], hle, cgeo, egeo, fold)
+    sr = half_cell_source(right, e, prim[right, P_H], hre, cgeo, egeo, fold)
+    midpoint_edge(
+        e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, recon[e, 0, RE_UN], recon[e, 0, RE_UT],
+        recon[e, 0, RE_P], sl, hre, recon[e, 1, RE_UN], recon[e, 1, RE_UT], recon[e, 1, RE_P], sr,
+        eflux, rate,
+    )  # fmt: skip
+    return True
+
+
+@template(parallel=False, inline=True)
+def midpoint_edge(
+    e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unle, utle, ple, sl, hre, unre, utre, pre, sr,
+    eflux, rate,
+):  # fmt: skip
+    """The edge between the two sides' states at the edge (h_e, u_n, u_t, p in the edge
+    frame) with the sources sl, sr [m^3/s^2] of the two half cells (along the normal
+    left -> right, as :func:`half_cell_source`).
+
+    Per side the fluctuation is F - f(q_c) + s_c along the cell's outward normal, with F
+    the Riemann flux between the two edge states at the same point (no potential between
+    them) and f(q_c) the flux of the cell's own centroid state.
+    """
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
     nl1 = egeo[e, E_NL1]
     nl2 = egeo[e, E_NL2]
     nr1 = egeo[e, E_NR1]
     nr2 = egeo[e, E_NR2]
-    unle = recon[e, 0, RE_UN]
-    utle = recon[e, 0, RE_UT]
-    ple = recon[e, 0, RE_P]
-    unre = recon[e, 1, RE_UN]
-    utre = recon[e, 1, RE_UT]
-    pre = recon[e, 1, RE_P]
     hl = prim[left, P_H]
     hr = prim[right, P_H]
-    sl = half_cell_source(left, e, hl, hle, cgeo, egeo, fold)
-    sr = half_cell_source(right, e, hr, hre, cgeo, egeo, fold)
     kgl = prim[left, P_KG]
     kgr = prim[right, P_KG]
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-        hle, unle, utle, ple, kgl, hre, unre, utre, pre, kgr, 0.0, 0.0
+        hle, unle, utle, ple, kgl, hre, unre, utre, pre, kgr
     )
     fe0, fe1, fe2, fe3 = physical_flux(hle, unle, utle, ple, kgl)
     flux_n = fe1 + am_n
@@ -152,12 +217,13 @@ def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold
         eflux, e, length, fe0 + am_h, fe3 + am_p, flux_n - fl1 + sl, flux_t - fl2,
         fr1 - flux_n - sr, fr2 - flux_t, nl1, nl2, nr1, nr2,
     )  # fmt: skip
+    eflux[e, F_DL] = length * am_n
+    eflux[e, F_DR] = length * ap_n
     rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
     finish_edge(
         eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
         unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
     )  # fmt: skip
-    return True
 
 
 @njit(cache=True, inline="always")

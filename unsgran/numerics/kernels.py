@@ -4,8 +4,7 @@ These are plain Python functions written against a few free names — the plug-i
 
 - ``riemann``: an edge solver of :mod:`unsgran.numerics.riemann`;
 - ``basal_stress``: a rheology of :mod:`unsgran.physics.rheology`;
-- ``earth_pressure``: an earth-pressure law of :mod:`unsgran.physics.earth_pressure`
-  (with ``earth_pressure_range``, the coefficients it admits at rest);
+- ``earth_pressure``: an earth-pressure law of :mod:`unsgran.physics.earth_pressure`;
 - ``pore_ratio`` and ``pore_relax``: a pore-pressure closure of :mod:`unsgran.physics.pore`.
 
 The two schemes share one binding: they differ in the interior edge pass and in the
@@ -38,8 +37,9 @@ Where they live (one responsibility each; every template registers itself in
 - :mod:`~unsgran.numerics.active`: the quiet (empty) cells the passes skip;
 - :mod:`~unsgran.numerics.edge_flux`: the flux of one interior edge (first order and
   reconstructed);
-- :mod:`~unsgran.numerics.rest`: static friction of resting material (strip test, rest
-  and release passes);
+- :mod:`~unsgran.numerics.rest`: static friction of resting material (rest and release
+  passes; plain Numba functions, called directly);
+- :mod:`~unsgran.numerics.balance`: the hydrostatic fraction of each cell (plain Numba);
 - :mod:`~unsgran.numerics.edge_passes`: the interior edge passes of the two schemes;
 - :mod:`~unsgran.numerics.boundaries`: the wall and open edge passes;
 - :mod:`~unsgran.numerics.gradient`: the second-order gradient pass;
@@ -52,12 +52,22 @@ The module that :mod:`unsgran.numerics.bind` writes imports every name of each o
 
 from __future__ import annotations
 
-from unsgran.numerics import active, boundaries, cells, edge_flux, edge_passes, gradient, rest, templates
+from unsgran.numerics import (
+    active,
+    balance,
+    boundaries,
+    cells,
+    edge_flux,
+    edge_passes,
+    gradient,
+    rest,
+    templates,
+)
 from unsgran.numerics.templates import TEMPLATES
 
 #: The modules that hold kernel templates and helpers, lowest layer first: importing
 #: them registers their templates in :data:`TEMPLATES`; the bound module imports every
 #: name of each, and their sources key the cache.
-MODULES = (templates, active, edge_flux, boundaries, rest, edge_passes, gradient, cells)
+MODULES = (templates, active, edge_flux, balance, boundaries, rest, edge_passes, gradient, cells)
 
 __all__ = ["MODULES", "TEMPLATES"]

@@ -1,8 +1,30 @@
-"""Static friction of resting material: the per-edge strip test of the wave-propagation
-edge pass and the cell-level rest and release passes.
+"""Static friction of resting material, cell by cell: the rest and release passes of the
+wave-propagation scheme.
 
-Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
-and compiled.
+The edge pass computes every edge as in motion (its fluctuations carry the pressure,
+gravity and bed forces, :mod:`unsgran.numerics.edge_flux`). Static friction then acts on
+the cells at rest (velocity exactly 0) as a whole: the force of all its edges, summed as
+a vector, is weighed against its static friction capacity tau_s A (:func:`rest_held`).
+
+- A held cell keeps zero momentum (the cell pass sets it), and no mass crosses its
+  resting edges: the friction balances the force, so a deposit below its angle of
+  repose produces no motion because the balance says so.
+- A cell that is not held is released: it keeps the fluctuations the edge pass gave it,
+  the very forces of the moving scheme, so a layer above its angle of repose starts at
+  once with the acceleration of the moving scheme.
+
+Each cell has one stress state: its own pressure coefficient kg, from its own earth-
+pressure coefficient at zero divergence, on all its edges. On an edge between two
+resting wet cells (a *resting edge*) the force the edge carries, the sum J of its two
+fluctuations, is internal to the resting body; how it divides between the two cells is
+statically indeterminate: the Riemann solver divides the jump of the interface
+pressure by wave speeds, a split made for moving states. The rest test divides that
+jump in proportion to the cells' static friction capacities instead (a thin residue
+next to a thick deposit takes little of it), while each cell keeps its own gravity and
+its own edge pressure (:func:`rest_fluctuation`): a uniform layer, with no pressure
+jump, is weighed with exactly each cell's own weight, and a resting body holds where its
+friction as a whole can hold it. Where the other side is dry, the cell takes the edge's
+own fluctuation (the front's pressure against nothing).
 """
 
 from __future__ import annotations
@@ -10,31 +32,27 @@ from __future__ import annotations
 from numba import njit, prange
 
 from unsgran.numerics.active import is_quiet, quiet_edge
-from unsgran.numerics.edge_flux import half_cell_source, potential_drop
 from unsgran.numerics.layout import (
     C_AREA,
-    C_GN,
-    E_LEN,
     E_NL1,
     E_NL2,
     E_NR1,
     E_NR2,
+    F_DL,
+    F_DR,
+    F_MASS,
     F_ML1,
     F_ML2,
     F_MR1,
     F_MR2,
+    F_PORE,
     P_H,
-    P_KG,
-    P_LAM,
     P_TAUS,
     P_U1,
     P_U2,
-    RE_H,
 )
-from unsgran.numerics.templates import block, earth_pressure_range, n_blocks, template
-
-# Resting layers up to this many times h_dry are held by the edge test alone (rest_pass).
-FILM = 100.0
+from unsgran.numerics.riemann import H_EPS
+from unsgran.numerics.templates import block, from_edge, n_blocks, zero_edge
 
 
 @njit(cache=True, inline="always")
@@ -47,53 +65,21 @@ def both_at_rest(prim, left, right):
     )
 
 
-@template(parallel=False, inline=True)
-def rest_force_range(prim, cgeo, left, right, dphi, epress):
-    """(z_min, z_max) [m^3/s^2]: the net normal force per unit edge length on the strip
-    between two resting centroids, f(q_R) - f(q_L) - dx S, over the earth-pressure
-    coefficients admitted at rest (the stress of a Coulomb material at rest is
-    indeterminate between the active and the passive value)."""
-    hl = prim[left, P_H]
-    hr = prim[right, P_H]
-    k_min, k_max = earth_pressure_range(epress)
-    lo_l, hi_l = rest_pressure_range(prim, cgeo, left, k_min, k_max)
-    lo_r, hi_r = rest_pressure_range(prim, cgeo, right, k_min, k_max)
-    gravity = 0.5 * (hl + hr) * dphi
-    z_min = 0.5 * (lo_r * hr * hr - hi_l * hl * hl) + gravity
-    z_max = 0.5 * (hi_r * hr * hr - lo_l * hl * hl) + gravity
-    return z_min, z_max
-
-
 @njit(cache=True, inline="always")
-def rest_pressure_range(prim, cgeo, c, k_min, k_max):
-    """The pressure coefficient KG = ((1-lambda) k + lambda) g_n [m/s^2] of cell c for the
-    smallest and the largest earth-pressure coefficient admitted at rest."""
-    lam = prim[c, P_LAM]
-    gn = cgeo[c, C_GN]
-    return ((1.0 - lam) * k_min + lam) * gn, ((1.0 - lam) * k_max + lam) * gn
+def is_resting_edge(prim, edge_cells, n_interior, e):
+    """True for an interior edge whose two cells are at rest, at least one of them wet."""
+    if e >= n_interior:
+        return False
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    return both_at_rest(prim, left, right) and max(prim[left, P_H], prim[right, P_H]) > H_EPS
 
 
-@template(parallel=True)
-def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry,
-              epress, second, recon, eflux, rate, held, quiet):  # fmt: skip
-    """Which resting cells the static friction holds as a whole (``held``: 1 held, 0 not,
-    2 not held with its forces weighed flat at order 2; see :func:`rest_held`; quiet
-    cells are skipped, :mod:`unsgran.numerics.active`).
-
-    The edge test of :func:`wp_edge` weighs each edge's strip on its own, along the line
-    between the centroids, against the full friction of that strip: an edge oblique to
-    the slope sees only part of the downslope force, so every edge of a cell can pass
-    while the cell, whose friction bounds the force in all directions together, cannot
-    hold (a layer on a slope just steeper than the friction angle would never start).
-    So per resting wet cell the force of all its edges is summed as a vector: what the
-    passes stored, and for each held edge the force it would put on the cell
-    (:func:`rest_force`), less what the walls take (their normal reaction, where the
-    force pushes into them); the cell is held if that force is within its static
-    friction times its area. Moving cells: 0. Films up to FILM times the dry thickness
-    (0.1 mm by default, below a grain): 1, as the edge test alone decides (a micron
-    residue left on a slope steeper than the friction angle would otherwise stop and
-    start without end instead of freezing; its volume is negligible).
-    """
+@njit(cache=True, parallel=True)
+def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, eflux, held,
+              quiet):  # fmt: skip
+    """Which cells their static friction holds (``held`` (n_cell,) uint8: 1 held, 0 not;
+    see :func:`rest_held`); quiet cells are skipped (:mod:`unsgran.numerics.active`)."""
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
@@ -101,48 +87,36 @@ def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
             if is_quiet(quiet, c):
                 continue
             held[c] = rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior,
-                                n_wall_end, h_dry, epress, second, recon, eflux, rate, c)  # fmt: skip
+                                n_wall_end, eflux, c)  # fmt: skip
 
 
-@template(parallel=False, inline=True)
-def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry,
-              epress, second, recon, eflux, rate, c):  # fmt: skip
-    """1 if the static friction holds cell c as a whole, else 0, or 2 where its forces were
-    weighed flat (see :func:`rest_pass`).
+@njit(cache=True, inline="always")
+def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, eflux, c):
+    """1 if cell c is wet, at rest, and its static friction holds the force of its edges.
 
-    At order 2 the held edges' forces are those of the reconstructed midpoint states
-    (:func:`rest_force`); they balance only summed over all three edges, since each
-    carries the cell's own pressure. Where the reconstruction falls back to first order
-    at some edge (a negative h_e: a thin cell at a front), every edge is weighed with
-    h_e = h (``flat``: only the half cells' gravity), as a mix would leave the pressure
-    of the reconstructed edges unbalanced (a 0.13 mm margin cell next to a 2.3 mm cell
-    felt 0.91 mm of interface pressure against none at its fronts, more than its
-    friction holds, and the margin of a pile at rest spread at 1 m/s).
+    The force is the sum over its edges of what the edge pass gave it, except on resting
+    edges to a wet cell, where it is the cell's share of the edge's force
+    (:func:`rest_fluctuation`); walls take the part of it that pushes into them (their
+    reaction is whatever holds the material back). Held if the force is at most tau_s A,
+    the static friction capacity of the cell.
     """
-    if prim[c, P_H] <= FILM * h_dry:
-        return 1
-    if prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
+    if prim[c, P_H] <= H_EPS or prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
         return 0
-    flat = False  # order 2: a reconstruction that falls back at some edge is used at none
-    if second:
-        for k in range(3):
-            if recon[cell_edges[c, k], cell_edge_side[c, k], RE_H] < 0.0:
-                flat = True
     f1 = 0.0
     f2 = 0.0
     for k in range(3):
         e = cell_edges[c, k]
         side = cell_edge_side[c, k]
-        if is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
-            g1, g2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, flat, e, side)
-            f1 += g1
-            f2 += g2
-        elif side == 0:  # what the passes stored (the cell pass subtracts fluctuations)
-            f1 -= eflux[e, F_ML1]
-            f2 -= eflux[e, F_ML2]
+        if is_resting_edge(prim, edge_cells, n_interior, e) and prim[edge_cells[e, 1 - side], P_H] > H_EPS:
+            g1, g2 = rest_fluctuation(prim, egeo, edge_cells, eflux, e, side)
+        elif side == 0:
+            g1 = eflux[e, F_ML1]
+            g2 = eflux[e, F_ML2]
         else:
-            f1 -= eflux[e, F_MR1]
-            f2 -= eflux[e, F_MR2]
+            g1 = eflux[e, F_MR1]
+            g2 = eflux[e, F_MR2]
+        f1 -= g1  # the cell pass subtracts fluctuations
+        f2 -= g2
     for k in range(3):  # walls take the part of the force that pushes into them
         e = cell_edges[c, k]
         if n_interior <= e < n_wall_end:
@@ -152,88 +126,57 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
                 f2 -= into * egeo[e, E_NL2]
     if f1 * f1 + f2 * f2 <= (prim[c, P_TAUS] * cgeo[c, C_AREA]) ** 2:
         return 1
-    return 2 if flat else 0
-
-
-@template(parallel=True)
-def release_pass(prim, cgeo, egeo, edge_cells, n_interior, h_dry, epress, second, recon, held, eflux,
-                 rate, quiet):  # fmt: skip
-    """Give the resting cells :func:`rest_pass` does not hold the force of their held edges,
-    as momentum only: the edges stay without waves and mass flux, the cell pass weighs
-    the force against the friction, and the material moves from the next step on (were
-    the edges recomputed instead, a cell the friction still stops would pass mass on
-    while at rest, and a deposit would creep)."""
-    for b in prange(n_blocks(n_interior)):
-        start, stop = block(b, n_interior)
-        for e in range(start, stop):
-            if quiet_edge(quiet, edge_cells, e):
-                continue
-            if not is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
-                continue
-            for side in range(2):
-                c = edge_cells[e, side]
-                if held[c] == 1:
-                    continue
-                flat = held[c] == 2
-                f1, f2 = rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, flat, e, side)
-                if side == 0:
-                    eflux[e, F_ML1] = -f1  # the cell pass subtracts fluctuations
-                    eflux[e, F_ML2] = -f2
-                else:
-                    eflux[e, F_MR1] = -f1
-                    eflux[e, F_MR2] = -f2
+    return 0
 
 
 @njit(cache=True, inline="always")
-def is_held_edge(prim, edge_cells, n_interior, h_dry, rate, e):
-    """True for an interior edge between two wet cells that the rest test of
-    :func:`wp_edge` held (no wave). Held edges to a dry cell (a front at rest) are left
-    out of the cell-level test: once the cell moves, the dry-bed waves of the edge take
-    over; a front pressure given as momentum without the mass the waves would let go
-    threw the front cell forward."""
-    if e >= n_interior or rate[e] != 0.0:
-        return False
+def rest_fluctuation(prim, egeo, edge_cells, eflux, e, side):
+    """The fluctuation of resting edge e into the cell on ``side`` (in its frame) as the
+    rest test weighs it: the edge pass's own, with the jump of the interface pressure
+    (``F_DL + F_DR``, the Riemann solver's fluctuations between the two edge states) divided
+    between the two cells in proportion to their static friction capacities (half each if
+    both are 0) instead of by wave speeds. The rest of the fluctuation, the cell's own
+    edge pressure against its centroid's and the gravity of its half cell, stays its own."""
+    d_l = eflux[e, F_DL]
+    d_r = eflux[e, F_DR]
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
-    return both_at_rest(prim, left, right) and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry
-
-
-@template(parallel=False, inline=True)
-def rest_force(prim, cgeo, egeo, edge_cells, epress, second, recon, flat, e, side):
-    """Force per density [m^4/s^2] of held edge e on the resting cell on ``side``, in its
-    frame, as the scheme would apply it (at order 2 with ``flat``: with h_e = h, the half
-    cell's gravity only; see :func:`rest_held`).
-
-    Order 2 (:func:`reconstructed_edge`): the pressure of the cell's reconstructed
-    midpoint state against its own plus the source of its half cell, (kg/2)(h_e^2 - h_c^2)
-    + (h_c + h_e)/2 (Phi_e - Phi_c), along the outward normal (zero for a lake at rest,
-    the half cell's own gravity for a uniform layer). Order 1: the edge's strip force
-    f(q_R) - f(q_L) - dx S, at the earth-pressure coefficient closest to balance, shared
-    between the two cells in proportion to their static friction (half each in a uniform
-    layer, as the waves of a resting pair split it; a thin residue next to a thick
-    deposit takes little)."""
-    c = edge_cells[e, side]
-    if side == 0:
-        n1 = egeo[e, E_NL1]
-        n2 = egeo[e, E_NL2]
-    else:
-        n1 = egeo[e, E_NR1]
-        n2 = egeo[e, E_NR2]
-    if second:
-        h = prim[c, P_H]
-        h_e = recon[e, side, RE_H]
-        if h_e < 0.0 or flat:  # as the edge would: first order, the half cell's drop at h
-            h_e = h
-        source = half_cell_source(c, e, h, h_e, cgeo, egeo, 1.0)
-        z = egeo[e, E_LEN] * (0.5 * prim[c, P_KG] * (h_e * h_e - h * h) + source)
-        if side == 0:  # outward normal: n for the left cell, -n for the right
-            return -z * n1, -z * n2
-        return z * n1, z * n2
-    left = edge_cells[e, 0]
-    right = edge_cells[e, 1]
-    dphi, gn_mean = potential_drop(cgeo, left, right)
-    z_min, z_max = rest_force_range(prim, cgeo, left, right, dphi, epress)
     capacity = prim[left, P_TAUS] + prim[right, P_TAUS]
-    share = prim[c, P_TAUS] / capacity if capacity > 0.0 else 0.5
-    z = share * egeo[e, E_LEN] * min(max(0.0, z_min), z_max)
-    return -z * n1, -z * n2
+    share = prim[edge_cells[e, side], P_TAUS] / capacity if capacity > 0.0 else 0.5
+    if side == 0:
+        d1, d2 = from_edge(share * (d_l + d_r) - d_l, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
+        return eflux[e, F_ML1] + d1, eflux[e, F_ML2] + d2
+    d1, d2 = from_edge(share * (d_l + d_r) - d_r, 0.0, egeo[e, E_NR1], egeo[e, E_NR2])
+    return eflux[e, F_MR1] + d1, eflux[e, F_MR2] + d2
+
+
+@njit(cache=True, parallel=True)
+def release_pass(prim, edge_cells, n_interior, held, eflux, rate, quiet):
+    """Apply the rest test's outcome to the edges (the cell pass zeroes the momentum of
+    the held cells).
+
+    On a resting edge with a held side no mass or pore flux crosses (a held deposit does
+    not creep); where each side is held or dry, the edge carries nothing at all, not even
+    a wave speed, so a body at rest does not limit the time step. Boundary edges of held
+    cells carry nothing either."""
+    n_edge = edge_cells.shape[0]
+    for b in prange(n_blocks(n_edge)):
+        start, stop = block(b, n_edge)
+        for e in range(start, stop):
+            left = edge_cells[e, 0]
+            if e >= n_interior:
+                if held[left] == 1:
+                    zero_edge(eflux, rate, e)
+                continue
+            if quiet_edge(quiet, edge_cells, e) or not is_resting_edge(prim, edge_cells, n_interior, e):
+                continue
+            right = edge_cells[e, 1]
+            if held[left] != 1 and held[right] != 1:
+                continue
+            if (held[left] == 1 or prim[left, P_H] <= H_EPS) and (
+                held[right] == 1 or prim[right, P_H] <= H_EPS
+            ):
+                zero_edge(eflux, rate, e)
+            else:
+                eflux[e, F_MASS] = 0.0
+                eflux[e, F_PORE] = 0.0

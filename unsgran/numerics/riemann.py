@@ -1,24 +1,22 @@
-"""HLLC and HLL approximate Riemann solvers with sources folded in, as Numba functions.
+"""HLLC and HLL approximate Riemann solvers for the homogeneous edge problem, as Numba functions.
 
 Both solve the 1-D problem normal to an edge, each side given by its thickness h [m],
 normal and tangential velocity un, ut [m/s], specific pore variable p and pressure
-coefficient kg [m/s^2] (wave speed c = sqrt(kg h)), plus the source folded into the
-edge: ``dphi`` [m^2/s^2], the drop of the potential g z + g_n b from the left to the right
-centroid, and ``gn`` [m/s^2] the mean normal gravity.
+coefficient kg [m/s^2] (wave speed c = sqrt(kg h)).
 
-Wave-propagation form (paper eqs. 18-19, 21-27): the fluctuations into the two cells sum
-to the flux difference minus the source, ``A- + A+ = f(q_R) - f(q_L) - dx S`` with
-``dx S = -hbar dphi`` in the normal momentum, and are carried by the waves ``W1 = q* - q_L``,
-``W3 = q_R - q*`` of the HLL intermediate state built from that same difference (eq. 22
-with f_R - f_L replaced by f_R - f_L - dx S). In the jump q_R - q_L the thickness jump is
-taken relative to the jump the potential supports at rest, ``h_R - h_L + dphi/gn``, so a
-lake at rest produces no wave at all. With dphi = 0 both reduce to the classical
-HLLC / HLL solvers, which is what the fractional-step reference scheme uses.
+They return the fluctuations of the homogeneous problem, ``A- = F - f(q_L)`` and
+``A+ = f(q_R) - F`` with F the HLLC / HLL flux, carried by the waves ``W1 = q* - q_L``,
+``W3 = q_R - q*`` of the HLL intermediate state (paper eq. 22). The source is not folded
+in here: the wave-propagation scheme balances it against the pressure of the edge
+states it gives the solver (see :mod:`unsgran.numerics.edge_flux` and docs/numerics.md),
+so the solver itself is the classical one, shared with the fractional-step scheme.
 
 HLLC's contact (speed s2, eq. 24) carries the tangential velocity and the pore variable;
-HLL splits those by the HLL flux. Wave speeds (paper 3.2-3.4, sqrt(g h) read as the
-model's c): the exact dry-bed front speeds u -/+ 2c where one side is dry, and between
-two wet states the Einfeldt bounds (which contain the paper's u_L - c_L and u_R + c_R).
+it is upwinded by s2, whose sign is that of the HLL mass flux (s2 = mass flux / h*), so
+the upwinding does not depend on the edge's orientation. HLL splits those by the HLL
+flux. Wave speeds (paper 3.2-3.4, sqrt(g h) read as the model's c): the exact dry-bed
+front speeds u -/+ 2c where one side is dry, and between two wet states the Einfeldt
+bounds (which contain the paper's u_L - c_L and u_R + c_R).
 
 Every solver returns ``(am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, s_max)``: the
 fluctuations into the left and the right cell per unit edge length and the largest
@@ -74,20 +72,15 @@ def physical_flux(h, un, ut, p, kg):
 
 
 @njit(cache=True, inline="always")
-def hll_normal(hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn):
+def hll_normal(hl, unl, hr, unr, fl0, fl1, fr0, fr1, s1, s3):
     """Mass and normal-momentum fluctuations (am_h, am_n, ap_h, ap_n) of the HLL waves."""
     z0 = fr0 - fl0
-    z1 = fr1 - fl1 + 0.5 * (hl + hr) * dphi
+    z1 = fr1 - fl1
     if s1 >= 0.0:
         return 0.0, 0.0, z0, z1
     if s3 <= 0.0:
         return z0, z1, 0.0, 0.0
     dh = hr - hl
-    if dphi != 0.0 and gn > 0.0:
-        # the jump the potential supports at rest, but never more than the layer holds: a
-        # thin layer on a steep slope (h << dz) must not be moved by the bed's height alone
-        lim = max(hl, hr)
-        dh += min(max(dphi / gn, -lim), lim)
     dm = hr * unr - hl * unl
     w = s1 / (s3 - s1)
     am_h = w * (s3 * dh - z0)
@@ -106,17 +99,14 @@ def hll_scalar(s1, s3, ql, qr, fl, fr):
 
 
 @njit(cache=True, inline="always")
-def hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn):
-    """HLLC with the source folded in (paper sec. 3.3, eq. 27)."""
+def hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
+    """HLLC (paper sec. 3.3, eq. 27)."""
     s1, s2, s3 = wave_speeds(hl, unl, kgl, hr, unr, kgr)
     fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, pl, kgl)
     fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, pr, kgr)
-    am_h, am_n, ap_h, ap_n = hll_normal(hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn)
+    am_h, am_n, ap_h, ap_n = hll_normal(hl, unl, hr, unr, fl0, fl1, fr0, fr1, s1, s3)
     mass = fl0 + am_h
-    # Upwinded by the contact speed s2 (the paper's HLLC). With a source folded in, s2 and
-    # the mass flux can disagree in sign (~7 % of random wet pairs; h p may then dip in a
-    # half-cell update, the scheme's draining keeps it positive); upwinding by the mass
-    # flux instead made sliding deposits creep without end, so it is kept as is for now.
+    # Upwinded by the contact speed s2 (the paper's HLLC), of the sign of the mass flux.
     if s2 >= 0.0:
         f_t = mass * (utl if hl > H_EPS else utr)
         f_p = mass * (pl if hl > H_EPS else pr)
@@ -127,12 +117,12 @@ def hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn):
 
 
 @njit(cache=True, inline="always")
-def hll(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr, dphi, gn):
-    """HLL (two waves) with the source folded in (paper sec. 3.2, eq. 23)."""
+def hll(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
+    """HLL (two waves, paper sec. 3.2, eq. 23)."""
     s1, s2, s3 = wave_speeds(hl, unl, kgl, hr, unr, kgr)
     fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, pl, kgl)
     fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, pr, kgr)
-    am_h, am_n, ap_h, ap_n = hll_normal(hl, unl, kgl, hr, unr, kgr, fl0, fl1, fr0, fr1, s1, s3, dphi, gn)
+    am_h, am_n, ap_h, ap_n = hll_normal(hl, unl, hr, unr, fl0, fl1, fr0, fr1, s1, s3)
     f_t = hll_scalar(s1, s3, hl * utl, hr * utr, fl2, fr2)
     f_p = hll_scalar(s1, s3, hl * pl, hr * pr, fl3, fr3)
     return am_h, am_n, f_t - fl2, f_p - fl3, ap_h, ap_n, fr2 - f_t, fr3 - f_p, max(abs(s1), abs(s3))

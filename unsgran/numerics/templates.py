@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 # Placeholders for the seams; bind.py replaces them by real Numba functions.
-riemann = basal_stress = earth_pressure = earth_pressure_range = pore_ratio = pore_relax = None
+riemann = basal_stress = earth_pressure = pore_ratio = pore_relax = None
 #: template name -> (the plain function, parallel, inline), filled by :func:`template`
 TEMPLATES: dict[str, tuple[object, bool, bool]] = {}
 

@@ -1,12 +1,9 @@
 """Earth-pressure coefficient k as a function of the velocity divergence.
 
 Signature ``earth_pressure(div, params) -> k``; div [1/s] is the cell's velocity
-divergence from the previous step's edge velocities (lagged by one step).
-
-Every law ``f`` comes with ``f_range(params) -> (k_min, k_max)``: the coefficients a
-material at rest may take. At rest the stress state is indeterminate (Savage & Hutter
-1989: anywhere between the active and the passive limit), so a deposit stays at rest
-wherever some admissible k balances gravity within the static basal friction.
+divergence from the previous step's edge velocities (lagged by one step), exactly 0 in
+a body at rest or in uniform flow (:func:`unsgran.numerics.cells.update_cell`). A cell
+has one k on all its edges; at rest that of div = 0.
 """
 
 from __future__ import annotations
@@ -36,12 +33,6 @@ def active_passive(div, params):
     if rate > 0.0:
         limit = 1.0 + (limit - 1.0) * min(1.0, abs(div) / rate)
     return limit
-
-
-@njit(cache=True, inline="always")
-def active_passive_range(params):
-    """(k_min, k_max) at rest: between the active and the passive coefficient."""
-    return min(params[0], params[1]), max(params[0], params[1])
 
 
 def savage_hutter_coefficients(phi_int_deg: float, phi_bed_deg: float) -> tuple[float, float]:

@@ -1,0 +1,59 @@
+"""The hydrostatic fraction alpha of each wet cell: how much of its potential the
+first-order wave-propagation edges balance against the pressure (see
+:func:`unsgran.numerics.edge_flux.balanced_state` and docs/numerics.md).
+
+alpha is the least-squares slope of the thickness against the potential over the
+cell's wet neighbours, measured in metres of head (phi = Phi / kg, Phi = g z + g_n b):
+
+    alpha = clip(-sum(dh dphi) / sum(dphi^2), 0, 1),
+
+with dh and dphi the differences from the cell to each neighbour. A lake at rest (h +
+phi constant) gives alpha = 1, the hydrostatic reconstruction, under which it stays at
+rest exactly; a layer of uniform thickness on a plane gives alpha = 0, under which every
+cell feels exactly its own weight along the bed. Where no wet neighbour differs in
+potential (a horizontal bed, an isolated cell), alpha = 1: the two forms then agree or
+only the hydrostatic one keeps the cell's thickness non-negative at its edges.
+"""
+
+from __future__ import annotations
+
+from numba import njit, prange
+
+from unsgran.numerics.active import is_quiet
+from unsgran.numerics.edge_flux import cell_potential
+from unsgran.numerics.layout import P_H, P_KG
+from unsgran.numerics.templates import block, n_blocks
+
+
+@njit(cache=True, parallel=True)
+def balance_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, quiet, balance):
+    """Write alpha [-] of every cell but the quiet ones into ``balance`` (n_cell,)."""
+    n_cell = prim.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if is_quiet(quiet, c):
+                continue
+            balance[c] = hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, c)
+
+
+@njit(cache=True, inline="always")
+def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, c):
+    """alpha of cell c (see the module docstring); 1 for a dry cell."""
+    h = prim[c, P_H]
+    kg = prim[c, P_KG]
+    if h <= 0.0 or kg <= 0.0:
+        return 1.0
+    phi_c = cell_potential(cgeo, c)
+    num = 0.0
+    den = 0.0
+    for k in range(3):
+        o = edge_cells[cell_edges[c, k], 1 - cell_edge_side[c, k]]
+        if o < 0 or prim[o, P_H] <= 0.0:
+            continue
+        dphi = (cell_potential(cgeo, o) - phi_c) / kg
+        num -= (prim[o, P_H] - h) * dphi
+        den += dphi * dphi
+    if den <= 0.0:
+        return 1.0
+    return min(max(num / den, 0.0), 1.0)
