@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import tomllib
+import warnings
 from pathlib import Path
 
 import pytest
@@ -116,3 +117,21 @@ def test_output_times_replace_the_interval():
     case = Case.from_dict(case_with("time", output_times=[0.75, 0.25, 0.25]))
     assert output_times(case).tolist() == [0.0, 0.25, 0.75, 1.0]  # sorted, 0 and end added
     assert output_times(Case.from_dict(BASE)).tolist() == [0.0, 0.5, 1.0]
+
+
+def test_internal_friction_set_for_a_dry_material_warns():
+    """The cross-slope internal-friction term exists for the Iverson-Denlinger material
+    only: a dry case that asks for it is told so, not left to believe it acts."""
+    data = {
+        "mesh": {"file": "m.msh"},
+        "release": {"expression": "0.1"},
+        "material": {"model": "savage-hutter", "phi_bed": 30.0},
+        "time": {"end": 1.0, "output_interval": 0.5},
+        "physics": {"internal_friction": True},
+    }
+    with pytest.warns(UserWarning, match="internal_friction = true does nothing"):
+        Case.from_dict(data)
+    quiet = dict(data, physics={})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Case.from_dict(quiet)

@@ -4,23 +4,19 @@ A state is (h, u_n, u_t, p, kg): thickness [m], normal and tangential velocity [
 specific pore variable and pressure coefficient [m/s^2]; dry sides (h = 0) carry no
 velocity, as in the scheme (cells below h_dry have none). Checked for HLLC and HLL:
 
-- consistency: equal states and no source give no waves (mass and normal momentum
-  exactly, the HLL-averaged tangential and pore fluxes to round-off) and s_max = |u| + c;
-- conservation (the f-wave property, paper eq. 18): A- + A+ = f_R - f_L - dx S;
+- consistency: equal states give no waves (mass and normal momentum exactly, the
+  HLL-averaged tangential and pore fluxes to round-off) and s_max = |u| + c;
+- conservation (the f-wave property, paper eq. 18): A- + A+ = f_R - f_L (the solvers are
+  homogeneous: the scheme balances the source against the edge states it gives them,
+  tests/test_properties_scheme.py checks that edge with the source);
 - rotation invariance of the edge problem: turning the edge by 180 degrees (left and right
-  swapped, normal velocities and the potential drop negated) mirrors the fluctuations,
-  and reversing the edge tangent negates only the tangential components — so a solution
-  cannot depend on how an edge happens to be oriented;
+  swapped, normal velocities negated) mirrors the fluctuations, and reversing the edge
+  tangent negates only the tangential components, so a solution cannot depend on how an
+  edge happens to be oriented (HLLC's contact is upwinded by s2, whose sign is that of
+  the mass flux);
 - positivity: each fluctuation over half a cell at the CFL step leaves h >= 0, and the
   transported pore variable h p >= 0;
 - wave ordering s1 <= s2 <= s3.
-
-Known defect (xfail, strict: remove the marks once fixed). With a potential drop folded in
-(dphi != 0) HLLC's contact speed s2 and the mass flux can disagree in sign (~7 % of random
-wet pairs); the contact-carried tangential momentum and pore variable then come from the
-downwind side, and turning the edge changes the result. Upwinding by the mass flux fixes
-these properties but made sliding deposits creep without end
-(tests/test_verification_sliding.py), so it is not applied yet.
 """
 
 from __future__ import annotations
@@ -49,12 +45,8 @@ def states(draw):
     return h, un, ut, draw(st.floats(0.0, 1.0)), draw(st.floats(0.5, 10.0))
 
 
-potential_drop = st.one_of(st.just(0.0), st.floats(-5.0, 5.0))
-
-
-def solve(name, left, right, dphi=0.0) -> np.ndarray:
-    gn = 0.5 * (left[4] + right[4])
-    return np.array(SOLVERS[name](*left, *right, dphi, gn))
+def solve(name, left, right) -> np.ndarray:
+    return np.array(SOLVERS[name](*left, *right))
 
 
 def flux(state) -> np.ndarray:
@@ -71,18 +63,6 @@ def wave_scale(out, left, right) -> float:
     return abs(out[8]) * float(states.max()) + scale_of(flux(left), flux(right))
 
 
-CONTACT_UPWIND_DEFECT = pytest.mark.xfail(
-    strict=True,
-    reason="HLLC upwinds the contact by s2, not by the mass flux, when dphi != 0 (module docstring)",
-)
-SOLVER_SOURCE = [
-    pytest.param("hllc", True, marks=CONTACT_UPWIND_DEFECT, id="hllc-dphi"),
-    pytest.param("hllc", False, id="hllc"),
-    pytest.param("hll", True, id="hll-dphi"),
-    pytest.param("hll", False, id="hll"),
-]
-
-
 @pytest.mark.parametrize("name", SOLVERS)
 @PROPERTY
 @given(state=states())
@@ -97,41 +77,36 @@ def test_equal_states_make_no_waves(name, state):
 
 @pytest.mark.parametrize("name", SOLVERS)
 @PROPERTY
-@given(left=states(), right=states(), dphi=potential_drop)
-def test_fluctuations_sum_to_the_flux_difference_minus_the_source(name, left, right, dphi):
-    out = solve(name, left, right, dphi)
+@given(left=states(), right=states())
+def test_fluctuations_sum_to_the_flux_difference(name, left, right):
+    out = solve(name, left, right)
     expected = flux(right) - flux(left)
-    expected[1] += 0.5 * (left[0] + right[0]) * dphi
     total = out[:4] + out[4:8]
     assert np.abs(total - expected).max() <= 1e-13 * (wave_scale(out, left, right) + scale_of(expected))
 
 
-@pytest.mark.parametrize(("name", "with_source"), SOLVER_SOURCE)
+@pytest.mark.parametrize("name", SOLVERS)
 @PROPERTY
-@given(left=states(), right=states(), drop=st.floats(-5.0, 5.0))
-# A case that shows the defect (found by Hypothesis: resting equal layers with different
-# pore variables and a potential drop), so the strict xfail does not hang on the draw.
-@example(left=(1.0, 0.0, 0.0, 0.0, 1.0), right=(1.0, 0.0, 0.0, 1.0, 1.0), drop=1.0)
-def test_turning_the_edge_mirrors_the_fluctuations(name, with_source, left, right, drop):
-    dphi = drop if with_source else 0.0
-    out = solve(name, left, right, dphi)
+@given(left=states(), right=states())
+# resting equal layers with different pore variables: HLLC's contact at s2 = 0
+@example(left=(1.0, 0.0, 0.0, 0.0, 1.0), right=(1.0, 0.0, 0.0, 1.0, 1.0))
+def test_turning_the_edge_mirrors_the_fluctuations(name, left, right):
+    out = solve(name, left, right)
     turned = (
         (right[0], -right[1], right[2], right[3], right[4]),
         (left[0], -left[1], left[2], left[3], left[4]),
     )
-    back = solve(name, *turned, -dphi)
+    back = solve(name, *turned)
     expected = np.array([out[4], -out[5], out[6], out[7], out[0], -out[1], out[2], out[3], out[8]])
-    # round-off relative to the largest entry (with a source the momentum fluctuations can
-    # exceed the wave-speed scale by far)
     assert np.abs(back - expected).max() <= 1e-13 * max(wave_scale(out, left, right), np.abs(out[:8]).max())
 
 
 @pytest.mark.parametrize("name", SOLVERS)
 @PROPERTY
-@given(left=states(), right=states(), dphi=potential_drop)
-def test_reversing_the_edge_tangent_negates_only_the_tangential_part(name, left, right, dphi):
-    out = solve(name, left, right, dphi)
-    flipped = solve(name, *[(s[0], s[1], -s[2], s[3], s[4]) for s in (left, right)], dphi)
+@given(left=states(), right=states())
+def test_reversing_the_edge_tangent_negates_only_the_tangential_part(name, left, right):
+    out = solve(name, left, right)
+    flipped = solve(name, *[(s[0], s[1], -s[2], s[3], s[4]) for s in (left, right)])
     sign = np.array([1, 1, -1, 1, 1, 1, -1, 1, 1])
     assert np.array_equal(flipped, sign * out)
 
@@ -161,18 +136,12 @@ def test_wave_speeds_are_ordered(left, right):
         assert s1 == s2 == s3 == 0.0
 
 
-@pytest.mark.parametrize(("name", "with_source"), [p for p in SOLVER_SOURCE if "dphi" not in p.id])
+@pytest.mark.parametrize("name", SOLVERS)
 @PROPERTY
-@given(left=states(), right=states(), drop=st.floats(-5.0, 5.0))
-def test_half_cell_updates_keep_the_pore_variable_non_negative(name, with_source, left, right, drop):
-    """(h p)_L - (2 dt/dx) A-_p >= 0 and the same on the right, dt = dx / (2 s_max).
-
-    Only for the homogeneous solvers: with a potential drop folded in, one interface alone
-    is not positive for h (tests/test_verification_riemann.py), nor then for h p, which
-    moves with the mass; the scheme keeps both non-negative by draining, which scales the
-    pore flux with the mass flux (tests/test_properties_scheme.py)."""
-    dphi = drop if with_source else 0.0
-    out = solve(name, left, right, dphi)
+@given(left=states(), right=states())
+def test_half_cell_updates_keep_the_pore_variable_non_negative(name, left, right):
+    """(h p)_L - (2 dt/dx) A-_p >= 0 and the same on the right, dt = dx / (2 s_max)."""
+    out = solve(name, left, right)
     if out[8] == 0.0:
         return
     lam = 1.0 / out[8]

@@ -1,11 +1,11 @@
-"""The edge Riemann solvers (HLLC, HLL with sources folded in), called directly.
+"""The edge Riemann solvers (HLLC, HLL), called directly, and the scheme around them.
 
 The Numba functions of :mod:`unsgran.numerics.riemann` are callable from Python. Checked
-(DESIGN.md 5, "Riemann solvers"):
+(docs/verification.md, "Riemann solvers"):
 
 - consistency: equal states give zero fluctuations and the physical flux; the two
-  fluctuations always sum to ``f(q_R) - f(q_L) - dx S`` with ``dx S = -hbar dphi`` in the
-  normal momentum (the f-wave property of paper eq. 18);
+  fluctuations always sum to ``f(q_R) - f(q_L)`` (the f-wave property of paper eq. 18;
+  the solvers are homogeneous, the scheme balances the source around them);
 - rotation invariance of the whole scheme: the same flow on a mesh rotated in the x-y
   plane gives the rotated result;
 - positivity: each fluctuation, applied over half a cell with the CFL step, leaves a
@@ -54,7 +54,7 @@ def fluxes(h, un, ut, p, kg):
 
 @pytest.mark.parametrize("name", SOLVERS)
 def test_equal_states_give_zero_fluctuations_and_the_physical_flux(name):
-    """f(q, q) = f(q): with dphi = 0 and equal states nothing jumps, so both fluctuations
+    """f(q, q) = f(q): with equal states nothing jumps, so both fluctuations
     vanish and the numerical flux f_L + A- is the physical flux. Mass and normal momentum
     are exact (their jumps are computed from identical numbers); the HLL average of the
     tangential and pore fluxes, (s3 f - s1 f) / (s3 - s1), may differ from f by round-off:
@@ -63,7 +63,7 @@ def test_equal_states_give_zero_fluctuations_and_the_physical_flux(name):
     rng = np.random.default_rng(1)
     (h, un, ut, p, kg), _ = random_states(rng, 200)
     for i in range(len(h)):
-        out = solver(h[i], un[i], ut[i], p[i], kg[i], h[i], un[i], ut[i], p[i], kg[i], 0.0, kg[i])
+        out = solver(h[i], un[i], ut[i], p[i], kg[i], h[i], un[i], ut[i], p[i], kg[i])
         am, ap = np.array(out[:4]), np.array(out[4:8])
         f = fluxes(h[i], un[i], ut[i], p[i], kg[i])
         assert am[0] == 0.0 and am[1] == 0.0 and ap[0] == 0.0 and ap[1] == 0.0
@@ -91,7 +91,7 @@ def test_half_cell_updates_stay_non_negative(name):
     gn = G * math.cos(math.radians(30.0))
     worst, worst_case, n_bad = 0.0, None, 0
     for i in range(n):
-        out = solver(hl[i], unl[i], 0.0, 0.0, gn, hr[i], unr[i], 0.0, 0.0, gn, 0.0, gn)
+        out = solver(hl[i], unl[i], 0.0, 0.0, gn, hr[i], unr[i], 0.0, 0.0, gn)
         if out[8] == 0.0:
             continue
         lam = 1.0 / out[8]  # 2 dt / dx with dt = dx / (2 s_max)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -209,7 +210,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "basal_friction": Key((bool,), True, "Coulomb basal friction"),
         "basal_drag": Key((bool,), True, "pore-fluid basal drag -3 v_f mu u / (rho h)"),
         "viscous_diffusion": Key((bool,), True, "viscous diffusion v_f mu h lap(u) / rho"),
-        "internal_friction": Key((bool,), True, "cross-slope internal friction of eqs. (3)-(4)"),
+        "internal_friction": Key(
+            (bool,),
+            True,
+            "cross-slope internal friction of eqs. (3)-(4), for the iverson-denlinger material (a "
+            "dry savage-hutter run has no such term; setting it true there warns)",
+        ),
         "pore_pressure_diffusion": Key((bool,), True, "basal pore-pressure drainage (eq. 5)"),
         "curvature": Key((bool,), True, "bed curvature in the basal normal stress"),
     },
@@ -368,6 +374,14 @@ class Case:
             raise CaseError(f"{source}: unknown section(s) {unknown}; known sections are {list(SCHEMA)}")
         sections = {name: _resolve_section(source, name, data.get(name, {})) for name in SCHEMA}
         _check_consistency(source, sections)
+        physics = data.get("physics", {})
+        if physics.get("internal_friction") is True and sections["material"]["model"] != "iverson-denlinger":
+            warnings.warn(
+                f"{source}: [physics] internal_friction = true does nothing for the dry "
+                f"{sections['material']['model']} material: the cross-slope internal friction term "
+                "is implemented for model = 'iverson-denlinger' only; remove the key to silence this",
+                stacklevel=2,
+            )
         return cls(source=source, base_dir=Path(base_dir), sections=sections)
 
 
