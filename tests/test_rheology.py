@@ -54,14 +54,10 @@ def quad_means(sim: Simulation, order: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def steady_layer(rheology, theta_deg, h0, length, n_along, t_end, scheme, order=1):
     """Run a uniform layer released at rest; returns (speeds of the quads still at h0 at
-    t_end, their speeds 0.5 s earlier, the fraction of quads still at h0).
-
-    The fractional-step scheme, and wave propagation at second order (half-cell sources,
-    walls included), keep the uniform layer cell by cell. First-order wave propagation
-    does not on this triangulation: the two triangles of each quad take thicknesses apart
-    (the folded centroid-to-centroid gravity source is shared differently through their
-    differently oriented edges; 2.7 % at Froude 2 for the Voellmy case, 15 % at Froude 1.5
-    for the mu(I) case) while their mean stays h0 exactly. So the comparison is per quad.
+    t_end, their speeds 0.5 s earlier, the fraction of quads still at h0), after checking
+    that the two triangles of each of those quads have the same thickness within 0.5 %
+    (every scheme keeps a uniform layer uniform cell by cell: the edges give each
+    triangle its own weight along the bed).
     """
     strip = chute_strip(length, n_along, uniform_slope(theta_deg, length))
     sim = simulation(strip.mesh, rheology, {"east": "open"}, scheme, order)
@@ -72,6 +68,9 @@ def steady_layer(rheology, theta_deg, h0, length, n_along, t_end, scheme, order=
     sim.run(np.array([t_end]))
     h, speed = quad_means(sim, order)
     untouched = np.abs(h - h0) <= 1e-9 * h0
+    cells = sim.q[order, H].reshape(-1, 2)[untouched]
+    spread = float(np.abs(cells / h0 - 1.0).max())
+    assert spread < 5e-3, f"thickness spread between the triangles of a quad {spread:.2e}"
     return speed[untouched], before[untouched], untouched.mean()
 
 
@@ -88,20 +87,7 @@ def test_voellmy_reaches_the_steady_uniform_speed(scheme):
     assert np.abs(speed - before).max() < 2e-3 * exact, "not yet steady"
 
 
-MU_I_SCHEMES = [
-    ("fractional-step", 1),
-    ("wave-propagation", 2),
-    pytest.param(
-        "wave-propagation",
-        1,
-        marks=pytest.mark.xfail(
-            strict=True,
-            reason="first-order wave propagation's per-triangle thickness pattern in uniform flow on a "
-            "slope (15 % at Froude 1.5) biases the quad-mean steady speed of the strongly h-dependent "
-            "mu(I) law by +3.4 % (measured); second order has none (0.14 %); see docs/rheology.md",
-        ),
-    ),
-]
+MU_I_SCHEMES = [("fractional-step", 1), ("wave-propagation", 1), ("wave-propagation", 2)]
 
 
 @pytest.mark.parametrize("scheme, order", MU_I_SCHEMES)
@@ -111,7 +97,7 @@ def test_mu_i_reaches_the_steady_uniform_speed(scheme, order):
     speed, before, share = steady_layer(MU_I, theta, h0, 8.0, 160, 5.0, scheme, order)
     assert share > 0.1, "too few cells left untouched by the waves from the ends"
     error = np.abs(speed / exact - 1.0).max()
-    assert error < 1e-2, f"mu(I) steady speed off by {error:.2e} (exact {exact:.4f} m/s)"
+    assert error < 5e-3, f"mu(I) steady speed off by {error:.2e} (exact {exact:.4f} m/s)"
     assert np.abs(speed - before).max() < 2e-3 * exact, "not yet steady"
 
 

@@ -29,6 +29,8 @@ own fluctuation (the front's pressure against nothing).
 
 from __future__ import annotations
 
+import math
+
 from numba import njit, prange
 
 from unsgran.numerics.active import is_quiet, quiet_edge
@@ -124,7 +126,7 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
             if into > 0.0:
                 f1 -= into * egeo[e, E_NL1]
                 f2 -= into * egeo[e, E_NL2]
-    if f1 * f1 + f2 * f2 <= (prim[c, P_TAUS] * cgeo[c, C_AREA]) ** 2:
+    if math.hypot(f1, f2) <= prim[c, P_TAUS] * cgeo[c, C_AREA]:  # hypot: no overflow of the squares
         return 1
     return 0
 
