@@ -243,8 +243,8 @@ class Simulation:
                 self.numerics.h_dry, fold, self.model.has_pore_variable, self.recon,
             )  # fmt: skip
         if self._folds:
-            balance_pass(prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self._skip,
-                         self.balance)  # fmt: skip
+            balance_pass(prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells,
+                         self.numerics.h_dry, self._skip, self.balance)  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         resting_edges = self._edge_kernel(
             *args, self.n_interior, self._skip, self.numerics.h_dry, self.phys, self.balance, self.recon,

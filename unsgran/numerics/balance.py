@@ -3,7 +3,7 @@ first-order wave-propagation edges balance against the pressure (see
 :func:`unsgran.numerics.edge_flux.balanced_state` and docs/numerics.md).
 
 alpha is the least-squares slope of the thickness against the potential over the
-cell's wet neighbours, measured in metres of head (phi = Phi / kg, Phi = g z + g_n b):
+cell's wet neighbours (thicker than h_dry), measured in metres of head (phi = Phi / kg, Phi = g z + g_n b):
 
     alpha = clip(-sum(dh dphi) / sum(dphi^2), 0, 1),
 
@@ -21,12 +21,13 @@ from numba import njit, prange
 
 from unsgran.numerics.active import is_quiet
 from unsgran.numerics.edge_flux import cell_potential
+from unsgran.numerics.gradient import ROUND_OFF
 from unsgran.numerics.layout import P_H, P_KG
 from unsgran.numerics.templates import block, n_blocks
 
 
 @njit(cache=True, parallel=True)
-def balance_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, quiet, balance):
+def balance_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, quiet, balance):
     """Write alpha [-] of every cell but the quiet ones into ``balance`` (n_cell,)."""
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
@@ -34,24 +35,35 @@ def balance_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, quiet, bala
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue
-            balance[c] = hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, c)
+            balance[c] = hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c)
 
 
 @njit(cache=True, inline="always")
-def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, c):
-    """alpha of cell c (see the module docstring); 1 for a dry cell."""
+def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c):
+    """alpha of cell c (see the module docstring) over its neighbours thicker than h_dry
+    [m]; 1 for a cell not thicker than h_dry itself.
+
+    The dry threshold is h_dry, as for the momentum, not 0: a neighbour's weight in the
+    fit does not fade with its thickness, so a round-off residue (1e-17 m in one run, 0 in
+    its mirror image) would otherwise switch alpha between 0 and 1. For the same reason a
+    potential difference within the round-off of the potentials (``ROUND_OFF`` of their
+    size: two centroids at the same height) counts as none: its sign is noise, and with
+    it the sign of that neighbour's term."""
     h = prim[c, P_H]
     kg = prim[c, P_KG]
-    if h <= 0.0 or kg <= 0.0:
+    if h <= h_dry or kg <= 0.0:
         return 1.0
     phi_c = cell_potential(cgeo, c)
     num = 0.0
     den = 0.0
     for k in range(3):
         o = edge_cells[cell_edges[c, k], 1 - cell_edge_side[c, k]]
-        if o < 0 or prim[o, P_H] <= 0.0:
+        if o < 0 or prim[o, P_H] <= h_dry:
             continue
-        dphi = (cell_potential(cgeo, o) - phi_c) / kg
+        phi_o = cell_potential(cgeo, o)
+        if abs(phi_o - phi_c) <= ROUND_OFF * (abs(phi_o) + abs(phi_c)):
+            continue
+        dphi = (phi_o - phi_c) / kg
         num -= (prim[o, P_H] - h) * dphi
         den += dphi * dphi
     if den <= 0.0:
