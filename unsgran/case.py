@@ -212,9 +212,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "viscous_diffusion": Key((bool,), True, "viscous diffusion v_f mu h lap(u) / rho"),
         "internal_friction": Key(
             (bool,),
-            True,
-            "cross-slope internal friction of eqs. (3)-(4), for the iverson-denlinger material (a "
-            "dry savage-hutter run has no such term; setting it true there warns)",
+            None,
+            "cross-slope internal friction of eqs. (3)-(4), on unless set false; the term exists for "
+            "the iverson-denlinger material only (set true for a dry savage-hutter one, it warns)",
         ),
         "pore_pressure_diffusion": Key((bool,), True, "basal pore-pressure drainage (eq. 5)"),
         "curvature": Key((bool,), True, "bed curvature in the basal normal stress"),
@@ -374,8 +374,9 @@ class Case:
             raise CaseError(f"{source}: unknown section(s) {unknown}; known sections are {list(SCHEMA)}")
         sections = {name: _resolve_section(source, name, data.get(name, {})) for name in SCHEMA}
         _check_consistency(source, sections)
-        physics = data.get("physics", {})
-        if physics.get("internal_friction") is True and sections["material"]["model"] != "iverson-denlinger":
+        if sections["physics"].get("internal_friction") is True and sections["material"]["model"] != (
+            "iverson-denlinger"
+        ):
             warnings.warn(
                 f"{source}: [physics] internal_friction = true does nothing for the dry "
                 f"{sections['material']['model']} material: the cross-slope internal friction term "

@@ -144,7 +144,7 @@ def model_of(case: Case) -> Model:
     else:
         material = SavageHutter(**common)
     phys = case["physics"]
-    switches = Switches(**{f.name: phys[f.name] for f in fields(Switches)})
+    switches = Switches(**{f.name: phys.get(f.name, f.default) for f in fields(Switches)})
     ent = case["entrainment"]
     law = law_from_keys(ent["law"], ent, str(case.source)) if "law" in ent else None
     return Model(material, gravity=phys["gravity"], switches=switches, entrainment=law)

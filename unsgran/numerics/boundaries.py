@@ -92,9 +92,13 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, 
     the source of the half cell between the centroid and the wall (``fold`` = 1, wave
     propagation; 0 for the fractional-step scheme); where that is not admissible, and at
     first order, with wave propagation the balanced state of
-    :func:`unsgran.numerics.edge_flux.balanced_state` (the wall's side at the edge
-    midpoint's potential), and with the fractional-step scheme the cell's own state and
-    no source. So a lake at rest against a wall stays balanced, and a uniform layer
+    :func:`unsgran.numerics.edge_flux.balanced_state` with no other side (Phi* = Phi_c):
+    the cell's own state, reflected whole, and the non-hydrostatic part (1 - alpha) of its
+    half cell's gravity; with the fractional-step scheme the cell's own state and no
+    source. (A wall is no Riemann problem between two potentials: reflecting a state
+    lowered to the wall's potential would drop the cell's own momentum flux from the
+    reflection, a force towards the wall, which threw thin films up a slope at 8 m/s.) So a lake at rest against a wall stays balanced, and a
+    uniform layer
     along a wall feels its whole weight along the bed (without the half cell's share the
     cells along the wall are pushed sideways and the layer takes a thickness pattern).
     """
@@ -112,8 +116,7 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, 
             wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, recon[e, 0, RE_UN], recon[e, 0, RE_UT],
                       recon[e, 0, RE_P], source, scale)  # fmt: skip
         elif fold != 0.0:
-            phi_star = max(cell_potential(cgeo, c), edge_potential(cgeo, egeo, c, e))
-            h_e, source = balanced_state(prim, cgeo, egeo, balance, c, e, phi_star)
+            h_e, source = balanced_state(prim, cgeo, egeo, balance, c, e, cell_potential(cgeo, c))
             wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, un, ut, prim[c, P_P], source, scale)
         else:
             wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], 0.0, scale)

@@ -79,9 +79,9 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
     reconstructed midpoint states where both sides are wet and admissible. Static
     friction acts afterwards, cell by cell (:func:`unsgran.numerics.rest.rest_pass`). A dry
     neighbour whose bed the wet side cannot reach (:func:`blocked`) is a wall to it
-    (:func:`unsgran.numerics.boundaries.wall_side`): at first order with the balanced
-    state and its source, as a wall edge; at second order with the cell's own thickness
-    and no source.
+    (:func:`unsgran.numerics.boundaries.wall_side`): at first order as a wall edge (its
+    own state and the non-hydrostatic part of its half cell's gravity); at second order
+    with its own state and no source.
     """
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
@@ -146,7 +146,6 @@ def emerged_wall(e, edge_cells, c, side, un, ut, prim, cgeo, egeo, balance, seco
     along its outward normal and the tangent), its dry neighbour's bed out of reach."""
     h_e = prim[c, P_H]
     source = 0.0
-    if not second:
-        phi_star = max(cell_potential(cgeo, edge_cells[e, 0]), cell_potential(cgeo, edge_cells[e, 1]))
-        h_e, source = balanced_state(prim, cgeo, egeo, balance, c, e, phi_star)
+    if not second:  # as a wall edge (unsgran.numerics.boundaries.wall_pass)
+        h_e, source = balanced_state(prim, cgeo, egeo, balance, c, e, cell_potential(cgeo, c))
     wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un, ut, prim[c, P_P], source, rate_scale)
