@@ -264,7 +264,8 @@ class Simulation:
         outcome (see :mod:`unsgran.numerics.rest`); the cell pass then holds the held ones."""
         rest_pass(
             prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
-            self.n_interior, self.n_wall_end, self.eflux, self._held, self._skip,
+            self.n_interior, self.n_wall_end, self.numerics.h_dry, self.numerics.order == 2, self.recon,
+            self.eflux, self._held, self._skip,
         )  # fmt: skip
         release_pass(prim, self.edge_cells, self.n_interior, self._held, self.eflux, self.rate, self._skip)
         self._held_arg = self._held

@@ -34,8 +34,10 @@ import math
 from numba import njit, prange
 
 from unsgran.numerics.active import is_quiet, quiet_edge
+from unsgran.numerics.edge_flux import cell_potential, edge_potential
 from unsgran.numerics.layout import (
     C_AREA,
+    E_LEN,
     E_NL1,
     E_NL2,
     E_NR1,
@@ -49,9 +51,11 @@ from unsgran.numerics.layout import (
     F_MR2,
     F_PORE,
     P_H,
+    P_KG,
     P_TAUS,
     P_U1,
     P_U2,
+    RE_H,
 )
 from unsgran.numerics.riemann import H_EPS
 from unsgran.numerics.templates import block, from_edge, n_blocks, zero_edge
@@ -78,8 +82,8 @@ def is_resting_edge(prim, edge_cells, n_interior, e):
 
 
 @njit(cache=True, parallel=True)
-def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, eflux, held,
-              quiet):  # fmt: skip
+def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry, second,
+              recon, eflux, held, quiet):  # fmt: skip
     """Which cells their static friction holds (``held`` (n_cell,) uint8: 1 held, 0 not;
     see :func:`rest_held`); quiet cells are skipped (:mod:`unsgran.numerics.active`)."""
     n_cell = prim.shape[0]
@@ -89,11 +93,12 @@ def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
             if is_quiet(quiet, c):
                 continue
             held[c] = rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior,
-                                n_wall_end, eflux, c)  # fmt: skip
+                                n_wall_end, h_dry, second, recon, eflux, c)  # fmt: skip
 
 
 @njit(cache=True, inline="always")
-def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, eflux, c):
+def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry, second,
+              recon, eflux, c):  # fmt: skip
     """1 if cell c is wet, at rest, and its static friction holds the force of its edges.
 
     The force is the sum over its edges of what the edge pass gave it, except on resting
@@ -101,15 +106,26 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
     (:func:`rest_fluctuation`); walls take the part of it that pushes into them (their
     reaction is whatever holds the material back). Held if the force is at most tau_s A,
     the static friction capacity of the cell.
+
+    At order 2 a cell whose edges are not all reconstructed (a margin cell: its edges to
+    dry cells, or an inadmissible reconstruction, stay first order) has edge pressures of
+    two kinds that do not cancel: it is weighed *flat* (:func:`flat_fluctuation`), with
+    the edge state h_e = h on every edge that is not moving, so that only the gravity of
+    its half cells and the shared pressure jumps between the centroids act.
     """
     if prim[c, P_H] <= H_EPS or prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
         return 0
+    flat = second and not reconstructed_all(prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, h_dry,
+                                            recon, c)  # fmt: skip
     f1 = 0.0
     f2 = 0.0
     for k in range(3):
         e = cell_edges[c, k]
         side = cell_edge_side[c, k]
-        if is_resting_edge(prim, edge_cells, n_interior, e) and prim[edge_cells[e, 1 - side], P_H] > H_EPS:
+        other_wet = e < n_interior and prim[edge_cells[e, 1 - side], P_H] > H_EPS
+        if flat and (e >= n_interior or is_resting_edge(prim, edge_cells, n_interior, e)):
+            g1, g2 = flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side)
+        elif other_wet and is_resting_edge(prim, edge_cells, n_interior, e):
             g1, g2 = rest_fluctuation(prim, egeo, edge_cells, eflux, e, side)
         elif side == 0:
             g1 = eflux[e, F_ML1]
@@ -129,6 +145,51 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
     if math.hypot(f1, f2) <= prim[c, P_TAUS] * cgeo[c, C_AREA]:  # hypot: no overflow of the squares
         return 1
     return 0
+
+
+@njit(cache=True, inline="always")
+def reconstructed_all(prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, h_dry, recon, c):
+    """True if every interior and wall edge of cell c used its reconstructed midpoint
+    state at order 2 (both sides thicker than h_dry, both reconstructions admissible)."""
+    if prim[c, P_H] <= h_dry:
+        return False
+    for k in range(3):
+        e = cell_edges[c, k]
+        side = cell_edge_side[c, k]
+        if e >= n_wall_end:
+            continue  # open edges are never reconstructed: their flux is the cell's own
+        if recon[e, side, RE_H] < 0.0:
+            return False
+        o = edge_cells[e, 1 - side]
+        if o >= 0 and (prim[o, P_H] <= h_dry or recon[e, 1 - side, RE_H] < 0.0):
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side):
+    """The fluctuation of edge e into the resting cell on ``side`` (its frame) with the
+    edge states h_e = h: the gravity of its half cell, h (Phi_e - Phi_c), plus, towards a
+    wet neighbour, its share (:func:`rest_fluctuation`'s) of the jump of the centroid
+    pressures kg h^2 / 2; against a wall or a dry neighbour the pressure reflects itself."""
+    c = edge_cells[e, side]
+    h = prim[c, P_H]
+    z = h * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))  # along the outward normal
+    if side == 1:
+        z = -z  # along the edge's normal, left -> right
+    if e < n_interior:
+        left = edge_cells[e, 0]
+        right = edge_cells[e, 1]
+        if prim[left, P_H] > H_EPS and prim[right, P_H] > H_EPS:
+            capacity = prim[left, P_TAUS] + prim[right, P_TAUS]
+            share = prim[c, P_TAUS] / capacity if capacity > 0.0 else 0.5
+            hl = prim[left, P_H]
+            hr = prim[right, P_H]
+            z += share * 0.5 * (prim[right, P_KG] * hr * hr - prim[left, P_KG] * hl * hl)
+    z *= egeo[e, E_LEN]  # per unit length -> the edge's, as eflux stores it
+    if side == 0:
+        return from_edge(z, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
+    return from_edge(z, 0.0, egeo[e, E_NR1], egeo[e, E_NR2])
 
 
 @njit(cache=True, inline="always")
