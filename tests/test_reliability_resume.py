@@ -70,7 +70,7 @@ def signal_at_step(monkeypatch, n: int, signum: int = signal.SIGTERM) -> None:
     patch_step(monkeypatch, before)
 
 
-@pytest.mark.parametrize("stop_step", [1, 23, 61], ids=["first-step", "mid-interval", "late"])
+@pytest.mark.parametrize("stop_step", [1, 23, 52], ids=["first-step", "mid-interval", "late"])  # of 58 steps
 def test_sigterm_then_resume_is_bit_identical(case, reference, tmp_path, monkeypatch, stop_step):
     out = tmp_path / "out"
     signal_at_step(monkeypatch, stop_step)
