@@ -93,7 +93,9 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
     resting = 1 if both_at_rest(prim, left, right) else 0
     if hr <= h_dry or hl <= h_dry:
         rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
-        if hr <= h_dry:
+        # only a side with material can be blocked (for an empty side against a neighbour at
+        # the same height the test would be decided by the round-off of the potentials)
+        if hr <= h_dry and hl > H_EPS:
             unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
             if blocked(hl, unl, left, right, cgeo):
                 emerged_wall(
@@ -113,7 +115,7 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
                     rate,
                 )
                 return resting
-        if hl <= h_dry:
+        if hl <= h_dry and hr > H_EPS:
             unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
             if blocked(hr, -unr, right, left, cgeo):
                 emerged_wall(
