@@ -98,41 +98,13 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
         if hr <= h_dry and hl > H_EPS:
             unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
             if blocked(hl, unl, left, right, cgeo):
-                emerged_wall(
-                    e,
-                    edge_cells,
-                    left,
-                    0,
-                    unl,
-                    utl,
-                    prim,
-                    cgeo,
-                    egeo,
-                    balance,
-                    second,
-                    rate_scale,
-                    eflux,
-                    rate,
-                )
+                emerged_wall(e, left, 0, unl, utl, prim, cgeo, egeo, balance, second, rate_scale, eflux, rate)
                 return resting
         if hl <= h_dry and hr > H_EPS:
             unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
             if blocked(hr, -unr, right, left, cgeo):
                 emerged_wall(
-                    e,
-                    edge_cells,
-                    right,
-                    1,
-                    -unr,
-                    -utr,
-                    prim,
-                    cgeo,
-                    egeo,
-                    balance,
-                    second,
-                    rate_scale,
-                    eflux,
-                    rate,
+                    e, right, 1, -unr, -utr, prim, cgeo, egeo, balance, second, rate_scale, eflux, rate
                 )
                 return resting
     if second and hl > h_dry and hr > h_dry:
@@ -143,7 +115,7 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
 
 
 @template(parallel=False, inline=True)
-def emerged_wall(e, edge_cells, c, side, un, ut, prim, cgeo, egeo, balance, second, rate_scale, eflux, rate):
+def emerged_wall(e, c, side, un, ut, prim, cgeo, egeo, balance, second, rate_scale, eflux, rate):
     """Interior edge e as a wall to the wet cell c on ``side`` (un, ut [m/s]: its velocity
     along its outward normal and the tangent), its dry neighbour's bed out of reach."""
     h_e = prim[c, P_H]
