@@ -10,8 +10,9 @@ Primitive/derived cell values ``prim`` (n_cell, 8), recomputed after every step:
     H, U1, U2 [m/s], P (the specific pore variable), KG [m/s^2] the pressure coefficient
     ((1-lambda) k + lambda) g_n, so that the wave speed is sqrt(KG h), TAU_S [m^2/s^2]
     the static friction capacity per unit area (yield stress / density), LAM the pore
-    pressure ratio lambda = p_b / (rho g_n h) and DIV the velocity divergence [1/s] that
-    chose the earth-pressure coefficient.
+    pressure ratio lambda = p_b / (rho g_n h) and DIV the velocity divergence times the
+    cell area [m^2/s] that chose the earth-pressure coefficient (docs/physics.md, "Known
+    limitation").
 
 Physics coefficients ``phys`` (float64 array, 0 switches a term off):
     PH_DRAG  3 v_f mu / rho [m^2/s]: basal pore-fluid drag  -PH_DRAG u / h
