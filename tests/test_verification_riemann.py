@@ -109,8 +109,7 @@ def test_half_cell_updates_stay_non_negative(name):
 def test_thin_random_layers_on_a_steep_slope_stay_non_negative():
     """Wave propagation on a 45-degree strip with random thin layers (down to 0.1 mm, a
     third of the cells dry, 5 cm cells: bed steps far larger than the layers, open at the
-    downslope end): h >= 0 always and volume + outflow conserved to 1e-12 — by draining
-    where the folded gravity would move more than a thin layer holds."""
+    downslope end): h >= 0 always and volume + outflow conserved to 1e-12."""
     slope = 1.0
     mesh = build_mesh(strip(4.0, 0.05, 80, n_across=1, jitter=0.2, seed=4, z=lambda x, y: -slope * x))
     rng = np.random.default_rng(6)
@@ -122,7 +121,9 @@ def test_thin_random_layers_on_a_steep_slope_stay_non_negative():
     for _ in range(300):
         sim.step(np.inf)
         assert (sim.q[:, 0] >= 0).all()
-    assert sim.drain_events > 0  # the safeguard acted, also on cells draining out of the domain
+    # the balanced edge states keep the layers non-negative by themselves (the hydrostatic
+    # part never moves more than a cell holds): the draining safeguard is not needed here
+    assert sim.drain_events == 0
     assert sim.outflow_volume > 0
     assert abs(sim.volume() + sim.outflow_volume - v0) <= 1e-12 * v0
 
@@ -130,15 +131,19 @@ def test_thin_random_layers_on_a_steep_slope_stay_non_negative():
 def test_a_draining_work_list_that_grows_gives_the_same_bits(monkeypatch):
     """The draining work list starts short; when a drain fills it every cell is advanced
     again and the list grows. A list of one entry (every drain fills it) gives the bits of
-    a list of 8 n + 16 entries (its old, fixed length) on the thin layers of the test above."""
-    mesh = build_mesh(strip(4.0, 0.05, 80, n_across=1, jitter=0.2, seed=4, z=lambda x, y: -x))
+    a list of 8 n + 16 entries (its longest) on thin random layers moving at up to 5 m/s,
+    at second order (whose reconstructed midpoint states can send more than a thin cell
+    holds: 49 drain events in these 100 steps)."""
+    mesh = build_mesh(strip(4.0, 0.2, 80, n_across=3, jitter=0.2, seed=4, z=lambda x, y: -x))
     rng = np.random.default_rng(6)
     h0 = rng.uniform(1e-4, 0.01, mesh.n_cell) * (rng.uniform(size=mesh.n_cell) > 0.33)
-    vel = rng.uniform(-1.0, 1.0, (mesh.n_cell, 2))
+    vel = rng.uniform(-5.0, 5.0, (mesh.n_cell, 2))
     runs = []
     for start in (1, 8 * mesh.n_cell + 16):
         monkeypatch.setattr(Simulation, "touched_start", start)
-        sim = Simulation(mesh, Model(SavageHutter(20.0, 20.0)), Numerics(), boundaries={"east": "open"})
+        sim = Simulation(
+            mesh, Model(SavageHutter(20.0, 20.0)), Numerics(order=2), boundaries={"east": "open"}
+        )
         sim.set_state(h0, vel)
         for _ in range(100):
             sim.step(np.inf)
