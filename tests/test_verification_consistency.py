@@ -25,8 +25,10 @@ from conftest import G, simulation
 
 from unsgran.geometry import rectangle, structured_rectangle
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import C_AREA, C_GT1, C_GT2, F_ML1, F_ML2, F_MR1, F_MR2, HU, HV, H
+from unsgran.numerics.layout import C_AREA, C_GT1, C_GT2, F_ML1, F_ML2, F_MR1, F_MR2, HU, HV, P_U1, P_U2, H
+from unsgran.physics.model import Model, SavageHutter
 from unsgran.physics.sources import gravity_source
+from unsgran.solver import Numerics, Simulation
 
 SLOPE = 25.0
 KINDS = ["gmsh", "crossed", "turned"]
@@ -115,3 +117,47 @@ def test_a_released_uniform_layer_accelerates_exactly_and_stays_uniform(kind, or
     # and the motion is downslope
     velocity = sim.global_velocity()[inner]
     np.testing.assert_allclose(velocity @ down, speed[inner], rtol=1e-9)
+
+
+EARTH_PRESSURES = [
+    pytest.param("hydrostatic", 0.0, id="hydrostatic"),
+    pytest.param("savage-hutter", 0.0, id="savage-hutter-sharp"),
+    pytest.param("savage-hutter", 1.0, id="savage-hutter-rate"),
+]
+
+
+def sh_simulation(mesh, earth_pressure: str, rate: float, phi_bed_deg: float, order: int = 1) -> Simulation:
+    material = SavageHutter(
+        phi_bed_deg=phi_bed_deg, phi_int_deg=35.0, earth_pressure=earth_pressure, earth_pressure_rate=rate
+    )
+    return Simulation(mesh, Model(material, gravity=G), Numerics(order=order), {})
+
+
+@pytest.mark.parametrize(("earth_pressure", "rate"), EARTH_PRESSURES)
+def test_release_and_rest_do_not_depend_on_the_earth_pressure_law(earth_pressure, rate):
+    """One stress state per resting cell: whatever the law (k_act = 0.68, k_pass = 2.6 for
+    phi_int 35, phi_bed 20), a uniform layer released above its angle of repose moves at
+    g (sin - cos tan phi_bed) t in every inner cell (the released cells' forces are the
+    moving scheme's, and a uniform layer has no pressure gradient), and a pile below it
+    stays exactly at rest."""
+    theta = math.radians(SLOPE)
+    mesh = plane_mesh("gmsh")
+    sim = sh_simulation(mesh, earth_pressure, rate, 20.0)
+    sim.set_state(np.full(mesh.n_cell, 0.01))
+    for _ in range(20):
+        sim.step(1.0)
+    t = sim.time
+    accel = G * (math.sin(theta) - math.cos(theta) * math.tan(math.radians(20.0)))
+    c = mesh.cell_centroid
+    inner = (np.abs(c[:, 0]) < 0.15) & (np.abs(c[:, 1]) < 0.3)
+    speed = np.hypot(sim.q[:, HU], sim.q[:, HV]) / sim.q[:, H]
+    np.testing.assert_allclose(speed[inner], accel * t, rtol=1e-3)
+
+    pile = sh_simulation(mesh, earth_pressure, rate, 32.0)  # tan 32 = 0.62 > tan 25 + 0.1
+    r = np.hypot(c[:, 0], c[:, 1])
+    h0 = np.clip(0.04 - 0.1 * (r - 0.15), 0.0, 0.04)
+    pile.set_state(h0)
+    for _ in range(200):
+        pile.step(1.0)
+    assert np.array_equal(pile.q[:, H], h0)
+    assert np.all(pile.prim[:, [P_U1, P_U2]] == 0.0)
