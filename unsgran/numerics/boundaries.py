@@ -98,9 +98,8 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, 
     source. (A wall is no Riemann problem between two potentials: reflecting a state
     lowered to the wall's potential would drop the cell's own momentum flux from the
     reflection, a force towards the wall, which threw thin films up a slope at 8 m/s.)
-    So a lake at rest against a wall stays balanced, and a
-    uniform layer
-    along a wall feels its whole weight along the bed (without the half cell's share the
+    So a lake at rest against a wall stays balanced, and a uniform layer along a wall
+    feels its whole weight along the bed (without the half cell's share the
     cells along the wall are pushed sideways and the layer takes a thickness pattern).
     """
     for e in range(start, stop):

@@ -122,10 +122,10 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
     for k in range(3):
         e = cell_edges[c, k]
         side = cell_edge_side[c, k]
-        other_wet = e < n_interior and prim[edge_cells[e, 1 - side], P_H] > H_EPS
-        if flat and (e >= n_interior or is_resting_edge(prim, edge_cells, n_interior, e)):
+        resting = is_resting_edge(prim, edge_cells, n_interior, e)
+        if flat and (e >= n_interior or resting):
             g1, g2 = flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side)
-        elif other_wet and is_resting_edge(prim, edge_cells, n_interior, e):
+        elif resting and prim[edge_cells[e, 1 - side], P_H] > H_EPS:
             g1, g2 = rest_fluctuation(prim, egeo, edge_cells, eflux, e, side)
         elif side == 0:
             g1 = eflux[e, F_ML1]
@@ -181,8 +181,7 @@ def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side):
         left = edge_cells[e, 0]
         right = edge_cells[e, 1]
         if prim[left, P_H] > H_EPS and prim[right, P_H] > H_EPS:
-            capacity = prim[left, P_TAUS] + prim[right, P_TAUS]
-            share = prim[c, P_TAUS] / capacity if capacity > 0.0 else 0.5
+            share = friction_share(prim, edge_cells, e, side)
             hl = prim[left, P_H]
             hr = prim[right, P_H]
             z += share * 0.5 * (prim[right, P_KG] * hr * hr - prim[left, P_KG] * hl * hl)
@@ -190,6 +189,14 @@ def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side):
     if side == 0:
         return from_edge(z, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
     return from_edge(z, 0.0, egeo[e, E_NR1], egeo[e, E_NR2])
+
+
+@njit(cache=True, inline="always")
+def friction_share(prim, edge_cells, e, side):
+    """The share of the cell on ``side`` of edge e in the pair's static friction capacity
+    (half if both are 0): how a resting edge's interface pressure jump is divided."""
+    capacity = prim[edge_cells[e, 0], P_TAUS] + prim[edge_cells[e, 1], P_TAUS]
+    return prim[edge_cells[e, side], P_TAUS] / capacity if capacity > 0.0 else 0.5
 
 
 @njit(cache=True, inline="always")
@@ -202,10 +209,7 @@ def rest_fluctuation(prim, egeo, edge_cells, eflux, e, side):
     edge pressure against its centroid's and the gravity of its half cell, stays its own."""
     d_l = eflux[e, F_DL]
     d_r = eflux[e, F_DR]
-    left = edge_cells[e, 0]
-    right = edge_cells[e, 1]
-    capacity = prim[left, P_TAUS] + prim[right, P_TAUS]
-    share = prim[edge_cells[e, side], P_TAUS] / capacity if capacity > 0.0 else 0.5
+    share = friction_share(prim, edge_cells, e, side)
     if side == 0:
         d1, d2 = from_edge(share * (d_l + d_r) - d_l, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
         return eflux[e, F_ML1] + d1, eflux[e, F_ML2] + d2
