@@ -50,10 +50,10 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from unsgran import layout as L
 from unsgran.geometry import rectangle
 from unsgran.io.meshfile import read_mesh, write_mesh
 from unsgran.mesh import Mesh, RawMesh, build_mesh
-from unsgran.numerics import layout as L
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import SCHEMES, Numerics, Simulation
 

@@ -63,8 +63,8 @@ import numpy as np
 from throughput import cached_rectangle, int_list
 
 from unsgran import exact
+from unsgran import layout as L
 from unsgran.mesh import RawMesh, build_mesh, ordering
-from unsgran.numerics import layout as L
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 

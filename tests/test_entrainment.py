@@ -20,7 +20,7 @@ from conftest import G, chute_strip, uniform_slope
 
 from unsgran.case import Case
 from unsgran.errors import CaseError
-from unsgran.numerics.layout import HU, HV, H
+from unsgran.layout import HU, HV, H
 from unsgran.physics.entrainment import ConstantRate, ShearThreshold
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation

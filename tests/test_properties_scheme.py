@@ -31,8 +31,8 @@ from reliability_helpers import single_thread
 
 from unsgran.geometry import strip
 from unsgran.geometry.structured import PATTERNS
+from unsgran.layout import P_U1, P_U2, H
 from unsgran.mesh import Mesh, RawMesh, build_mesh
-from unsgran.numerics.layout import P_U1, P_U2, H
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 

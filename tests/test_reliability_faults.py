@@ -16,11 +16,11 @@ import pytest
 import xarray as xr
 from reliability_helpers import patch_step, single_thread, write_case
 
+from unsgran import layout as L
 from unsgran.cli import main
 from unsgran.errors import NumericalError
 from unsgran.geometry import strip
 from unsgran.mesh import build_mesh
-from unsgran.numerics import layout as L
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.runner import run
 from unsgran.solver import Numerics, Simulation

@@ -677,7 +677,7 @@ def test_a_node_field_named_like_a_function_does_not_shadow_it(tmp_path):
 
 
 def test_a_speed_above_the_energy_bound_is_a_fault_naming_the_cell(tmp_path, monkeypatch):
-    from unsgran.numerics import layout as L
+    from unsgran import layout as L
     from unsgran.runner import run
     from unsgran.solver import Simulation
 
@@ -705,7 +705,7 @@ def test_a_speed_above_the_energy_bound_is_a_fault_naming_the_cell(tmp_path, mon
 def test_a_fast_thin_film_is_reported_once_not_a_fault(tmp_path, monkeypatch, caplog):
     """A wet cell thinner than 1 % of the release moving faster than the bound (the film
     at a front, whose desingularised speed means nothing): one warning naming it."""
-    from unsgran.numerics import layout as L
+    from unsgran import layout as L
     from unsgran.runner import run
     from unsgran.solver import Simulation
 
@@ -734,7 +734,7 @@ def test_a_fast_thin_film_is_reported_once_not_a_fault(tmp_path, monkeypatch, ca
 def test_the_energy_bound_of_a_case(tmp_path):
     """The bound is 1.5 x (free fall over the relief + the front speed of the thickest
     release), and an ordinary run stays well below it at every output."""
-    from unsgran.numerics import layout as L
+    from unsgran import layout as L
     from unsgran.runner import prepare, run
     from unsgran.supervise import SpeedBound
 

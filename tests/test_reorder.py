@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 from reliability_helpers import CASE, assert_same_result, patch_step, single_thread, write_case
 
+from unsgran import layout as L
 from unsgran.errors import CheckpointError, NumericalError
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
 from unsgran.io.meshfile import read_mesh
 from unsgran.mesh import build_mesh
-from unsgran.numerics import layout as L
 from unsgran.runner import prepare, run
 from unsgran.supervise import in_file_ids
 

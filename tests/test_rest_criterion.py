@@ -9,8 +9,8 @@ import pytest
 from conftest import simulation
 
 from unsgran.geometry import rectangle
+from unsgran.layout import H
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import H
 
 
 @pytest.fixture(scope="module")

@@ -27,7 +27,7 @@ from conftest import SCHEMES, G, chute_strip, uniform_slope
 
 from unsgran.case import Case
 from unsgran.errors import CaseError
-from unsgran.numerics.layout import HU, HV, P_U1, P_U2, H
+from unsgran.layout import HU, HV, P_U1, P_U2, H
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.physics.rheology import MuI, Voellmy
 from unsgran.solver import Numerics, Simulation

@@ -9,8 +9,8 @@ import pytest
 
 import unsgran.exact as ex
 from unsgran.geometry import strip, structured_rectangle
+from unsgran.layout import HP, P_KG, P_LAM, P_U1, P_U2, H
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import HP, P_KG, P_LAM, P_U1, P_U2, H
 from unsgran.physics.model import IversonDenlinger, Model, Switches
 from unsgran.solver import Numerics, Simulation
 

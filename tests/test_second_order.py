@@ -9,8 +9,8 @@ import pytest
 
 import unsgran.exact as ex
 from unsgran.geometry import rectangle, strip, structured_rectangle
+from unsgran.layout import P_H, P_U1, P_U2, RE_H, H
 from unsgran.mesh import RawMesh, build_mesh
-from unsgran.numerics.layout import P_H, P_U1, P_U2, RE_H, H
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 

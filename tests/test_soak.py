@@ -26,8 +26,8 @@ from reliability_helpers import single_thread, write_case
 from unsgran.geometry import structured_rectangle
 from unsgran.io import checkpoint
 from unsgran.io.ugrid import write_result
+from unsgran.layout import P_U1, P_U2, H
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import P_U1, P_U2, H
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.runner import _dataset, prepare
 from unsgran.solver import Numerics, Simulation

@@ -26,8 +26,8 @@ import pytest
 from conftest import G, simulation, with_bed_offset
 
 from unsgran.geometry import rectangle, structured_rectangle
+from unsgran.layout import HU, HV, P_U1, P_U2, H
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import HU, HV, P_U1, P_U2, H
 
 N_STEPS = 2000
 

@@ -37,7 +37,7 @@ from conftest import SCHEMES, G, centre_of_mass, chute_strip, simulation, unifor
 from scipy.integrate import solve_ivp
 
 import unsgran.exact as ex
-from unsgran.numerics.layout import P_U1, H
+from unsgran.layout import P_U1, H
 
 THETA, DELTA = 35.0, 25.0
 H0, A0, S_CENTRE = 0.02, 0.5, 1.0

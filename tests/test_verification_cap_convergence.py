@@ -57,8 +57,8 @@ from conftest import G, centre_of_mass, simulation
 
 from unsgran.geometry import rectangle
 from unsgran.geometry.terrain import SizeSpec, dem_mesh
+from unsgran.layout import H
 from unsgran.mesh import Mesh, build_mesh
-from unsgran.numerics.layout import H
 from unsgran.terrain.synthetic import SlopeToPlain, slope_dem
 
 THETA_DEG, PHI_DEG = 35.0, 20.0

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from conftest import SCHEMES, G, simulation
 
-from unsgran.numerics.layout import P_U1, P_U2, H
+from unsgran.layout import P_U1, P_U2, H
 
 TIMES = np.array([0.25, 0.5, 1.0, 1.5])
 

@@ -24,8 +24,8 @@ import pytest
 from conftest import G, simulation
 
 from unsgran.geometry import rectangle, structured_rectangle
+from unsgran.layout import C_AREA, C_GT1, C_GT2, F_ML1, F_ML2, F_MR1, F_MR2, HU, HV, P_U1, P_U2, H
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import C_AREA, C_GT1, C_GT2, F_ML1, F_ML2, F_MR1, F_MR2, HU, HV, P_U1, P_U2, H
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.physics.sources import gravity_source
 from unsgran.solver import Numerics, Simulation

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 
 from unsgran.geometry import rectangle, strip
+from unsgran.layout import HU, HV, H
 from unsgran.mesh import RawMesh, build_mesh
-from unsgran.numerics.layout import HU, HV, H
 from unsgran.numerics.riemann import hll, hllc, physical_flux
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation

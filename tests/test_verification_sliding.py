@@ -35,7 +35,7 @@ from scipy.integrate import solve_ivp
 
 import unsgran.exact as ex
 from unsgran.geometry import ChuteProfile
-from unsgran.numerics.layout import P_U1, P_U2, H
+from unsgran.layout import P_U1, P_U2, H
 
 PROFILE = ChuteProfile(theta0_deg=35.0, transition_start=2.0, transition_end=3.0)
 PHI_BED = 25.0

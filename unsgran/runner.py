@@ -21,8 +21,8 @@ from unsgran.io.checkpoint_checks import check_against_run
 from unsgran.io.lock import run_lock
 from unsgran.io.meshfile import read_mesh, write_mesh
 from unsgran.io.outdir import check_output_folder, remove_if_unused, written
+from unsgran.layout import C_GN
 from unsgran.mesh import Mesh, RawMesh, build_mesh
-from unsgran.numerics.layout import C_GN
 from unsgran.paths import check_mesh_target
 from unsgran.physics.entrainment import law_from_keys
 from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches

@@ -13,10 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from unsgran import layout as L
 from unsgran.errors import CaseError, NumericalError
 from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import reconstruction_geometry
-from unsgran.numerics import layout as L
 from unsgran.numerics.active import active_sets
 from unsgran.numerics.balance import balance_pass
 from unsgran.numerics.bind import kernels_for

@@ -39,8 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from unsgran import layout as L
 from unsgran.errors import NumericalError
-from unsgran.numerics import layout as L
 from unsgran.progress import progress_bar
 from unsgran.solver import Record, Simulation
 

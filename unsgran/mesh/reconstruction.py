@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from unsgran.layout import N_RGEO, R_C1, R_C2, R_D1, R_D2, R_PHI_NBR
 from unsgran.mesh.geometry import frame_components
 from unsgran.mesh.mesh import EdgeGeometry, Mesh
-from unsgran.numerics.layout import N_RGEO, R_C1, R_C2, R_D1, R_D2, R_PHI_NBR
 
 
 def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = None) -> np.ndarray:
@@ -22,7 +22,7 @@ def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = N
     across a boundary edge, where it is not used) is stored so that the gradient pass need
     not gather the neighbour's cell geometry (the same expression as from the solver's
     cell geometry, to the last bit). ``edges``: the mesh's :meth:`Mesh.edge_geometry`, if
-    the caller has it. Columns: ``R_*`` in :mod:`unsgran.numerics.layout`.
+    the caller has it. Columns: ``R_*`` in :mod:`unsgran.layout`.
     """
     topo = mesh.topology
     n = mesh.n_cell

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
-from unsgran.numerics.layout import H
+from unsgran.layout import H
 
 #: A cell is skipped after this many quiet steps in a row (see the module docstring).
 QUIET_STEPS = 3

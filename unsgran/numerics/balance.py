@@ -19,10 +19,10 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from unsgran.layout import P_H, P_KG
 from unsgran.numerics.active import is_quiet
 from unsgran.numerics.edge_flux import cell_potential
 from unsgran.numerics.gradient import ROUND_OFF
-from unsgran.numerics.layout import P_H, P_KG
 from unsgran.numerics.templates import block, n_blocks
 
 

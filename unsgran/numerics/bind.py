@@ -24,7 +24,8 @@ from types import ModuleType
 
 import numba
 
-from unsgran.numerics import kernels, layout, riemann
+from unsgran import layout
+from unsgran.numerics import kernels, riemann
 from unsgran.physics import entrainment, sources
 
 SEAMS = ("riemann", "basal_stress", "earth_pressure", "pore_ratio", "pore_relax")

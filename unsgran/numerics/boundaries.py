@@ -10,14 +10,7 @@ import math
 
 from numba import prange
 
-from unsgran.numerics.edge_flux import (
-    balanced_state,
-    cell_potential,
-    driving_stress,
-    edge_potential,
-    half_cell_source,
-)
-from unsgran.numerics.layout import (
+from unsgran.layout import (
     C_INRAD,
     E_LEN,
     E_NL1,
@@ -42,6 +35,13 @@ from unsgran.numerics.layout import (
     RE_P,
     RE_UN,
     RE_UT,
+)
+from unsgran.numerics.edge_flux import (
+    balanced_state,
+    cell_potential,
+    driving_stress,
+    edge_potential,
+    half_cell_source,
 )
 from unsgran.numerics.riemann import H_EPS, physical_flux
 from unsgran.numerics.templates import from_edge, riemann, template, to_edge, zero_edge

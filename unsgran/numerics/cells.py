@@ -11,8 +11,7 @@ import math
 
 from numba import njit, prange
 
-from unsgran.numerics.active import is_quiet
-from unsgran.numerics.layout import (
+from unsgran.layout import (
     C_AREA,
     C_GN,
     C_K11,
@@ -47,6 +46,7 @@ from unsgran.numerics.layout import (
     PH_SOURCE,
     H,
 )
+from unsgran.numerics.active import is_quiet
 from unsgran.numerics.templates import (
     basal_stress,
     block,

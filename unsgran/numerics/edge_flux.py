@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from unsgran.numerics.layout import (
+from unsgran.layout import (
     C_B,
     C_GN,
     C_INRAD,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from numba import prange
 
+from unsgran.layout import C_INRAD, E_NL1, E_NL2, E_NR1, E_NR2, P_H, P_P, P_U1, P_U2
 from unsgran.numerics.active import quiet_edge
 from unsgran.numerics.boundaries import wall_side
 from unsgran.numerics.edge_flux import (
@@ -18,7 +19,6 @@ from unsgran.numerics.edge_flux import (
     plain_edge,
     reconstructed_edge,
 )
-from unsgran.numerics.layout import C_INRAD, E_NL1, E_NL2, E_NR1, E_NR2, P_H, P_P, P_U1, P_U2
 from unsgran.numerics.rest import both_at_rest
 from unsgran.numerics.riemann import H_EPS
 from unsgran.numerics.templates import block, n_blocks, template, to_edge, zero_edge

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
-from unsgran.numerics.edge_flux import cell_potential, edge_potential
-from unsgran.numerics.layout import (
+from unsgran.layout import (
     E_NL1,
     E_NL2,
     E_NR1,
@@ -30,6 +29,7 @@ from unsgran.numerics.layout import (
     RE_UN,
     RE_UT,
 )
+from unsgran.numerics.edge_flux import cell_potential, edge_potential
 from unsgran.numerics.templates import block, from_edge, n_blocks, template, to_edge
 
 # Relative round-off allowance of the hydrostatic test (head and potential are metres
@@ -46,7 +46,7 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
     The limiter keeps every edge-midpoint value within the range of the cell and its
     neighbours (no new extrema). Writes, per edge and side (0: the edge's left cell, 1:
     its right cell), the midpoint state in the edge frame (``recon``, see ``RE_*`` in
-    :mod:`unsgran.numerics.layout`): the thickness h_e = eta_e - Phi_e / kg [m] (negative
+    :mod:`unsgran.layout`): the thickness h_e = eta_e - Phi_e / kg [m] (negative
     where the reconstruction is not admissible; the edge then stays first order), the
     normal (left -> right) and tangential velocity [m/s] and the pore variable. The free-
     surface head eta = h + Phi/kg is reconstructed (``fold`` = 1, wave propagation; a lake

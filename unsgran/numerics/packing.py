@@ -8,11 +8,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from unsgran import layout as L
 from unsgran.errors import CaseError
 from unsgran.mesh import Mesh
 from unsgran.mesh.geometry import cell_perimeters, inradii
 from unsgran.mesh.mesh import EdgeGeometry
-from unsgran.numerics import layout as L
 
 BOUNDARY_KINDS = ("wall", "open")
 
@@ -21,7 +21,7 @@ class PackedEdges(NamedTuple):
     """The solver's edge numbering: interior edges first, then wall, then open edges, so
     each edge pass is one range. ``edge_cells``, ``cell_edges`` and ``cell_edge_side`` as
     in :class:`unsgran.mesh.topology.Topology`, in that numbering; ``egeo`` (n_edge,
-    N_EGEO) the edge geometry (``E_*`` in :mod:`unsgran.numerics.layout`)."""
+    N_EGEO) the edge geometry (``E_*`` in :mod:`unsgran.layout`)."""
 
     n_interior: int
     n_wall_end: int
@@ -98,7 +98,7 @@ def cell_geometry(
     mesh: Mesh, normal: np.ndarray, edge_length: np.ndarray, g: float, curvature: bool = True
 ) -> np.ndarray:
     """(n_cell, N_CGEO) packed cell geometry for the kernels (``C_*`` in
-    :mod:`unsgran.numerics.layout`), from the mesh and its cell normals and edge lengths
+    :mod:`unsgran.layout`), from the mesh and its cell normals and edge lengths
     [m] (computed once by the caller); gravity g [m/s^2]."""
     cg = np.zeros((mesh.n_cell, L.N_CGEO))
     gvec = np.array([0.0, 0.0, -g])

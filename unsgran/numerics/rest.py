@@ -33,9 +33,7 @@ import math
 
 from numba import njit, prange
 
-from unsgran.numerics.active import is_quiet, quiet_edge
-from unsgran.numerics.edge_flux import cell_potential, edge_potential
-from unsgran.numerics.layout import (
+from unsgran.layout import (
     C_AREA,
     E_LEN,
     E_NL1,
@@ -57,6 +55,8 @@ from unsgran.numerics.layout import (
     P_U2,
     RE_H,
 )
+from unsgran.numerics.active import is_quiet, quiet_edge
+from unsgran.numerics.edge_flux import cell_potential, edge_potential
 from unsgran.numerics.riemann import H_EPS
 from unsgran.numerics.templates import block, from_edge, n_blocks, zero_edge
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from unsgran.errors import CaseError
-from unsgran.numerics.layout import N_PHYS, PH_DRAG, PH_INT, PH_VISC
+from unsgran.layout import N_PHYS, PH_DRAG, PH_INT, PH_VISC
 from unsgran.physics.earth_pressure import savage_hutter_coefficients
 from unsgran.physics.entrainment import Entrainment
 from unsgran.physics.rheology import Coulomb, Rheology

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from unsgran.numerics.layout import C_DB1, C_DB2, C_GN, C_GT1, C_GT2
+from unsgran.layout import C_DB1, C_DB2, C_GN, C_GT1, C_GT2
 
 
 @njit(cache=True, inline="always")
