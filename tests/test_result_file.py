@@ -9,9 +9,9 @@ import xarray as xr
 
 from unsgran.analysis.run import read_run
 from unsgran.errors import CaseError
+from unsgran.geometry.footprint import read_footprint
 from unsgran.io.export import read_result_checked
 from unsgran.io.result_file import RESULT_VARIABLES, read_result_file
-from unsgran.terrain.footprint import read_footprint
 
 READERS = {
     "export": read_result_checked,

@@ -1,4 +1,4 @@
-"""Argument types shared by the sub-commands' parsers."""
+"""Argument types and options shared by the sub-commands' parsers."""
 
 from __future__ import annotations
 
@@ -25,3 +25,20 @@ def number_list(what: str, example: str) -> Callable[[str], list[float]]:
         return values
 
     return parse
+
+
+def add_progress_options(p: argparse.ArgumentParser, default: bool | None = True) -> None:
+    """``--progress/--no-progress`` (and ``-q``, the same as ``--no-progress``) on ``p``."""
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=default,
+        help="show progress: a bar on a terminal, else a log line per percent of the simulated "
+        "time (at most one a minute) with time, steps and wall time (default: on)",
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress (same as --no-progress)")
+
+
+def progress_choice(args: argparse.Namespace) -> bool | None:
+    """The ``progress`` argument of the run functions from the parsed options."""
+    return False if args.quiet else args.progress

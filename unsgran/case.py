@@ -8,6 +8,7 @@ key, what was expected and how to fix it. ``Case.to_toml()`` gives the resolved 
 
 from __future__ import annotations
 
+import datetime
 import math
 import re
 import tomllib
@@ -82,10 +83,8 @@ def _times(v) -> str | None:
 
 
 def _iso_time(v) -> str | None:
-    from unsgran.io.ugrid import parse_reference
-
-    try:
-        parse_reference(v)
+    try:  # what unsgran.io.ugrid.parse_reference reads (then taken to UTC)
+        datetime.datetime.fromisoformat(v.strip())
     except ValueError:
         return "an ISO 8601 date-time, e.g. '2024-03-01T14:30:00Z' (UTC if no zone is given)"
     return None

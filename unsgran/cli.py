@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from unsgran.argtypes import add_progress_options, progress_choice
 from unsgran.errors import RunInterrupted, UnsgranError
 
 
@@ -29,23 +30,6 @@ def _run(args: argparse.Namespace) -> int:
         f"{'at rest' if a['at_rest'] else 'still moving'}; wrote {out / 'result.nc'}"
     )
     return 0
-
-
-def add_progress_options(p: argparse.ArgumentParser, default: bool | None = True) -> None:
-    """``--progress/--no-progress`` (and ``-q``, the same as ``--no-progress``) on ``p``."""
-    p.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=default,
-        help="show progress: a bar on a terminal, else a log line per percent of the simulated "
-        "time (at most one a minute) with time, steps and wall time (default: on)",
-    )
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress (same as --no-progress)")
-
-
-def progress_choice(args: argparse.Namespace) -> bool | None:
-    """The ``progress`` argument of the run functions from the parsed options."""
-    return False if args.quiet else args.progress
 
 
 def _check(args: argparse.Namespace) -> int:

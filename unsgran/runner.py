@@ -508,7 +508,7 @@ def _run(case, folder: Path, progress, write: bool, resume: bool, allow_outside:
                 write_result(ds, folder / "result.nc")
             (folder / CHECKPOINT_NAME).unlink(missing_ok=True)
     if write:  # after the signal handlers are gone: Ctrl-C stops an export at once
-        from unsgran.io.export import write_outputs
+        from unsgran.products import write_outputs
 
         with written(folder, folder):
             write_outputs(p.case, ds, folder)  # [output] rasters / vtu / render

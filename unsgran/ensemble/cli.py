@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from unsgran.argtypes import number_list
+from unsgran.argtypes import add_progress_options, number_list, progress_choice
 from unsgran.errors import UnsgranError
 from unsgran.paths import check_mesh_target
 
@@ -59,15 +59,12 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--cell-size", type=float, help="raster cell [m] for the probability maps without a DEM")
     p.add_argument("--no-rasters", action="store_true", help="skip the probability GeoTIFFs")
     p.add_argument("--dry-run", action="store_true", help="list the members and their folders; run nothing")
-    from unsgran.cli import add_progress_options
-
     add_progress_options(p, default=None)  # default: a bar on a terminal only
     p.set_defaults(func=_ensemble)
     return p
 
 
 def _ensemble(args: argparse.Namespace) -> int:
-    from unsgran.cli import progress_choice
     from unsgran.ensemble.workflow import load_ensemble, run_ensemble
 
     if args.workers is not None and args.scheduler is not None:

@@ -63,7 +63,7 @@ class Refinements:
 
     def zones(self, crs_wkt: str | None, ramp: float | None, log: Callable[[str], None] | None) -> tuple:
         """The size zones, in the DEM's CRS."""
-        from unsgran.terrain.footprint import read_footprint
+        from unsgran.geometry.footprint import read_footprint
         from unsgran.terrain.polygons import read_features
 
         zones = []
@@ -169,13 +169,14 @@ def write_terrain_mesh(mesh: TerrainMesh, path: str | Path) -> Path:
     If the sidecar cannot be written, the new .msh is removed again. A mesh without a CRS
     (``crs = "local"``) has no sidecar.
     """
+    from unsgran.io.atomic import write_text_atomic
     from unsgran.io.meshfile import write_mesh
-    from unsgran.terrain.dem import crs_sidecar, write_crs_sidecar
+    from unsgran.terrain.dem import crs_sidecar
 
     path = write_mesh(mesh.raw, path)
     try:
         if mesh.crs_wkt is not None:
-            write_crs_sidecar(path, mesh.crs_wkt)
+            write_text_atomic(crs_sidecar(path), mesh.crs_wkt + "\n")
         else:
             crs_sidecar(path).unlink(missing_ok=True)
     except BaseException:

@@ -335,23 +335,3 @@ def export_result(
 
         written.append(write_vtu_series(ds, folder / "paraview"))
     return written
-
-
-def write_outputs(case, ds: xr.Dataset, folder: str | Path) -> list[Path]:
-    """The ``[output]`` products of a run, next to its result.nc."""
-    out = case["output"]
-    threshold = out.get("threshold")
-    written = []
-    if out["rasters"] or out["vtu"]:
-        written += export_result(
-            ds, folder, rasters=out["rasters"], vtu=out["vtu"], cell_size=out.get("raster_cell_size"),
-            threshold=threshold, grid=out["raster_grid"],
-        )  # fmt: skip
-    if out["render"]:
-        from unsgran.viz.render import render_result
-
-        written += render_result(
-            ds, Path(folder) / "render", times=out.get("render_times"), animation=out["animation"],
-            threshold=threshold, exaggeration=out["exaggeration"],
-        )  # fmt: skip
-    return written

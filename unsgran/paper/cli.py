@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from unsgran.argtypes import add_progress_options
 from unsgran.paper import cases
 
 STUDIES = ("grid", "orientation")
@@ -59,8 +60,6 @@ def register_cli(subparsers) -> None:
         action="store_true",
         help="no runs: remeasure the results in OUT/runs.json, redo figures and report",
     )
-    from unsgran.cli import add_progress_options
-
     add_progress_options(p, default=None)  # default: bars on a terminal only
     p.set_defaults(func=handler)
 

@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from unsgran.errors import CaseError
-from unsgran.io.atomic import write_text_atomic
 from unsgran.terrain.crs import describe, is_local, parse_crs, resolve_raster_crs, same_crs
 from unsgran.terrain.raster import Raster, read_raster
 
@@ -160,11 +159,6 @@ def crs_sidecar(mesh_file: str | Path) -> Path:
     """``MESH.msh`` -> ``MESH.msh.prj``."""
     path = Path(mesh_file)
     return path.with_name(path.name + ".prj")
-
-
-def write_crs_sidecar(mesh_file: str | Path, crs_wkt: str) -> Path:
-    """Write the mesh's CRS (WKT) next to it, atomically."""
-    return write_text_atomic(crs_sidecar(mesh_file), crs_wkt + "\n")
 
 
 def read_crs_sidecar(mesh_file: str | Path) -> str | None:
