@@ -1,5 +1,6 @@
 # unsgran — the README's commands. Every target sets up .venv itself when needed
-# (needs only python3 >= 3.11 with its venv module, and PyPI).
+# (needs only python3 >= 3.11 with its venv module, and PyPI) and installs what it needs:
+# demo and bench the core with the paper extra, the others every extra ('.[test]').
 #
 #   make demo [ARGS="--quick"]   the paper's test problems -> paper-out/
 #   make test                    every test, the slow validation runs too (what CI runs)
@@ -16,6 +17,7 @@ VENV   := .venv
 BENCH_VENV := .venv-bench
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+DEMO_STAMP := $(VENV)/.installed-demo
 ARGS   ?=
 PYTEST_ARGS ?=
 
@@ -29,36 +31,48 @@ help:
 
 venv: $(STAMP)
 
-# (Re)install when pyproject.toml is newer than the stamp, or the venv is missing/broken.
-$(STAMP): pyproject.toml
-	@command -v $(PYTHON) >/dev/null 2>&1 || { \
-	  echo "error: '$(PYTHON)' not found; install Python >= 3.11 or run make PYTHON=/path/to/python3.11" >&2; \
-	  exit 1; }
-	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || { \
-	  echo "error: unsgran needs Python >= 3.11, but $(PYTHON) is $$($(PYTHON) -V 2>/dev/null);" \
-	       "run make PYTHON=/path/to/python3.11 (or newer)" >&2; \
-	  exit 1; }
-	@if [ ! -x $(BIN)/python ] || ! $(BIN)/python -m pip --version >/dev/null 2>&1; then \
-	  rm -rf $(VENV); \
-	  if ! $(PYTHON) -c 'import ensurepip, venv' >/dev/null 2>&1; then \
-	    echo "error: $(PYTHON) cannot create virtual environments: its venv/ensurepip module" \
-	         "is missing. On Debian/Ubuntu install it with" >&2; \
-	    echo "    sudo apt-get install python3-venv   (or python3.X-venv for your version)" >&2; \
-	    echo "then run make again." >&2; \
-	    exit 1; \
-	  fi; \
-	  echo "$(PYTHON) -m venv $(VENV)"; \
-	  $(PYTHON) -m venv $(VENV) || { \
-	    rm -rf $(VENV); \
-	    echo "error: '$(PYTHON) -m venv $(VENV)' failed (see above). If it says ensurepip is" \
-	         "not available, install python3-venv (Debian/Ubuntu: sudo apt-get install" \
-	         "python3-venv) and run make again." >&2; \
-	    exit 1; }; \
-	fi
-	$(BIN)/python -m pip install -e '.[test]'
-	@touch $(STAMP)
+# Creates .venv when it is missing or broken (python3 >= 3.11 with its venv module).
+define MAKE_VENV
+@command -v $(PYTHON) >/dev/null 2>&1 || { \
+  echo "error: '$(PYTHON)' not found; install Python >= 3.11 or run make PYTHON=/path/to/python3.11" >&2; \
+  exit 1; }
+@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || { \
+  echo "error: unsgran needs Python >= 3.11, but $(PYTHON) is $$($(PYTHON) -V 2>/dev/null);" \
+       "run make PYTHON=/path/to/python3.11 (or newer)" >&2; \
+  exit 1; }
+@if [ ! -x $(BIN)/python ] || ! $(BIN)/python -m pip --version >/dev/null 2>&1; then \
+  rm -rf $(VENV); \
+  if ! $(PYTHON) -c 'import ensurepip, venv' >/dev/null 2>&1; then \
+    echo "error: $(PYTHON) cannot create virtual environments: its venv/ensurepip module" \
+         "is missing. On Debian/Ubuntu install it with" >&2; \
+    echo "    sudo apt-get install python3-venv   (or python3.X-venv for your version)" >&2; \
+    echo "then run make again." >&2; \
+    exit 1; \
+  fi; \
+  echo "$(PYTHON) -m venv $(VENV)"; \
+  $(PYTHON) -m venv $(VENV) || { \
+    rm -rf $(VENV); \
+    echo "error: '$(PYTHON) -m venv $(VENV)' failed (see above). If it says ensurepip is" \
+         "not available, install python3-venv (Debian/Ubuntu: sudo apt-get install" \
+         "python3-venv) and run make again." >&2; \
+    exit 1; }; \
+fi
+endef
 
-demo: $(STAMP)
+# What each target installs (pyproject.toml): the tests need every extra, the demo only the
+# core and the paper's report figures. (Re)installed when pyproject.toml is newer than the
+# stamp; the test install includes the demo's, so it stamps both.
+$(DEMO_STAMP): pyproject.toml
+	$(MAKE_VENV)
+	$(BIN)/python -m pip install -e '.[paper]'
+	@touch $@
+
+$(STAMP): pyproject.toml
+	$(MAKE_VENV)
+	$(BIN)/python -m pip install -e '.[test]'
+	@touch $@ $(DEMO_STAMP)
+
+demo: $(DEMO_STAMP)
 	$(BIN)/unsgran paper --out paper-out $(ARGS)
 
 test: $(STAMP)
@@ -88,7 +102,7 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix .
 	$(BIN)/ruff format .
 
-bench: $(STAMP)
+bench: $(DEMO_STAMP)
 	$(BIN)/python benchmarks/throughput.py $(ARGS)
 
 # ANUGA (the `bench` extra) goes into a venv of its own, never into .venv

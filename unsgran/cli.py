@@ -6,8 +6,20 @@ import argparse
 import sys
 from pathlib import Path
 
+from unsgran._extras import missing_extra
 from unsgran.argtypes import add_progress_options, progress_choice
-from unsgran.errors import RunInterrupted, UnsgranError
+from unsgran.errors import MissingExtra, RunInterrupted, UnsgranError
+
+#: The extra each sub-command's optional packages come from, named when a package is
+#: missing (unsgran/_extras.py); run and check need one only for what a case asks for.
+COMMAND_EXTRAS = {
+    "export": "terrain",
+    "analyse": "terrain",
+    "mesh": "terrain",
+    "render": "render",
+    "paper": "paper",
+    "ensemble": "ensemble",
+}
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -94,8 +106,17 @@ def main(argv: list[str] | None = None) -> int:
     except RunInterrupted as err:  # SIGINT / SIGTERM: outputs so far and a checkpoint were saved
         print(f"unsgran {args.command}: {err}", file=sys.stderr)
         return err.exit_code
+    except MissingExtra as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     except UnsgranError as err:
         print(f"unsgran {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except ImportError as err:  # an optional package no require() asked for first
+        missing = missing_extra(err, f"unsgran {args.command}", COMMAND_EXTRAS.get(args.command))
+        if missing is None:
+            raise
+        print(f"error: {missing}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as err:  # a second signal, or Ctrl-C before a run's loop started
         print(f"unsgran {args.command}: interrupted", file=sys.stderr)

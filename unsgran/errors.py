@@ -48,3 +48,19 @@ class RunInterrupted(KeyboardInterrupt):
         super().__init__(message)
         self.signum = signum
         self.exit_code = 128 + signum
+
+
+class MissingExtra(UnsgranError, ImportError):
+    """A feature needs an optional package that is not installed; the message names the
+    extra that brings it and the pip command (raised by :func:`unsgran._extras.require`).
+
+    Also an ``ImportError``, so code that treats a feature as optional with
+    ``except ImportError`` keeps working. ``name`` is the missing module, ``extra`` the
+    extra and ``feature`` what asked for it.
+    """
+
+    def __init__(self, message: str, name: str, extra: str, feature: str):
+        super().__init__(message)
+        self.name = name
+        self.extra = extra
+        self.feature = feature

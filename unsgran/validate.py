@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from unsgran._extras import require_extra
 from unsgran.case import Case
 from unsgran.errors import CaseError
 from unsgran.mesh import Mesh
@@ -27,8 +28,29 @@ FILE_KEYS = (
 )
 
 
+def check_extras(case: Case) -> None:
+    """The optional packages the case needs are installed: the terrain extra for DEMs,
+    CRSs, raster and polygon inputs, terrain meshes and hazard rasters, the render extra
+    for ``[output] render`` (a :class:`~unsgran.errors.MissingExtra` before any work)."""
+    given = {key: case["terrain"].get(key) for key in ("dem", "crs")}
+    terrain = [f"[terrain] {k}" for k, value in given.items() if value and value.strip().lower() != "local"]
+    terrain += [
+        f"[{section}] {key}" for section, key, _ in FILE_KEYS[1:] if isinstance(case[section].get(key), str)
+    ]
+    if case["mesh"].get("build", {}).get("kind") == "dem":
+        terrain.append("[mesh] build kind = 'dem'")
+    if case["output"]["rasters"]:
+        terrain.append("[output] rasters")
+    if terrain:
+        require_extra("terrain", f"{case.source}: {', '.join(terrain)}")
+    if case["output"]["render"]:
+        require_extra("render", f"{case.source}: [output] render")
+
+
 def check_input_files(case: Case) -> None:
-    """Every file the case names exists (the mesh only when it is not to be built)."""
+    """Every file the case names exists (the mesh only when it is not to be built), and the
+    extras that read them are installed (:func:`check_extras`)."""
+    check_extras(case)
     mesh = case["mesh"]
     keys = list(FILE_KEYS)
     if "build" not in mesh:

@@ -10,6 +10,17 @@
 - :mod:`unsgran.analysis.cli` is the command.
 """
 
-from unsgran.analysis.metrics import Analysis, analyse
-
 __all__ = ["Analysis", "analyse"]
+
+
+def __getattr__(name: str):
+    # The analysis needs the terrain extra (shapely, pyogrio, matplotlib): imported on first
+    # use, so that registering `unsgran analyse` works on the core install.
+    if name in __all__:
+        from unsgran._extras import require_extra
+
+        require_extra("terrain", f"unsgran.analysis.{name}")
+        from unsgran.analysis import metrics
+
+        return getattr(metrics, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

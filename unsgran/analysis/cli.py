@@ -39,6 +39,9 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
 
 
 def _analyse(args: argparse.Namespace) -> int:
+    from unsgran._extras import require_extra
+
+    require_extra("terrain", "unsgran analyse")
     from unsgran.analysis.metrics import analyse, com_path
     from unsgran.analysis.path import read_path
     from unsgran.analysis.report import table_markdown, write_report

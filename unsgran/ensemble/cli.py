@@ -65,6 +65,9 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
 
 
 def _ensemble(args: argparse.Namespace) -> int:
+    from unsgran._extras import require_extra
+
+    require_extra("ensemble", "unsgran ensemble")
     from unsgran.ensemble.workflow import load_ensemble, run_ensemble
 
     if args.workers is not None and args.scheduler is not None:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import xarray as xr
 
+from unsgran._extras import require_extra
 from unsgran.case import Case
 from unsgran.ensemble import aggregate, execute
 from unsgran.ensemble.members import Member, plan_members
@@ -86,6 +87,9 @@ def run_ensemble(
     ``workers`` processes (default: cores). ``rasters``: write the probability GeoTIFFs
     when the members have a DEM grid or a CRS, or when ``cell_size`` [m] is given.
     """
+    require_extra("ensemble", "run_ensemble")
+    if rasters and cell_size is not None:
+        require_extra("terrain", "run_ensemble(rasters=True, cell_size=...), the probability GeoTIFFs")
     out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     _prepare_mesh(ensemble.base_case)  # once, here: members running at once must not all build it

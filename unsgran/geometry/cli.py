@@ -11,8 +11,7 @@ import numpy as np
 
 from unsgran.errors import UnsgranError
 from unsgran.geometry._common import min_angles_deg
-from unsgran.geometry.limits import check_build
-from unsgran.geometry.sizing import DEFAULT_MAX_ELEMENTS
+from unsgran.geometry.limits import DEFAULT_MAX_ELEMENTS, check_build
 from unsgran.io.meshfile import write_mesh
 from unsgran.mesh.raw import RawMesh
 
@@ -192,6 +191,9 @@ def run_mesh(args: argparse.Namespace) -> int:
         if args.dem is not None:
             if args.kind is not None:
                 raise ValueError(f"give either a kind ({args.kind}) or --dem, not both")
+            from unsgran._extras import require_extra
+
+            require_extra("terrain", "--dem (meshing real terrain)")
             from unsgran.geometry.terrain_files import write_terrain_mesh
 
             terrain = _build_terrain(args)

@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from unsgran._extras import require_extra
 from unsgran.errors import CaseError
 from unsgran.io.export_files import atomic_with_suffix
 from unsgran.io.export_raster import NODATA, check_grid_size, write_geotiff
@@ -304,6 +305,8 @@ def export_result(
     ``cell_size`` [m] and ``threshold`` [m] must be finite and > 0; the grid's memory is
     estimated before it is allocated (:func:`check_grid_size`).
     """
+    if rasters:
+        require_extra("terrain", "export_result(rasters=True)")
     if isinstance(result, xr.Dataset):
         ds, source = result, ""
     else:

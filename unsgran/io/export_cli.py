@@ -39,6 +39,10 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from unsgran._extras import require_extra
+
+    if not args.no_rasters:
+        require_extra("terrain", "unsgran export")
     from unsgran.io.export import export_result
 
     out = args.out if args.out is not None else args.result.parent

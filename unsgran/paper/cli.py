@@ -66,6 +66,9 @@ def register_cli(subparsers) -> None:
 
 def handler(args: argparse.Namespace) -> int:
     """Run (or reuse) everything, then write the report; 0 if no run failed."""
+    from unsgran._extras import require_extra
+
+    require_extra("paper", "unsgran paper (the report's figures)")  # before hours of runs
     from unsgran.paper.report import write_report
     from unsgran.paper.runner import load_outcomes, plan, remeasure, run_all
 

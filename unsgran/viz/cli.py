@@ -38,7 +38,10 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
 
 
 def _render(args: argparse.Namespace) -> int:
+    from unsgran._extras import require_extra
     from unsgran.errors import CaseError
+
+    require_extra("render", "unsgran render")
     from unsgran.viz.render import render_result
 
     if not args.result.is_file():

@@ -209,8 +209,10 @@ def render_result(
     Returns the files written: ``flow_t<time>s.png``, ``flow.mp4`` / ``flow.gif``,
     ``maps/<field>.png``.
     """
+    from unsgran._extras import require_extra
     from unsgran.io.result_file import read_result_file
 
+    require_extra("render", "render_result")
     ds = result if isinstance(result, xr.Dataset) else read_result_file(result)
     if threshold is not None and not (math.isfinite(threshold) and threshold > 0):
         raise CaseError(
