@@ -32,7 +32,7 @@ def test_executable_from_parameter_setting_environment_or_path(monkeypatch, tmp_
     assert executable_command(None, "") == ["/opt/venv/bin/python", "-m", "unsgran.cli"]
     monkeypatch.delenv("UNSGRAN_EXECUTABLE")
     monkeypatch.setenv("PATH", str(tmp_path))
-    with pytest.raises(UnsgranNotFound, match="pip install unsgran"):
+    with pytest.raises(UnsgranNotFound, match=r"pip install 'unsgran\[terrain\]'"):
         executable_command(None)
     (tmp_path / "unsgran").write_text("#!/bin/sh\n")
     (tmp_path / "unsgran").chmod(0o755)

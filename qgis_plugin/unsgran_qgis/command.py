@@ -41,7 +41,8 @@ def executable_command(*candidates: str | None) -> list[str]:
     if found:
         return [found]
     raise UnsgranNotFound(
-        "unsgran was not found: install it (pip install unsgran) and give its path in the "
+        "unsgran was not found: install it with its terrain extra (pip install 'unsgran[terrain]') "
+        "and give its path in the "
         "algorithm's 'unsgran executable' parameter, the Processing setting (Settings > Options > "
         f"Processing > Providers > unsgran), or the environment variable {ENV_VARIABLE} (a command "
         "line such as '/path/to/venv/bin/python -m unsgran.cli' works too)"
