@@ -8,6 +8,7 @@ A missing package is simulated by ``sys.modules[name] = None``: ``import name`` 
 from __future__ import annotations
 
 import os
+import pickle
 import subprocess
 import sys
 import textwrap
@@ -35,6 +36,9 @@ def test_require_names_the_extra_and_the_pip_command(monkeypatch):
     )
     assert (err.name, err.extra, err.feature) == ("rasterio", "terrain", "unsgran export")
     assert isinstance(err, UnsgranError) and isinstance(err, ImportError)
+    again = pickle.loads(pickle.dumps(err))  # as it comes back from a worker process
+    assert (str(again), again.name, again.extra) == (str(err), "rasterio", "terrain")
+    assert again.feature == err.feature
 
 
 def test_require_reports_a_package_that_fails_to_import(monkeypatch):

@@ -64,3 +64,6 @@ class MissingExtra(UnsgranError, ImportError):
         self.name = name
         self.extra = extra
         self.feature = feature
+
+    def __reduce__(self):  # whole across processes (paper runs, ensemble members on dask)
+        return type(self), (str(self), self.name, self.extra, self.feature)
