@@ -323,25 +323,26 @@ def phase_profile(sim: Simulation, steps: int) -> dict[str, float]:
     """Mean wall time [ms] per step of each kernel Simulation.step calls, of the whole
     step, and of the rest (Python and numpy: rate.max(), the outflow sum, bookkeeping);
     plus the size of the arrays a step works on."""
-    kernels, edge_kernel = sim.kernels, sim._edge_kernel
+    stepper = sim.stepper
+    kernels, edge_kernel = stepper.kernels, stepper.edge_kernel
     per_kernel: dict[str, list[float]] = defaultdict(list)
     totals = []
     try:
         for _ in range(steps):
             times: dict[str, float] = defaultdict(float)
-            sim.kernels = _TimedKernels(kernels, times)
-            sim._edge_kernel = _timed(edge_kernel, "edge_interior", times)
+            stepper.kernels = _TimedKernels(kernels, times)
+            stepper.edge_kernel = _timed(edge_kernel, "edge_interior", times)
             t0 = time.perf_counter()
             run_steps(sim, 1)
             totals.append(time.perf_counter() - t0)
             for name, t in times.items():
                 per_kernel[name].append(t)
     finally:
-        sim.kernels, sim._edge_kernel = kernels, edge_kernel
+        stepper.kernels, stepper.edge_kernel = kernels, edge_kernel
     out = {name: 1e3 * sum(v) / steps for name, v in per_kernel.items()}
     out["step"] = 1e3 * sum(totals) / steps
     out["python_rest"] = out["step"] - sum(v for k, v in out.items() if k != "step")
-    out["working_set_bytes"] = float(sum(v.nbytes for v in vars(sim).values() if isinstance(v, np.ndarray)))
+    out["working_set_bytes"] = float(sum(v.nbytes for v in sim.arrays().values()))
     return out
 
 

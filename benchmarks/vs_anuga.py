@@ -141,7 +141,7 @@ class UnsgranCase:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The numpy arrays the solver holds: the Simulation's and the Mesh's (with its topology)."""
-        return named_arrays(self.sim, "sim", depth=0) | named_arrays(self.mesh, "mesh")
+        return {f"sim.{k}": v for k, v in self.sim.arrays().items()} | named_arrays(self.mesh, "mesh")
 
 
 def buffer_breakdown(arrays: dict[str, np.ndarray]) -> dict[str, int]:

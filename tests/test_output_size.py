@@ -47,22 +47,21 @@ def test_write_cost_and_zero_interval():
 def finished(tmp_path_factory):
     from test_run import write_case
 
-    from unsgran import runner, supervise
-    from unsgran.solver import Record
+    from unsgran import loop, runner, supervise
 
     folder = tmp_path_factory.mktemp("size")
     p = runner.prepare(write_case(folder))
-    rec = Record()
-    guard = supervise.StepGuard(p.sim, dt_floor=1e-12)
-    n = supervise.advance(p.sim, p.output_times, rec, 0, guard, supervise.StopFlag(), progress=False)
-    return folder, p, rec, n
+    guard = supervise.StepGuard(dt_floor=1e-12, flag=supervise.StopFlag())
+    n = loop.advance(p.sim, p.output_times, guard, progress=False)
+    return folder, p, p.sim.state.record, n
 
 
 def test_checkpoint_is_compressed_and_reads_back(finished):
     from unsgran.io import checkpoint
 
     folder, p, rec, n = finished
-    state = checkpoint.capture(p.sim, p.case, rec, n, 0)
+    state = checkpoint.capture(p.sim, p.case)
+    assert state.next_output == n
     path = checkpoint.save(state, folder / "checkpoint.npz")
     raw = io.BytesIO()  # the same payload without compression
     np.savez(raw, **{f"array.{k}": v for k, v in state.arrays.items()},

@@ -7,7 +7,7 @@
 - A crash without any handler (power cut, kill -9, a bug) leaves the last periodic
   checkpoint and the matching result.nc, from which the run resumes bit for bit.
 - Checkpoints of another case or mesh, damaged or missing ones are clear errors.
-- The runner's loop is the solver's loop: the same record, bit for bit.
+- The runner's guard changes nothing in a healthy run: the same record, bit for bit.
 """
 
 from __future__ import annotations
@@ -35,9 +35,10 @@ from unsgran.errors import CheckpointError, RunInterrupted
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
 from unsgran.io.lock import LOCK_NAME
+from unsgran.loop import advance
 from unsgran.runner import prepare, run
 from unsgran.solver import Record
-from unsgran.supervise import StepGuard, StopFlag, advance, graceful_signals
+from unsgran.supervise import SpeedBound, StepGuard, StopFlag, graceful_signals
 
 OUTPUTS = np.arange(7) * 0.1  # the case: end 0.6 s, an output every 0.1 s
 
@@ -122,17 +123,23 @@ def test_crash_without_warning_resumes_from_the_last_periodic_checkpoint(
     assert_same_result(resumed, reference)
 
 
-def test_runner_loop_is_the_solver_loop(case):
-    """advance() (retries, signals, checkpoints) records exactly what Simulation.run does."""
+def test_the_guard_changes_nothing_in_a_healthy_run(case, reference):
+    """The one time loop with the runner's guard (retries, watchdogs, energy bound, signals)
+    records exactly what it records without one (Simulation.run), and that is what
+    unsgran.run() writes."""
     a, b = prepare(case), prepare(case)
     rec_a = a.sim.run(a.output_times, progress=False)
-    rec_b = Record()
-    advance(b.sim, b.output_times, rec_b, 0, StepGuard(b.sim, dt_floor=0.0), StopFlag(), progress=False)
+    guard = StepGuard(dt_floor=0.0, speed_bound=SpeedBound.of(b.sim, 9.81), flag=StopFlag())
+    assert advance(b.sim, b.output_times, guard, progress=False) == len(b.output_times)
+    rec_b = b.sim.state.record
     for name in Record.__dataclass_fields__:
         assert np.array_equal(np.array(getattr(rec_a, name)), np.array(getattr(rec_b, name))), name
     for name in ("q", "prim", "h_max", "speed_max"):
         assert np.array_equal(getattr(a.sim, name), getattr(b.sim, name)), name
     assert (a.sim.time, a.sim.steps, a.sim.outflow_volume) == (b.sim.time, b.sim.steps, b.sim.outflow_volume)
+    h = a.mesh.cells_in_file_order(np.array(rec_a.h), axis=1)
+    assert np.array_equal(reference["h"].values, h.astype(reference["h"].dtype))
+    assert reference.attrs["steps"] == a.sim.steps
 
 
 # -- checkpoint files ---------------------------------------------------------------------
@@ -153,7 +160,7 @@ def test_checkpoint_round_trip(case, interrupted):
     p = prepare(case)
     saved = checkpoint.load(interrupted / CHECKPOINT_NAME)
     checkpoint.restore(saved, p.sim)
-    again = checkpoint.capture(p.sim, p.case, saved.record, saved.next_output, 0)
+    again = checkpoint.capture(p.sim, p.case)
     for name, value in saved.arrays.items():
         assert np.array_equal(again.arrays[name], value) and getattr(p.sim, name).dtype == np.float64
     assert again.counters == saved.counters

@@ -18,14 +18,13 @@ import numpy as np
 import pytest
 from reliability_helpers import CASE, assert_same_result, patch_step, single_thread, write_case
 
+from unsgran import diagnose
 from unsgran import layout as L
 from unsgran.errors import CheckpointError, NumericalError
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
 from unsgran.io.meshfile import read_mesh
-from unsgran.mesh import build_mesh
 from unsgran.runner import prepare, run
-from unsgran.supervise import in_file_ids
 
 #: Largest difference allowed between a field with and without reordering, as a fraction
 #: of the field's largest magnitude (see the module docstring for why).
@@ -107,7 +106,7 @@ def test_checkpoint_holds_the_file_order_and_resumes_bit_for_bit(cases, results,
     for k in range(n):  # the record in the file's order: what result.nc holds
         assert np.array_equal(saved.record.h[k], reference["h"].values[k])
     p = prepare(case)
-    rec = checkpoint.restore(saved, p.sim)
+    rec = checkpoint.restore(saved, p.sim).record
     assert np.array_equal(p.mesh.cells_in_file_order(p.sim.q), saved.arrays["q"])
     assert np.array_equal(p.mesh.cells_in_file_order(rec.h[-1]), saved.record.h[-1])
     assert not np.array_equal(p.sim.q, saved.arrays["q"])  # the solver's order is another
@@ -140,19 +139,24 @@ def test_a_checkpoint_in_another_numbering_is_refused(cases, tmp_path, monkeypat
 
 
 def test_fault_messages_name_the_file_ids(cases):
+    """The stepper's own fault message names cells by the mesh file's ids, whatever the
+    solver's numbering: the diagnosis of a bad stage, and a real fault inside a step."""
     p = prepare(cases[0])
     mesh, sim = p.mesh, p.sim
-    c = int(np.flatnonzero(mesh.file_cell != np.arange(mesh.n_cell))[0])  # a cell whose id changed
+    wet = sim.q[:, L.H] > 0.0
+    c = int(np.flatnonzero((mesh.file_cell != np.arange(mesh.n_cell)) & wet)[0])  # a wet cell, renumbered
     q_new = sim.q.copy()
     q_new[c, L.H] = -1.0
-    message = sim._diagnose(1e-3, sim.q, q_new)  # the solver's own text, in its numbering
-    err = in_file_ids(NumericalError(message, cells=(c,)), mesh)
+    err = diagnose.step_fault(mesh, sim.time, sim.steps + 1, 1e-3, sim.q, q_new)
     assert f"first cell {mesh.file_cell[c]} at" in str(err) and err.cells == (mesh.file_cell[c],)
     topo = mesh.topology
-    nbrs = sorted({int(x) for x in topo.edge_cells[topo.cell_edges[c]].ravel() if x >= 0 and x != c})
-    assert f"neighbours {[int(mesh.file_cell[n]) for n in nbrs]}:" in str(err)
-    unchanged = build_mesh(read_mesh(cases[0].parent / "slope.msh"))
-    assert in_file_ids(NumericalError(message), unchanged).args == (message,)
+    nbrs = topo.edge_cells[topo.cell_edges[c]].ravel()
+    nbrs = sorted(int(mesh.file_cell[x]) for x in nbrs if x >= 0 and x != c)
+    assert f"neighbours {nbrs}:" in str(err)
+    sim.cgeo[c, L.C_AREA] = np.nan  # a fault inside the step, in cell c
+    with pytest.raises(NumericalError, match=rf"first cell {mesh.file_cell[c]} at") as raised:
+        sim.step(1.0)
+    assert mesh.file_cell[c] in raised.value.cells
 
 
 def test_the_energy_bound_names_the_file_id(cases, tmp_path, monkeypatch):

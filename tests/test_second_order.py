@@ -220,7 +220,7 @@ def test_thin_layer_meeting_a_deposit_on_a_steep_slope_keeps_h_within_range():
     thin = mesh.cell_centroid[:, 0] < 0.5
     u = np.where(thin, 2.0, 0.0)
     sim.set_state(np.where(thin, 0.005, 0.038), velocity=np.column_stack([u, 0 * u]))
-    sim._edges(sim.prim)
+    sim.stepper.edges(sim.prim)
     h = sim.prim[:, P_H]
     lo, hi = neighbourhood_range(sim, h)
     for k in range(3):

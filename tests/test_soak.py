@@ -31,7 +31,6 @@ from unsgran.mesh import build_mesh
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.runner import _dataset, prepare
 from unsgran.solver import Numerics, Simulation
-from unsgran.supervise import StepGuard
 
 pytestmark = pytest.mark.skipif(not Path("/proc/self/statm").exists(), reason="needs /proc (Linux)")
 MIB = 1 << 20
@@ -126,13 +125,12 @@ def test_writing_results_and_checkpoints_again_and_again_leaks_nothing(tmp_path)
     p = prepare(write_case(tmp_path / "case"))
     rec = p.sim.run(p.output_times, progress=False)
     assert len(rec.times) == 7
-    guard = StepGuard(p.sim, dt_floor=0.0)
     out = tmp_path / "out"
     out.mkdir()
 
     def write_both():
-        write_result(_dataset(p, rec, guard, 0.0, "incomplete"), out / "result.nc")
-        checkpoint.save(checkpoint.capture(p.sim, p.case, rec, 1, 0), out / checkpoint.CHECKPOINT_NAME)
+        write_result(_dataset(p, 0.0, "incomplete"), out / "result.nc")
+        checkpoint.save(checkpoint.capture(p.sim, p.case), out / checkpoint.CHECKPOINT_NAME)
 
     for _ in range(10):
         write_both()

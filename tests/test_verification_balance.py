@@ -107,13 +107,13 @@ def test_lake_at_rest_on_an_inclined_plane_against_a_wall(slope_deg, order):
 def count_rest_passes(sim) -> list[int]:
     """Replace the simulation's rest-and-release step by a counting wrapper."""
     calls: list[int] = []
-    release = sim._release
+    release = sim.stepper.release
 
     def counted(prim):
         calls.append(1)
         release(prim)
 
-    sim._release = counted
+    sim.stepper.release = counted
     return calls
 
 

@@ -70,7 +70,7 @@ def test_each_cell_feels_exactly_its_own_weight(kind, order):
     sim = simulation(mesh, order=order)
     h = 0.02
     sim.set_state(np.full(mesh.n_cell, h))
-    sim._edges(sim.prim)
+    sim.stepper.edges(sim.prim)
     force = edge_force(sim) / sim.cgeo[:, C_AREA, None]
     own = np.array([gravity_source(h, c, sim.cgeo) for c in range(mesh.n_cell)])
     scale = h * np.hypot(sim.cgeo[:, C_GT1], sim.cgeo[:, C_GT2]).max()

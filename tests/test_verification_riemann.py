@@ -149,7 +149,7 @@ def test_a_draining_work_list_that_grows_gives_the_same_bits(monkeypatch):
             sim.step(np.inf)
         runs.append(sim)
     short, full = runs
-    assert short.drain_events > 0 and len(short._touched) > 1  # it drained, and the list grew
+    assert short.drain_events > 0 and len(short.work.touched) > 1  # it drained, and the list grew
     assert np.array_equal(short.q, full.q) and np.array_equal(short.prim, full.prim)
     assert short.outflow_volume == full.outflow_volume
 

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from unsgran import geometry, supervise
+from unsgran import geometry, loop, supervise
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError, NumericalError, RunInterrupted
 from unsgran.geometry.limits import check_build
@@ -196,7 +196,7 @@ def prepare(
         )
     raw = load_raw_mesh(case, allow_outside=allow_outside, out_dir=out_dir)
     # Renumbered for memory locality ([mesh] reorder): the solver works in that numbering,
-    # every output converts back to the file's (result_dataset, io.checkpoint, supervise).
+    # every output converts back to the file's (result_dataset, io.checkpoint, diagnose).
     mesh = build_mesh(apply_dem(case, raw), reorder=case["mesh"]["reorder"])
     check_boundaries(case, mesh)
     check_outputs(case, mesh)
@@ -426,26 +426,24 @@ def _run(case, folder: Path, progress, write: bool, resume: bool, allow_outside:
         saved = checkpoint.load(where)
         case = saved.case(case, str(where))
     p = prepare(case, allow_outside=allow_outside, out_dir=folder, build_missing=not resume)
-    sim, rec, start = p.sim, Record(), 0
+    sim = p.sim
     bound = supervise.SpeedBound.of(sim, p.case["physics"]["gravity"])
     if saved is not None:
-        check_against_run(saved, sim, p.output_times, str(folder / CHECKPOINT_NAME))
-        rec = checkpoint.restore(saved, sim, str(folder / CHECKPOINT_NAME))
-        start = saved.next_output
+        where = str(folder / CHECKPOINT_NAME)
+        check_against_run(saved, sim, p.output_times, where)
+        checkpoint.restore(saved, sim, where)
     guard = supervise.StepGuard(
-        sim,
-        dt_floor=supervise.DT_COLLAPSE * max(float(p.output_times[-1]), 1.0),
-        retried_steps=int(saved.counters.get("retried_steps", 0)) if saved is not None else 0,
-        speed_bound=bound,
+        dt_floor=supervise.DT_COLLAPSE * max(float(p.output_times[-1]), 1.0), speed_bound=bound
     )
     if write and saved is None and (folder / CHECKPOINT_NAME).exists():
         log.warning("unsgran: %s holds an unfinished run; starting afresh (--resume continues it)", folder)
     interval = float(p.case["output"].get("checkpoint_interval", 60.0))
+    stop_at_rest = p.case["time"]["stop_at_rest"]
     last_checkpoint, write_cost = time.perf_counter(), 0.0
     # Peaks as of the last output: a failing step may have folded a bad state into them.
     good_peaks = (sim.h_max.copy(), sim.speed_max.copy())
 
-    def save_partial(next_output: int, status: str, **attrs) -> None:
+    def save_partial(status: str, **attrs) -> None:
         """Checkpoint (when the state is valid) and result.nc with the outputs so far."""
         if not write:
             return
@@ -453,43 +451,45 @@ def _run(case, folder: Path, progress, write: bool, resume: bool, allow_outside:
             np.copyto(sim.h_max, good_peaks[0])
             np.copyto(sim.speed_max, good_peaks[1])
         else:
-            state = checkpoint.capture(sim, p.case, rec, next_output, guard.retried_steps)
             with written(folder / CHECKPOINT_NAME, folder):
-                checkpoint.save(state, folder / CHECKPOINT_NAME)
-        if rec.times:
+                checkpoint.save(checkpoint.capture(sim, p.case), folder / CHECKPOINT_NAME)
+        if sim.state.record.times:
             from unsgran.io.ugrid import write_result
 
-            ds = _dataset(p, rec, guard, t0, status, **attrs)
+            ds = _dataset(p, t0, status, **attrs)
             with written(folder / "result.nc", folder):
                 write_result(ds, folder / "result.nc")
 
-    def on_output(next_output: int) -> None:
+    def on_output(sim: Simulation) -> None:
         nonlocal last_checkpoint, write_cost
+        if loop.run_ends(sim, len(p.output_times), stop_at_rest):
+            return
         np.copyto(good_peaks[0], sim.h_max)
         np.copyto(good_peaks[1], sim.speed_max)
         now = time.perf_counter()
         if write and checkpoint_due(now - last_checkpoint, now - t0, interval, write_cost):
             started = time.perf_counter()
-            save_partial(next_output, "incomplete")
+            save_partial("incomplete")
             last_checkpoint = time.perf_counter()
             write_cost = last_checkpoint - started
 
+    rec = sim.state.record
     with supervise.graceful_signals() as flag:
+        guard.flag = flag
         try:
-            supervise.advance(
-                sim, p.output_times, rec, start, guard, flag,
-                stop_at_rest=p.case["time"]["stop_at_rest"], on_output=on_output, progress=progress,
-            )  # fmt: skip
+            loop.advance(
+                sim, p.output_times, guard, stop_at_rest=stop_at_rest, on_output=on_output, progress=progress
+            )
         except supervise.Interrupted as stop:
             try:
-                save_partial(stop.next_output, "interrupted")
+                save_partial("interrupted")
             except KeyboardInterrupt as again:  # a second signal while saving
                 raise RunInterrupted(_stopped_at_once(again, sim, folder, write), _signum(again)) from None
             raise RunInterrupted(
                 _interrupted_message(stop.signum, sim, rec, folder, write), stop.signum
             ) from None
         except NumericalError as err:
-            save_partial(0, "failed", failure=str(err))
+            save_partial("failed", failure=str(err))
             kept = f" Wrote {folder / 'result.nc'} with the {len(rec.times)} outputs up to t = "
             raise NumericalError(
                 f"{err}{kept}{rec.times[-1]:.6g} s." if write and rec.times else str(err),
@@ -500,7 +500,7 @@ def _run(case, folder: Path, progress, write: bool, resume: bool, allow_outside:
             raise
         except KeyboardInterrupt as again:  # the second signal: stopped at once, mid-step
             raise RunInterrupted(_stopped_at_once(again, sim, folder, write), _signum(again)) from None
-        ds = _dataset(p, rec, guard, t0, "complete")
+        ds = _dataset(p, t0, "complete")
         if write:
             from unsgran.io.ugrid import write_result
 
@@ -536,14 +536,12 @@ def _stopped_at_once(err: BaseException, sim: Simulation, folder: Path, write: b
     return f"{head}; no checkpoint was written yet, so nothing can be resumed: run the case afresh"
 
 
-def _dataset(
-    p: Prepared, rec: Record, guard: supervise.StepGuard, t0: float, status: str, **attrs
-) -> xr.Dataset:
+def _dataset(p: Prepared, t0: float, status: str, **attrs) -> xr.Dataset:
     """The result dataset with the run's status: complete, incomplete, interrupted or failed."""
-    ds = result_dataset(p, rec)
+    ds = result_dataset(p, p.sim.state.record)
     ds.attrs["total_wall_time_s"] = time.perf_counter() - t0
     ds.attrs["run_status"] = status
-    ds.attrs["retried_steps"] = guard.retried_steps
+    ds.attrs["retried_steps"] = p.sim.state.retried_steps
     ds.attrs.update(attrs)
     return ds
 

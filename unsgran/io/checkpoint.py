@@ -4,20 +4,24 @@
 ``[output] checkpoint_interval`` seconds of wall clock and when SIGINT/SIGTERM stops it;
 ``unsgran run --resume DIR`` continues from it, and the finished run removes it.
 
-A checkpoint holds the state the time loop carries and nothing else (the loop of
-:func:`unsgran.supervise.advance` keeps no other state), so restoring it needs no kernel
-call and the continued run takes exactly the steps the uninterrupted one would:
+A checkpoint holds the run's :class:`unsgran.state.State` whole, and nothing else of the
+simulation (the time loop, :func:`unsgran.loop.advance`, keeps no other state), so
+restoring it needs no kernel call and the continued run takes exactly the steps the
+uninterrupted one would. Each field of the State is one member of the file:
 
-- the arrays ``q``, ``prim`` (saved, not recomputed, so the next step sees the same bits),
-  ``h_max``, ``speed_max`` and ``eroded`` (the entrained depth; zero without entrainment,
-  and optional on load: a checkpoint without it resumes with none eroded);
-- the counters ``time`` [s], ``steps``, ``outflow_volume`` [m^3], ``drain_events``,
-  ``wall_time`` [s], ``retried_steps``, and ``next_output`` (index of the first output time
-  not yet recorded);
-- the :class:`unsgran.solver.Record` so far (every field, whatever the solver records);
-- the resolved case (TOML), the case file and its folder, and a digest of the mesh, so that
-  a checkpoint is never applied to another case or another mesh;
-- a digest of the solver's numbering of the cells and nodes (``numbering_digest``).
+- its arrays (:data:`unsgran.state.ARRAYS`) as ``array.NAME``: ``q``, ``prim`` (saved, not
+  recomputed, so the next step sees the same bits), ``h_max``, ``speed_max`` and ``eroded``
+  (the entrained depth; zero without entrainment, and optional on load: a checkpoint
+  without it resumes with none eroded);
+- its counters (:data:`unsgran.state.COUNTERS`) as ``counter.NAME``: ``time`` [s],
+  ``steps``, ``outflow_volume`` [m^3], ``drain_events``, ``wall_time`` [s],
+  ``retried_steps``, and ``next_output`` (index of the first output time not yet recorded);
+  a counter the file lacks is zero;
+- its :class:`unsgran.state.Record` as ``record.FIELD`` (every field);
+
+and beside the State, the resolved case (TOML), the case file and its folder, and a digest
+of the mesh, so that a checkpoint is never applied to another case or another mesh, and a
+digest of the solver's numbering of the cells and nodes (``numbering_digest``).
 
 Every per-cell array (state and record) is stored in the mesh file's cell order, and the
 mesh digest is of the mesh as the file numbers it, whatever numbering the solver works in
@@ -29,7 +33,9 @@ digest is one of a run in the file's numbering, and resumes in it (:meth:`Checkp
 reads a case without ``[mesh] reorder`` as ``reorder = false`` then).
 
 The file is a plain compressed ``.npz`` (no pickles) written atomically, so a crash while
-writing leaves the previous checkpoint intact; there is only ever the latest one.
+writing leaves the previous checkpoint intact; there is only ever the latest one. Its
+``format`` member names the layout (:data:`FORMAT`); a file of another format is refused
+with an error naming the file and what to do.
 """
 
 from __future__ import annotations
@@ -46,22 +52,13 @@ import numpy as np
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError
 from unsgran.io.atomic import atomic_path
-from unsgran.io.checkpoint_checks import PER_CELL_RECORD, check_fields
+from unsgran.io.checkpoint_checks import check_fields
 from unsgran.mesh import Mesh
-from unsgran.solver import Record, Simulation
+from unsgran.solver import Simulation
+from unsgran.state import ARRAYS, COUNTERS, Record, State
 
 CHECKPOINT_NAME = "checkpoint.npz"
 FORMAT = "unsgran-checkpoint-1"
-ARRAYS = ("q", "prim", "h_max", "speed_max", "eroded")
-COUNTERS = {  # name -> type
-    "time": float,
-    "steps": int,
-    "outflow_volume": float,
-    "drain_events": int,
-    "wall_time": float,
-    "retried_steps": int,
-    "next_output": int,
-}
 #: Arrays and record fields a checkpoint may lack (they then stay zero: nothing entrained).
 OPTIONAL = ("eroded",)
 OPTIONAL_RECORD = ("eroded", "entrained")
@@ -72,26 +69,40 @@ RESUME_MAY_CHANGE = ("output",)
 
 @dataclass
 class Checkpoint:
-    """The saved state of an unfinished run (see the module docstring)."""
+    """The saved state of an unfinished run (see the module docstring); ``state`` holds
+    its per-cell arrays in the mesh file's cell order."""
 
     case_toml: str
     case_source: str
     base_dir: str
     mesh_digest: str
-    arrays: dict[str, np.ndarray]
-    counters: dict[str, float | int]
-    record: Record
+    state: State
     #: SHA-256 of the solver's numbering (:func:`numbering_digest`); "": the file's
     #: numbering, with the case's ``[mesh] reorder`` false unless it says otherwise.
     numbering: str = ""
 
     @property
     def time(self) -> float:
-        return float(self.counters["time"])
+        return float(self.state.time)
 
     @property
     def next_output(self) -> int:
-        return int(self.counters["next_output"])
+        return int(self.state.next_output)
+
+    @property
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The state's arrays by name (file order)."""
+        return {name: getattr(self.state, name) for name in ARRAYS}
+
+    @property
+    def counters(self) -> dict[str, float | int]:
+        """The state's counters by name."""
+        return self.state.counters()
+
+    @property
+    def record(self) -> Record:
+        """The outputs recorded so far (file order)."""
+        return self.state.record
 
     def case(self, given: Case | str | Path | None = None, where: str = "") -> Case:
         """The case to resume: the checkpoint's own, or ``given`` after checking it is the same."""
@@ -142,32 +153,15 @@ def numbering_digest(mesh: Mesh) -> str:
     return h.hexdigest()
 
 
-def _record_cells(rec: Record, convert) -> Record:
-    """``rec`` with every per-cell field converted by ``convert`` (one array per output)."""
-    return Record(
-        **{
-            f.name: [convert(a) for a in getattr(rec, f.name)]
-            if f.name in PER_CELL_RECORD
-            else list(getattr(rec, f.name))
-            for f in dataclasses.fields(Record)
-        }
-    )
-
-
-def capture(sim: Simulation, case: Case, rec: Record, next_output: int, retried_steps: int) -> Checkpoint:
-    """A checkpoint of ``sim`` now (arrays copied), with the outputs recorded so far
-    (``rec`` in the solver's numbering); its cell arrays are in the mesh file's order."""
-    counters = {name: getattr(sim, name) for name in COUNTERS if hasattr(sim, name)}
-    counters.update(next_output=next_output, retried_steps=retried_steps)
+def capture(sim: Simulation, case: Case) -> Checkpoint:
+    """A checkpoint of ``sim`` now: its state whole (copied), in the mesh file's order."""
     mesh = sim.mesh
     return Checkpoint(
         case_toml=case.to_toml(),
         case_source=str(case.source),
         base_dir=str(Path(case.base_dir).resolve()),
         mesh_digest=mesh_digest(mesh),
-        arrays={name: mesh.cells_in_file_order(getattr(sim, name)) for name in ARRAYS},  # copies
-        counters=counters,
-        record=_record_cells(rec, mesh.cells_in_file_order),
+        state=sim.state.map_cells(mesh.cells_in_file_order),  # copies
         numbering=numbering_digest(mesh),
     )
 
@@ -198,10 +192,11 @@ def save(ckpt: Checkpoint, path: str | Path) -> Path:
     }
     if ckpt.numbering:
         payload["numbering_digest"] = np.array(ckpt.numbering)
-    payload.update({f"array.{k}": v for k, v in ckpt.arrays.items()})
-    payload.update({f"counter.{k}": np.array(v) for k, v in ckpt.counters.items()})
+    state = ckpt.state
+    payload.update({f"array.{k}": getattr(state, k) for k in ARRAYS})
+    payload.update({f"counter.{k}": np.array(v) for k, v in state.counters().items()})
     for f in dataclasses.fields(Record):
-        payload[f"record.{f.name}"] = np.asarray(getattr(ckpt.record, f.name), dtype=np.float64)
+        payload[f"record.{f.name}"] = np.asarray(getattr(state.record, f.name), dtype=np.float64)
     with atomic_path(path) as temporary, open(temporary, "wb") as stream:
         write_npz(stream, payload)
     return path
@@ -218,24 +213,14 @@ def load(path: str | Path) -> Checkpoint:
         )
     try:
         with np.load(path, allow_pickle=False) as data:
-            if "format" not in data or str(data["format"]) != FORMAT:
-                raise CheckpointError(f"{path} is not an unsgran checkpoint of format {FORMAT}")
+            _check_format(data, path)
             check_fields(data, path)  # dtype, shape, finiteness, ranges of every field
-            record = Record(
-                **{
-                    f.name: _as_list(data[f"record.{f.name}"])
-                    for f in dataclasses.fields(Record)
-                    if f"record.{f.name}" in data or f.name not in OPTIONAL_RECORD
-                }
-            )
             return Checkpoint(
                 case_toml=str(data["case_toml"]),
                 case_source=str(data["case_source"]),
                 base_dir=str(data["base_dir"]),
                 mesh_digest=str(data["mesh_digest"]),
-                arrays={k: data[f"array.{k}"] for k in ARRAYS if f"array.{k}" in data or k not in OPTIONAL},
-                counters={k: t(data[f"counter.{k}"]) for k, t in COUNTERS.items() if f"counter.{k}" in data},
-                record=record,
+                state=_state(data),
                 numbering=str(data["numbering_digest"]) if "numbering_digest" in data else "",
             )
     except CheckpointError:
@@ -244,6 +229,41 @@ def load(path: str | Path) -> Checkpoint:
         raise CheckpointError(
             f"cannot read checkpoint {path} ({type(err).__name__}: {err}); it is damaged — start afresh"
         ) from None
+
+
+def _check_format(data, path: Path) -> None:
+    """Refuse a file that is no checkpoint, or one of another layout than :data:`FORMAT`."""
+    if "format" not in data:
+        raise CheckpointError(
+            f"{path} is not an unsgran checkpoint of format {FORMAT} (it has no format member); "
+            "start the run afresh without --resume"
+        )
+    found = str(data["format"])
+    if found != FORMAT:
+        raise CheckpointError(
+            f"{path} is an unsgran checkpoint of format {found!r}, this unsgran reads {FORMAT!r}: resume "
+            "it with the unsgran version that wrote it, or start the run afresh without --resume"
+        )
+
+
+def _state(data) -> State:
+    """The State of a checked checkpoint's members (cells in the file's order)."""
+    n_cell = len(data["array.q"])
+    arrays = {
+        name: data[f"array.{name}"] if f"array.{name}" in data else np.zeros(n_cell)  # OPTIONAL ones
+        for name in ARRAYS
+    }
+    counters = {
+        name: kind(data[f"counter.{name}"]) for name, kind in COUNTERS.items() if f"counter.{name}" in data
+    }
+    record = Record(
+        **{
+            f.name: _as_list(data[f"record.{f.name}"])
+            for f in dataclasses.fields(Record)
+            if f"record.{f.name}" in data or f.name not in OPTIONAL_RECORD
+        }
+    )
+    return State(**arrays, **counters, record=record)
 
 
 def check_mesh(ckpt: Checkpoint, sim: Simulation, where: str) -> None:
@@ -265,28 +285,21 @@ def check_mesh(ckpt: Checkpoint, sim: Simulation, where: str) -> None:
         )
 
 
-def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> Record:
-    """Put the saved state into ``sim`` (prepared from the same case); checks the mesh.
-    Returns the saved record in the solver's numbering (to record the run's next outputs in)."""
+def restore(ckpt: Checkpoint, sim: Simulation, where: str = "") -> State:
+    """Give ``sim`` (prepared from the same case) the saved state, whole, in the solver's
+    numbering, after checking the mesh and the arrays' shapes; returns that state."""
     check_mesh(ckpt, sim, where)
-    mesh = sim.mesh
-    for name, in_file_order in ckpt.arrays.items():
-        target = getattr(sim, name)
-        if in_file_order.shape != target.shape:
-            raise CheckpointError(
-                f"{where}: {name} has shape {in_file_order.shape}, the simulation {target.shape}"
-            )
-        saved = mesh.cells_in_solver_order(in_file_order)
+    state = ckpt.state.map_cells(sim.mesh.cells_in_solver_order)
+    for name in ARRAYS:
+        target, saved = getattr(sim.state, name), getattr(state, name)
+        if saved.shape != target.shape:
+            raise CheckpointError(f"{where}: {name} has shape {saved.shape}, the simulation {target.shape}")
         if not target.flags.writeable:  # state this run does not carry (eroded, no entrainment)
             if not np.array_equal(saved, target):
                 raise CheckpointError(f"{where}: {name} is not what this simulation can hold")
-            continue
-        np.copyto(target, saved)
-    sim.state_changed()
-    for name, value in ckpt.counters.items():
-        if name not in ("next_output", "retried_steps"):
-            setattr(sim, name, value)
-    return _record_cells(ckpt.record, mesh.cells_in_solver_order)
+            setattr(state, name, target)
+    sim.restore(state)
+    return state
 
 
 def _as_list(values: np.ndarray) -> list:

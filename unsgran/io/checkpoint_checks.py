@@ -27,15 +27,17 @@ from pathlib import Path
 import numpy as np
 
 from unsgran.errors import CheckpointError
+from unsgran.state import ARRAYS, COUNTERS, PER_CELL_RECORD
 
-#: State arrays: name -> number of dimensions; every one float64, one row per cell.
-STATE_ARRAYS = {"q": 2, "prim": 2, "h_max": 1, "speed_max": 1, "eroded": 1}
-#: Counters that must be integers; the others are floats. All are >= 0 but outflow_volume.
-INT_COUNTERS = ("steps", "drain_events", "retried_steps", "next_output")
+#: State arrays (the fields of unsgran.state.State): name -> number of dimensions; every
+#: one float64, one row per cell.
+STATE_ARRAYS = ARRAYS
+#: Counters that must be integers (the State's int fields); the others are floats. All are
+#: >= 0 but outflow_volume.
+INT_COUNTERS = tuple(name for name, kind in COUNTERS.items() if kind is int)
 SIGNED_COUNTERS = ("outflow_volume",)
 REQUIRED_COUNTERS = ("time", "steps", "next_output")
-#: Record fields with one array per output (the others hold one number per output).
-PER_CELL_RECORD = ("h", "velocity", "hp", "lam", "eroded")
+__all__ = ["PER_CELL_RECORD", "check_against_run", "check_fields"]
 _DIGEST = re.compile(r"[0-9a-f]{64}")
 
 
@@ -146,7 +148,7 @@ def check_against_run(ckpt, sim, output_times: np.ndarray, where: str) -> None:
 
     check_mesh(ckpt, sim, where)
     for name, saved in ckpt.arrays.items():
-        target = getattr(sim, name)
+        target = getattr(sim.state, name)
         if saved.shape != target.shape:
             raise _fail(
                 where, f"array.{name}", f"has shape {saved.shape}, this case's mesh needs {target.shape}"

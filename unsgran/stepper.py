@@ -1,0 +1,265 @@
+"""One time step: the kernels bound once, the static geometry packed once, and the passes
+of a step in order.
+
+A :class:`Stepper` is thin Python around the Numba passes of
+:mod:`unsgran.numerics.kernels`: it binds the seams once (:mod:`unsgran.numerics.bind`),
+packs the edges and cells once (:mod:`unsgran.numerics.packing`), holds the scratch arrays
+(:class:`unsgran.workspace.Workspace`) and advances a :class:`unsgran.state.State` in place:
+the step only calls kernels and swaps buffers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from unsgran import diagnose
+from unsgran import layout as L
+from unsgran.mesh import Mesh
+from unsgran.mesh.reconstruction import reconstruction_geometry
+from unsgran.numerics.active import active_sets
+from unsgran.numerics.balance import balance_pass
+from unsgran.numerics.bind import kernels_for
+from unsgran.numerics.options import Numerics
+from unsgran.numerics.packing import boundary_kinds, cell_geometry, edge_order, pack_edges
+from unsgran.numerics.rest import release_pass, rest_pass
+from unsgran.physics.model import Model
+from unsgran.state import State
+from unsgran.workspace import TOUCHED_START, Workspace, touched_cap
+
+
+class Stepper:
+    """The kernels, geometry and scratch arrays of one run, and the step they make.
+
+    mesh : the validated mesh; model : the physics; numerics : numerical options;
+    boundaries : boundary group name -> "wall" | "open" (groups not named are walls);
+    touched_start : first length of the draining work list (see :meth:`drain`).
+    """
+
+    def __init__(
+        self,
+        mesh: Mesh,
+        model: Model,
+        numerics: Numerics,
+        boundaries: dict[str, str],
+        touched_start: int = TOUCHED_START,
+    ):
+        self.mesh, self.model, self.numerics = mesh, model, numerics
+        self.boundary_kinds = boundary_kinds(mesh, boundaries)
+        edge_kernel, source_weight, self.binding = numerics.edge_kernel_and_binding(model)
+        self.phys = model.phys.copy()
+        self.phys[L.PH_SOURCE] = source_weight
+        self.kernels = kernels_for(self.binding)
+        self.edge_kernel = getattr(self.kernels, edge_kernel)
+        normal = mesh.cell_normal  # derived geometry, computed on access: once here
+        edges = mesh.edge_geometry(normal)
+        packed = pack_edges(mesh, self.boundary_kinds, edges, model.gravity)
+        self.n_interior, self.n_wall_end = packed.n_interior, packed.n_wall_end
+        self.edge_cells, self.cell_edges = packed.edge_cells, packed.cell_edges
+        self.cell_edge_side, self.egeo = packed.cell_edge_side, packed.egeo
+        self.cgeo = cell_geometry(mesh, normal, edges.length, model.gravity, model.switches.curvature)
+        n = mesh.n_cell
+        self.second = numerics.order == 2
+        self.work = Workspace.allocate(n, mesh.topology.n_edge, self.second, touched_start)
+        self.rgeo = (
+            reconstruction_geometry(mesh, model.gravity, edges) if self.second else np.zeros((1, 3, L.N_RGEO))
+        )
+        self.entraining = model.entrainment is not None
+        # erodible depth of the bed [m] (Simulation.set_erodible): with an entrainment law only
+        self.erodible = np.zeros(n) if self.entraining else np.broadcast_to(np.zeros(1), (n,))
+        self.folds = numerics.scheme == "wave-propagation"  # gravity folded into the edges
+        # static friction is weighed at rest (rest_pass) where the material has any
+        rheology = model.material.basal_rheology() if model.switches.basal_friction else None
+        self.hold = self.folds and rheology is not None and rheology.static_friction() > 0.0
+        # cells the passes do not skip (see unsgran.numerics.active), and what they get:
+        # the quiet counts, or no_skip when nothing is quiet
+        self.n_active = n
+        self.skip = self.work.quiet
+        self.held_arg = self.work.no_held  # what the cell pass holds: held, or none
+
+    @property
+    def edge_perm(self) -> np.ndarray:
+        """(n_edge,) the mesh's index of each of the solver's edges (computed on access)."""
+        return edge_order(self.mesh, self.boundary_kinds)
+
+    # -- set-up ---------------------------------------------------------------------------
+    def init_primitives(self, state: State) -> None:
+        """Compute ``state.prim`` from ``state.q``."""
+        m = self.model
+        self.kernels.init_primitives(
+            state.q, self.cgeo, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            m.pore_params, state.prim,
+        )  # fmt: skip
+
+    def warm_up(self, state: State) -> None:
+        """Compile (or load from cache) every kernel by calling each once on ``state`` (an
+        empty one: the calls change nothing in it but the scratch arrays)."""
+        w = self.work
+        self.find_active(state.q)
+        self.state_changed()  # the warm-up counted a quiet step that no step took
+        self.edges(state.prim)
+        if self.hold:
+            self.release(state.prim)
+        self.cell(0.0, state.q, state.prim, w.q_new, w.prim_new, w.no_peaks, w.no_peaks)
+        self.drain(1.0, state.q, state.prim, w.q_new, w.prim_new)
+        if self.second:
+            self.average(state.q, state.q)
+        if self.entraining:
+            self.entrain(state, 0.0)
+
+    def find_active(self, q: np.ndarray) -> None:
+        """Count each cell's quiet steps for the coming step: the passes skip the cells quiet
+        long enough (see :mod:`unsgran.numerics.active`)."""
+        w = self.work
+        self.n_active = active_sets(
+            q, self.edge_cells, self.cell_edges, self.cell_edge_side, self.n_interior,
+            self.numerics.order, w.quiet, w.held, w.mark,
+        )  # fmt: skip
+        self.skip = w.quiet if self.n_active < self.mesh.n_cell else w.no_skip
+
+    def state_changed(self) -> None:
+        """Compute every cell in the next steps: after the state was set from outside, since
+        the passes skip the cells that have been quiet for the last steps."""
+        self.work.quiet[:] = 0
+
+    # -- one step -------------------------------------------------------------------------
+    def step(self, state: State, dt_limit: float) -> float:
+        """Advance ``state`` by one CFL-limited step no longer than ``dt_limit`` [s]; returns dt [s].
+
+        If it raises (:class:`NumericalError`), q, prim, time, steps and the outflow are
+        left as they were (stage 1 of order 2 may have counted a drain event, and the
+        peaks may hold the pre-step state). Order 1: one forward-Euler stage. Order 2:
+        Heun's SSP-RK2, the average of the state and two stages (a convex combination, so
+        it keeps h >= 0 and a state at rest exactly). Where no edge carries a wave
+        (everything dry or held at rest) the step takes the whole ``dt_limit``.
+        """
+        self.find_active(state.q)
+        try:
+            return self._advance(state, dt_limit)
+        except BaseException:  # a NumericalError, or an interrupt: the state is as it was
+            self.state_changed()  # and a retry must not count this step's quiet cells twice
+            raise
+
+    def cfl_step(self, dt_limit: float) -> float:
+        """The step [s] the CFL condition allows on the edge rates just computed, at most
+        ``dt_limit`` (all of it where no edge carries a wave)."""
+        rate = self.work.rate
+        rmax = float(rate.max()) if len(rate) else 0.0
+        return min(self.numerics.cfl / rmax, dt_limit) if rmax > 0.0 else dt_limit
+
+    def _advance(self, state: State, dt_limit: float) -> float:
+        """:meth:`step` on the active set just found."""
+        w = self.work
+        self.edges(state.prim)
+        dt = self.cfl_step(dt_limit)
+        self.stage(state, dt, state.q, state.prim, w.q_new, w.prim_new, state.h_max, state.speed_max)
+        outflow = float(w.eflux[self.n_wall_end :, L.F_MASS].sum())  # after any draining
+        if self.second:
+            self.edges(w.prim_new)
+            outflow = 0.5 * (outflow + float(w.eflux[self.n_wall_end :, L.F_MASS].sum()))
+            # the start of stage 2 is an intermediate state: not a peak
+            self.stage(state, dt, w.q_new, w.prim_new, w.q2, w.div2, w.no_peaks, w.no_peaks)
+            self.average(state.q, w.q2)
+        state.q, w.q_new = w.q_new, state.q
+        state.prim, w.prim_new = w.prim_new, state.prim
+        if self.entraining:  # cell-local, on the accepted state of the whole step
+            self.entrain(state, dt)
+        state.outflow_volume += dt * outflow
+        state.time += dt
+        state.steps += 1
+        return dt
+
+    def stage(self, state: State, dt: float, q, prim, q_new, prim_new, h_max, speed_max) -> None:
+        """One forward-Euler stage of ``dt`` [s] from (q, prim) whose edge passes have run:
+        the cell pass, and the positivity safeguard where a cell would go negative."""
+        bad = self.cell(dt, q, prim, q_new, prim_new, h_max, speed_max)
+        if bad:
+            if not np.isfinite(q_new).all() or self.drain(dt, q, prim, q_new, prim_new):
+                raise diagnose.step_fault(self.mesh, state.time, state.steps + 1, dt, q, q_new)
+            state.drain_events += 1
+
+    def edges(self, prim: np.ndarray) -> None:
+        """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)."""
+        k, w, h_dry = self.kernels, self.work, self.numerics.h_dry
+        fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
+        if self.second:
+            k.gradient_pass(
+                prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.egeo, self.rgeo,
+                h_dry, fold, self.model.has_pore_variable, w.recon,
+            )  # fmt: skip
+        if self.folds:
+            balance_pass(prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells,
+                         h_dry, self.skip, w.balance)  # fmt: skip
+        args = (prim, self.cgeo, self.egeo, self.edge_cells)
+        resting_edges = self.edge_kernel(
+            *args, self.n_interior, self.skip, h_dry, self.phys, w.balance, w.recon, self.second,
+            w.eflux, w.rate,
+        )  # fmt: skip
+        k.wall_pass(
+            *args, self.n_interior, self.n_wall_end, h_dry, w.balance, w.recon, self.second, fold,
+            w.eflux, w.rate,
+        )  # fmt: skip
+        k.open_pass(*args, self.n_wall_end, len(w.rate), fold, w.eflux, w.rate)
+        self.held_arg = w.no_held
+        if resting_edges and self.hold:
+            self.release(prim)
+
+    def release(self, prim: np.ndarray) -> None:
+        """Weigh the resting cells' forces against their static friction and apply the
+        outcome (see :mod:`unsgran.numerics.rest`); the cell pass then holds the held ones."""
+        w = self.work
+        rest_pass(
+            prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
+            self.n_interior, self.n_wall_end, self.numerics.h_dry, self.second, w.recon, w.eflux, w.held,
+            self.skip,
+        )  # fmt: skip
+        release_pass(prim, self.edge_cells, self.n_interior, w.held, w.eflux, w.rate, self.skip)
+        self.held_arg = w.held
+
+    def cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
+        """The cell pass (returns the number of cells that would go negative)."""
+        m, w = self.model, self.work
+        return self.kernels.cell_pass(
+            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, w.eflux, w.balance,
+            self.held_arg, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            m.pore_params, self.phys, q_new, prim_new, h_max, speed_max, self.skip,
+        )  # fmt: skip
+
+    def drain(self, dt, q, prim, q_new, prim_new) -> int:
+        """Drain overdrawn cells and advance the cells whose fluxes changed again.
+
+        The drain records those cells in the work list ``work.touched``, which starts short
+        (``touched_start`` entries). When a drain fills it, cells may be missing from it,
+        so every cell is advanced again instead (the cells whose fluxes did not change get
+        the values they have), and the list is made four times as long, up to 8 n_cell +
+        16 entries. So the list costs memory only in runs whose drains need it.
+        """
+        k, m, w = self.kernels, self.model, self.work
+        n = k.drain_outflows(
+            q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, w.eflux, dt, q_new,
+            w.touched,
+        )  # fmt: skip
+        cells = w.touched[:n]
+        if n == len(w.touched):
+            cells = np.arange(self.mesh.n_cell, dtype=w.touched.dtype)
+            w.touched = np.zeros(min(4 * n, touched_cap(self.mesh.n_cell)), dtype=w.touched.dtype)
+        return k.recompute_cells(
+            cells, q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, w.eflux,
+            w.balance, self.held_arg, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            m.pore_params, self.phys, q_new, prim_new,
+        )  # fmt: skip
+
+    def average(self, q: np.ndarray, q2: np.ndarray) -> None:
+        """Heun's average of ``q`` and the second stage ``q2`` into the new buffers."""
+        m, w = self.model, self.work
+        self.kernels.average_states(
+            q, q2, w.div2, self.cgeo, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
+            m.pore_params, w.q_new, w.prim_new, self.skip,
+        )  # fmt: skip
+
+    def entrain(self, state: State, dt: float) -> None:
+        """Erode the bed over ``dt`` [s] (cell-local; entrainment law only)."""
+        m = self.model
+        self.kernels.entrain_pass(
+            state.q, state.prim, self.cgeo, dt, self.numerics.h_dry, m.rheology_params,
+            m.earth_pressure_params, m.pore_params, m.entrainment_params, self.erodible, state.eroded,
+        )  # fmt: skip

@@ -1,0 +1,84 @@
+"""The scratch arrays of the time loop, allocated once per run.
+
+Nothing in a :class:`Workspace` carries over from one step to the next in a way a
+checkpoint would need: the edge results are recomputed by every step, the second buffers
+are overwritten, and the quiet-step counts (``quiet``) only let the passes skip cells
+whose result would not change (resetting them, as a restore does, computes everything).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from unsgran import layout as L
+
+#: First length of the draining work list (entries); it grows when a drain fills it
+#: (see :meth:`unsgran.stepper.Stepper.drain`).
+TOUCHED_START = 4096
+
+
+def touched_cap(n_cell: int) -> int:
+    """Longest the draining work list grows (entries)."""
+    return 8 * n_cell + 16
+
+
+@dataclass
+class Workspace:
+    """Scratch arrays of one run (see :meth:`allocate` for their shapes and meaning)."""
+
+    q_new: np.ndarray
+    prim_new: np.ndarray
+    eflux: np.ndarray
+    rate: np.ndarray
+    q2: np.ndarray
+    div2: np.ndarray
+    touched: np.ndarray
+    held: np.ndarray
+    mark: np.ndarray
+    quiet: np.ndarray
+    balance: np.ndarray
+    recon: np.ndarray
+    no_peaks: np.ndarray
+    no_held: np.ndarray
+    no_skip: np.ndarray
+
+    @classmethod
+    def allocate(
+        cls, n_cell: int, n_edge: int, second_order: bool, touched_start: int = TOUCHED_START
+    ) -> Workspace:
+        """The arrays of a run on ``n_cell`` cells and ``n_edge`` edges.
+
+        q_new, prim_new : the other buffer of the state, swapped with it every step.
+        eflux (n_edge, N_EFLUX), rate (n_edge,) [1/s] : the edge passes' results.
+        q2, div2 : Heun's second stage (order 2 only; a placeholder row at order 1 saves
+            40 B per cell): its state, and of its primitives only the velocity divergence
+            [1/s] the average takes its earth pressure from.
+        touched : the draining work list (``touched_start`` entries at first).
+        held : resting cells their static friction holds (rest pass); mark : scratch of
+            the active set, with held; quiet : steps each cell has been quiet (empty among
+            empty neighbours), uint8.
+        balance : (n_cell,) the hydrostatic fraction alpha of each cell (wave propagation).
+        recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at order 1).
+        no_peaks, no_held, no_skip : the empty arrays passed where a pass records no
+            peaks, holds no cell or skips none.
+        """
+        n2 = n_cell if second_order else 1
+        return cls(
+            q_new=np.zeros((n_cell, L.N_STATE)),
+            prim_new=np.zeros((n_cell, L.N_PRIM)),
+            eflux=np.zeros((n_edge, L.N_EFLUX)),
+            rate=np.zeros(n_edge),
+            q2=np.zeros((n2, L.N_STATE)),
+            div2=np.zeros((n2, 1)),
+            touched=np.zeros(min(touched_start, touched_cap(n_cell)), dtype=np.int64),
+            held=np.zeros(n_cell, dtype=np.uint8),
+            mark=np.zeros(n_cell, dtype=np.uint8),
+            quiet=np.zeros(n_cell, dtype=np.uint8),
+            balance=np.ones(n_cell),
+            recon=np.zeros((n_edge if second_order else 1, 2, L.N_RECON)),
+            no_peaks=np.zeros(0),
+            no_held=np.zeros(0, dtype=np.uint8),
+            no_skip=np.zeros(0, dtype=np.uint8),
+        )
