@@ -204,6 +204,34 @@ def test_missing_and_damaged_checkpoints(tmp_path, interrupted):
         checkpoint.load(path)
 
 
+def test_a_checkpoint_without_the_entrainment_fields_resumes_bit_for_bit(case, reference, interrupted):
+    """A checkpoint of the layout before entrainment (no array.eroded, no record.eroded or
+    record.entrained) still loads, and the run resumes bit for bit."""
+    path = interrupted / CHECKPOINT_NAME
+    with np.load(path, allow_pickle=False) as data:
+        members = {k: data[k] for k in data if k not in ("array.eroded", "record.eroded", "record.entrained")}
+    np.savez(path, **members)
+    saved = checkpoint.load(path)
+    assert not saved.state.eroded.any() and saved.state.record.eroded == []
+    assert_same_result(run(case, out_dir=interrupted, progress=False, resume=True), reference)
+
+
+def test_a_checkpoint_of_another_format_names_the_file_and_the_fix(interrupted):
+    path = interrupted / CHECKPOINT_NAME
+    with np.load(path, allow_pickle=False) as data:
+        members = {k: data[k] for k in data}
+    np.savez(path, **(members | {"format": np.array("unsgran-checkpoint-0")}))
+    with pytest.raises(CheckpointError) as err:
+        run(None, out_dir=interrupted, progress=False, resume=True)
+    for words in (
+        str(path),
+        "'unsgran-checkpoint-0'",
+        "the unsgran version that wrote it",
+        "without --resume",
+    ):
+        assert words in str(err.value), (words, str(err.value))
+
+
 def test_checkpoint_write_is_atomic(interrupted, monkeypatch):
     """A write that dies half-way leaves the previous checkpoint as it was, and no debris."""
     path = interrupted / CHECKPOINT_NAME
