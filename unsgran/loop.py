@@ -15,14 +15,24 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from unsgran.progress import progress_bar
+from unsgran.recorder import Recorder
+from unsgran.state import State
 
-if TYPE_CHECKING:
-    from unsgran.solver import Simulation
+
+class Simulation(Protocol):
+    """What the loop advances (an :class:`unsgran.solver.Simulation`)."""
+
+    state: State
+    recorder: Recorder
+
+    def step(self, dt_limit: float) -> float: ...
+
+    def at_rest(self) -> bool: ...
 
 
 class Policy:

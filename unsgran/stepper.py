@@ -168,7 +168,17 @@ class Stepper:
         state.steps += 1
         return dt
 
-    def stage(self, state: State, dt: float, q, prim, q_new, prim_new, h_max, speed_max) -> None:
+    def stage(
+        self,
+        state: State,
+        dt: float,
+        q: np.ndarray,
+        prim: np.ndarray,
+        q_new: np.ndarray,
+        prim_new: np.ndarray,
+        h_max: np.ndarray,
+        speed_max: np.ndarray,
+    ) -> None:
         """One forward-Euler stage of ``dt`` [s] from (q, prim) whose edge passes have run:
         the cell pass, and the positivity safeguard where a cell would go negative."""
         bad = self.cell(dt, q, prim, q_new, prim_new, h_max, speed_max)
@@ -215,8 +225,19 @@ class Stepper:
         release_pass(prim, self.edge_cells, self.n_interior, w.held, w.eflux, w.rate, self.skip)
         self.held_arg = w.held
 
-    def cell(self, dt, q, prim, q_new, prim_new, h_max, speed_max) -> int:
-        """The cell pass (returns the number of cells that would go negative)."""
+    def cell(
+        self,
+        dt: float,
+        q: np.ndarray,
+        prim: np.ndarray,
+        q_new: np.ndarray,
+        prim_new: np.ndarray,
+        h_max: np.ndarray,
+        speed_max: np.ndarray,
+    ) -> int:
+        """The cell pass over ``dt`` [s] from (q, prim) into (q_new, prim_new), folding the
+        start state into the peaks ``h_max`` [m] and ``speed_max`` [m/s] (empty arrays: no
+        peaks); returns the number of cells that would go negative."""
         m, w = self.model, self.work
         return self.kernels.cell_pass(
             q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, w.eflux, w.balance,
@@ -224,7 +245,9 @@ class Stepper:
             m.pore_params, self.phys, q_new, prim_new, h_max, speed_max, self.skip,
         )  # fmt: skip
 
-    def drain(self, dt, q, prim, q_new, prim_new) -> int:
+    def drain(
+        self, dt: float, q: np.ndarray, prim: np.ndarray, q_new: np.ndarray, prim_new: np.ndarray
+    ) -> int:
         """Drain overdrawn cells and advance the cells whose fluxes changed again.
 
         The drain records those cells in the work list ``work.touched``, which starts short
