@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 from reliability_helpers import single_thread
 
+from unsgran import layout as L
 from unsgran import loop
 from unsgran.errors import NumericalError
 from unsgran.geometry import strip
 from unsgran.mesh import build_mesh
-from unsgran.numerics import layout as L
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Record, Simulation
 from unsgran.state import ARRAYS, COUNTERS, State

@@ -80,7 +80,7 @@ class Simulation:
     # the stepper's geometry and scratch arrays (read-only names for tests and benchmarks)
     kernels = _of("stepper", "kernels", "The bound kernel module (unsgran.numerics.bind).")
     binding = _of("stepper", "binding", "Which function fills each seam (unsgran.numerics.bind.Binding).")
-    phys = _of("stepper", "phys", "(N_PHYS,) the physics parameters the passes take (numerics.layout).")
+    phys = _of("stepper", "phys", "(N_PHYS,) the physics parameters the passes take (unsgran.layout).")
     entraining = _of("stepper", "entraining", "Whether the model has an entrainment law.")
     boundary_kinds = _of("stepper", "boundary_kinds", "Boundary kind of every boundary edge.")
     cgeo = _of("stepper", "cgeo", "(n_cell, N_CGEO) packed cell geometry (unsgran.layout).")
