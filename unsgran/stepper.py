@@ -258,8 +258,8 @@ class Stepper:
         """
         k, m, w = self.kernels, self.model, self.work
         n = k.drain_outflows(
-            q, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, w.eflux, dt, q_new,
-            w.touched,
+            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.edge_cells, w.eflux,
+            dt, q_new, w.touched,
         )  # fmt: skip
         cells = w.touched[:n]
         if n == len(w.touched):

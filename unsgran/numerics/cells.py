@@ -56,6 +56,7 @@ from unsgran.numerics.templates import (
     pore_ratio,
     pore_relax,
     template,
+    to_edge,
 )
 from unsgran.physics.entrainment import erosion_rate
 from unsgran.physics.sources import gravity_source
@@ -358,14 +359,19 @@ def entrain_pass(q, prim, cgeo, dt, h_dry, rheo, epress, pore, ero, erodible, er
 
 
 @template(parallel=False)
-def drain_outflows(q, cgeo, cell_edges, cell_edge_side, edge_cells, eflux, dt, q_new, touched):
+def drain_outflows(q, prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, eflux, dt, q_new, touched):
     """Scale down the outflows of every cell that would empty below zero in this step.
 
     Each such cell keeps exactly what it has plus its inflow; the flux it no longer sends
-    is not received either, so volume stays conserved. Starts from the cells the cell
-    pass left negative (``q_new[:, H] < 0``) and follows the neighbours that lose inflow
-    (they may then need draining too). Writes the cells whose fluxes changed into
-    ``touched`` (with repeats) and returns how many entries it wrote.
+    is not received either, so volume stays conserved. The mass it keeps keeps its
+    momentum (the cell's velocity at the edge, ``prim``): the withheld mass flux times
+    that velocity comes off the momentum that leaves it and off the momentum the
+    neighbour receives, so a neighbour does not get the momentum of mass it does not get
+    (which accelerated thin cells behind a drained one to twice the flow's speed).
+    Starts from the cells the cell pass left negative (``q_new[:, H] < 0``) and follows
+    the neighbours that lose inflow (they may then need draining too). Writes the cells
+    whose fluxes changed into ``touched`` (with repeats) and returns how many entries it
+    wrote.
     """
     n_cell = q.shape[0]
     stack = [c for c in range(n_cell) if not q_new[c, H] >= 0.0]
@@ -392,10 +398,21 @@ def drain_outflows(q, cgeo, cell_edges, cell_edge_side, edge_cells, eflux, dt, q
             e = cell_edges[c, k]
             side = cell_edge_side[c, k]
             if (eflux[e, F_MASS] > 0.0) == (side == 0) and eflux[e, F_MASS] != 0.0:
+                withheld = (1.0 - theta) * eflux[e, F_MASS]  # left -> right [m^3/s]
+                if side == 0:
+                    un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
+                else:
+                    un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
+                m1, m2 = from_edge(withheld * un, withheld * ut, egeo[e, E_NL1], egeo[e, E_NL2])
+                eflux[e, F_ML1] -= m1  # the cell pass subtracts fluctuations
+                eflux[e, F_ML2] -= m2
                 eflux[e, F_MASS] *= theta
                 eflux[e, F_PORE] *= theta
                 other = edge_cells[e, 1 - side]
                 if other >= 0:
+                    m1, m2 = from_edge(withheld * un, withheld * ut, egeo[e, E_NR1], egeo[e, E_NR2])
+                    eflux[e, F_MR1] += m1
+                    eflux[e, F_MR2] += m2
                     stack.append(other)
                     if n_touched < len(touched):
                         touched[n_touched] = other
