@@ -272,11 +272,12 @@ class Stepper:
         )  # fmt: skip
 
     def average(self, q: np.ndarray, q2: np.ndarray) -> None:
-        """Heun's average of ``q`` and the second stage ``q2`` into the new buffers."""
+        """Heun's average of ``q`` and the second stage ``q2`` into the new buffers, which
+        hold the first stage (a cell both stages end at rest ends the step at rest)."""
         m, w = self.model, self.work
         self.kernels.average_states(
-            q, q2, w.div2, self.cgeo, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
-            m.pore_params, w.q_new, w.prim_new, self.skip,
+            q, w.q_new, q2, w.div2, self.cgeo, self.numerics.h_dry, m.rheology_params,
+            m.earth_pressure_params, m.pore_params, w.q_new, w.prim_new, self.skip,
         )  # fmt: skip
 
     def entrain(self, state: State, dt: float) -> None:

@@ -270,21 +270,31 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
 
 
 @template(parallel=True)
-def average_states(q, q2, div2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new, quiet):
+def average_states(q, q1, q2, div2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new, quiet):
     """Heun's final stage of every cell but the quiet ones: q_new = (q + q2) / 2, with
     primitives; the earth-pressure coefficient from stage 2's velocity divergence ``div2``
-    (n_cell, 1) [1/s]."""
+    (n_cell, 1) [1/s]. ``q1`` is stage 1's state (it may be the same array as q_new).
+
+    A cell that both stages end at rest (momentum exactly 0: stopped by friction, held,
+    or dry) ends the step at rest: stage 1 found that friction stops the start state's
+    momentum within the step, so the exact Coulomb solution has stopped by its end. The
+    plain average would keep half of the start momentum, a velocity that halves every
+    step and never reaches 0, so the cell would never be weighed at rest and its edges
+    would carry the moving scheme's mass fluxes: a deposit crept on at millimetres of
+    thickness per step with velocities of 1e-36 m/s.
+    """
     n_cell = q.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue
+            stopped = q1[c, HU] == 0.0 and q1[c, HV] == 0.0 and q2[c, HU] == 0.0 and q2[c, HV] == 0.0
             h = 0.5 * (q[c, H] + q2[c, H])
             m1 = 0.5 * (q[c, HU] + q2[c, HU])
             m2 = 0.5 * (q[c, HV] + q2[c, HV])
             hp = 0.5 * (q[c, HP] + q2[c, HP])
-            if h <= h_dry:
+            if h <= h_dry or stopped:
                 m1 = 0.0
                 m2 = 0.0
             q_new[c, H] = h
