@@ -73,9 +73,10 @@ def test_second_order_speed_on_a_steep_rough_path_is_that_of_first_order(runs):
 
 
 def test_second_order_run_on_a_steep_rough_path_comes_to_rest(runs):
-    """Less than 0.1 % of the released volume moves faster than 1 mm/s by the end (what
-    still moves are films of about h_dry on the slopes steeper than 20 degrees, which can
-    never rest)."""
+    """At some output before 120 s less than 0.1 % of the volume moves faster than 1 mm/s
+    (measured: 90 s). What still moves are films of 1-2 h_dry on the slopes steeper than
+    20 degrees, which cannot rest there: they keep the moving fraction at 0.06-0.21 %
+    after 60 s, so this asserts the first output at rest, not that it stays below."""
     for order, sim in runs.items():
         assert sim.at_rest(), (order, sim.time, sim.moving_volume() / sim.volume())
         assert sim.time < 120.0, (order, sim.time)  # measured 36 s (order 1), 90 s (order 2)
