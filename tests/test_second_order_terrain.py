@@ -21,8 +21,8 @@ import pytest
 import shapely
 
 from unsgran.geometry.terrain import SizeSpec, dem_mesh
+from unsgran.layout import P_U1, P_U2, H
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import P_U1, P_U2, H
 from unsgran.physics.model import Model, SavageHutter, Switches
 from unsgran.solver import Numerics, Simulation
 from unsgran.terrain.release import cover_fraction
