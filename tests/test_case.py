@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tomllib
 import warnings
 from pathlib import Path
@@ -119,19 +120,23 @@ def test_output_times_replace_the_interval():
     assert output_times(Case.from_dict(BASE)).tolist() == [0.0, 0.5, 1.0]
 
 
-def test_internal_friction_set_for_a_dry_material_warns():
-    """The cross-slope internal-friction term exists for the Iverson-Denlinger material
-    only: a dry case that asks for it is told so, not left to believe it acts."""
+def test_internal_friction_for_a_dry_material_is_honoured_without_a_warning():
+    """`[physics] internal_friction = true` switches the cross-slope internal friction on
+    for a dry material (the paper's eqs. 3-4 with lambda = 0); without the key a dry
+    material runs without it."""
+    from unsgran.numerics.layout import PH_INT
+    from unsgran.runner import model_of
+
     data = {
         "mesh": {"file": "m.msh"},
         "release": {"expression": "0.1"},
-        "material": {"model": "savage-hutter", "phi_bed": 30.0},
+        "material": {"model": "savage-hutter", "phi_bed": 30.0, "phi_int": 35.0},
         "time": {"end": 1.0, "output_interval": 0.5},
         "physics": {"internal_friction": True},
     }
-    with pytest.warns(UserWarning, match="internal_friction = true does nothing"):
-        Case.from_dict(data)
-    quiet = dict(data, physics={})
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        Case.from_dict(quiet)
+        on = model_of(Case.from_dict(data))
+        off = model_of(Case.from_dict(dict(data, physics={})))
+    assert on.phys[PH_INT] == pytest.approx(math.sin(math.radians(35.0)), rel=1e-15)
+    assert off.phys[PH_INT] == 0.0

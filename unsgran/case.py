@@ -12,7 +12,6 @@ import datetime
 import math
 import re
 import tomllib
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -212,8 +211,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "internal_friction": Key(
             (bool,),
             None,
-            "cross-slope internal friction of eqs. (3)-(4), on unless set false; the term exists for "
-            "the iverson-denlinger material only (set true for a dry savage-hutter one, it warns)",
+            "cross-slope internal friction of eqs. (3)-(4) (with lambda = 0 for a dry material); "
+            "default: on for iverson-denlinger, off for savage-hutter (Savage & Hutter's theory "
+            "neglects the cross-slope stress gradients)",
         ),
         "pore_pressure_diffusion": Key((bool,), True, "basal pore-pressure drainage (eq. 5)"),
         "curvature": Key((bool,), True, "bed curvature in the basal normal stress"),
@@ -373,15 +373,6 @@ class Case:
             raise CaseError(f"{source}: unknown section(s) {unknown}; known sections are {list(SCHEMA)}")
         sections = {name: _resolve_section(source, name, data.get(name, {})) for name in SCHEMA}
         _check_consistency(source, sections)
-        if sections["physics"].get("internal_friction") is True and sections["material"]["model"] != (
-            "iverson-denlinger"
-        ):
-            warnings.warn(
-                f"{source}: [physics] internal_friction = true does nothing for the dry "
-                f"{sections['material']['model']} material: the cross-slope internal friction term "
-                "is implemented for model = 'iverson-denlinger' only; remove the key to silence this",
-                stacklevel=2,
-            )
         return cls(source=source, base_dir=Path(base_dir), sections=sections)
 
 

@@ -160,11 +160,10 @@ def update_cell(
             div -= eflux[e, F_DIV]
             div_scale += abs(eflux[e, F_DIV])
     area = cgeo[c, C_AREA]
-    # the velocity divergence times the cell's area [m^2/s] (the earth-pressure law reads it
-    # so: see docs/physics.md, "Known limitation"); exactly 0 where it is round-off of a
-    # field without divergence (a uniform flow, a body at rest), so that k is that of no
+    # the Green-Gauss velocity divergence [1/s]; exactly 0 where it is round-off of a field
+    # without divergence (a uniform flow, a body at rest), so that k is that of no
     # deformation
-    div = div if abs(div) > DIV_ROUND_OFF * div_scale else 0.0
+    div = div / area if abs(div) > DIV_ROUND_OFF * div_scale else 0.0
     k_dt = dt / area
     h = q[c, H] + k_dt * dh
     hp = q[c, HP] + k_dt * dp

@@ -46,14 +46,14 @@ def _cap(h0: float, sc: float) -> str:
 
 
 # Not in the paper: k blends from 1 at no deformation to its active/passive limit at
-# |div u| = 1/s (a tenth of the flows' typical u / L), so that deposits settle instead of
-# flipping between the limits cell by cell (see docs/physics.md, "Earth pressure").
-EARTH_PRESSURE_RATE = 1.0
-# The paper's 1-mm isopach: thinner residues on the 31.4/40 degree slopes (steeper than
-# the 28/29 degree friction) must go on sliding and are left out of the at-rest test.
-REST_THICKNESS = 1e-3
-# Pore-fluid drag (problem V) slows a saturated deposit exponentially, never to exactly 0.
+# |div u| = 10/s (the flows' typical u / L); with the sharp switch or a rate of 1/s the
+# deposits of the quick runs do not come to rest (docs/paper-reproduction.md, "Earth
+# pressure").
+EARTH_PRESSURE_RATE = 30.0
+# At rest: at most 0.1 % of the volume moves faster than 1 mm/s, thin films included
+# (pore-fluid drag slows a saturated deposit exponentially, never to exactly 0).
 REST_SPEED = 1e-3
+REST_FRACTION = 1e-3
 
 DRY = {  # Table 1, dry granular flow
     "model": "savage-hutter",
@@ -131,16 +131,16 @@ PROBLEMS: dict[str, Problem] = {
         Problem(
             "I", "I", "dry wedge, 290 cm³, rectangular flume, 31.4°", "flume", "I", None,
             f"where({_WEDGE_SUPPORT}, {_WEDGE}, 0.0)", 290.0,
-            slices=(0.0, 0.2, 0.4, 0.53, 0.8, 1.0, 1.5, 2.0),
+            slices=(0.0, 0.2, 0.4, 0.53, 0.8, 1.0, 1.5, 2.0), end=8.0,
         ),
         Problem(
             "II", "II", "dry wedge ×5, 1500 cm³, rectangular flume, 40° (travelling shock)", "flume",
             "II", None, f"where({_WEDGE_SUPPORT}, 5 * ({_WEDGE}), 0.0)", 1500.0,
-            output_interval=0.025, slices=tuple(round(0.1 * k, 1) for k in range(20)),
+            output_interval=0.025, slices=tuple(round(0.1 * k, 1) for k in range(20)), end=8.0,
         ),
         Problem(
             "III", "III", "dry cap, 290 cm³, inclined plane, 31.4°", "plane", "I", None,
-            _cap(0.0265, 0.59), 290.0,
+            _cap(0.0265, 0.59), 290.0, end=8.0,
         ),
         Problem(
             "IV", "IV", "dry cap, 800 cm³, inclined plane, 40°, obelisk as a hole (wall)", "plane",
@@ -207,11 +207,13 @@ def case_dict(
             "scheme": scheme,
             "riemann": "hllc",
             "cfl": 0.9,
-            "rest_thickness": REST_THICKNESS,
             "rest_speed": REST_SPEED,
+            "rest_fraction": REST_FRACTION,
             **({"order": order} if order != 1 else {}),
         },
         "time": {"end": p.end, "output_interval": p.output_interval, "stop_at_rest": True},
+        # the paper's eqs. (3)-(4) have the cross-slope internal friction, dry (lambda = 0) or not
+        "physics": {"internal_friction": True},
         "boundaries": boundaries(p),
     }
 

@@ -7,9 +7,11 @@ Definitions (docs/paper-reproduction.md repeats them):
 - **Front** s_f(t) / **tail** s_t(t): the largest / smallest arclength s [m] (the paper's
   x) of the centroid of a face in the mass, over the whole width. Resolution: one cell.
 - **Runout**: the front at the last output (at rest if the run came to rest).
-- **Time to rest**: the output time at which the solver's ``at_rest`` holds (every face
-  at least ``rest_thickness`` thick moves at most ``rest_speed``; the runs stop there).
-  NaN if the run never came to rest.
+- **Time to rest**: the output time at which the solver's ``at_rest`` holds (the volume
+  moving faster than ``rest_speed`` = 1 mm/s is at most ``rest_fraction`` = 0.1 % of the
+  volume in the domain, thin films included; the runs stop there). NaN if the run never
+  came to rest. **Moving volume**: that volume at the last output, as a fraction of the
+  released volume, and the largest speed in it.
 - **Front stop time**: the first output time after which the front stays within one cell
   of its final position — when the deposit's outline stops growing, even if it creeps.
 - **Bulk speed**: the volume-weighted mean speed of all faces [m/s] (the paper's "bulk
@@ -141,6 +143,8 @@ class RunMetrics:
     end_time_s: float
     front_stop_time_s: float
     creep_speed_m_s: float
+    moving_fraction: float
+    moving_speed_max_m_s: float
     max_speed_m_s: float
     max_deposit_mm: float
     initial_volume_cm3: float
@@ -159,6 +163,8 @@ class RunMetrics:
     @classmethod
     def from_dict(cls, data: dict) -> RunMetrics:
         data = dict(data)
+        for key in ("moving_fraction", "moving_speed_max_m_s"):  # metrics.json of older runs
+            data.setdefault(key, float("nan"))
         if data.get("shock") is not None:
             data["shock"] = Shock(**data["shock"])
         return cls(**data)
@@ -215,6 +221,8 @@ def compute_metrics(ds: xr.Dataset, problem: str, scheme: str, shock: bool = Fal
         end_time_s=float(a["end_time_s"]),
         front_stop_time_s=front_stop_time(times, front, coords.cell_size),
         creep_speed_m_s=float(speed[-1][last_wet].max(initial=0.0)),
+        moving_fraction=float(a["moving_volume_m3"]) / float(a["initial_volume_m3"]),
+        moving_speed_max_m_s=float(a["moving_speed_max_m_s"]),
         max_speed_m_s=float(np.nanmax(speed)),
         max_deposit_mm=1e3 * float(h[-1].max()),
         initial_volume_cm3=1e6 * float(a["initial_volume_m3"]),

@@ -178,9 +178,11 @@ def summary_section(res: Results, wall: float | None, quick: bool) -> str:
         + (f"; the runs took {wall:.0f} s of wall time." if wall is not None else "."),
         "",
         f"Edge of the mass: the {EDGE_THICKNESS * 1e3:g}-mm isopach. Front/tail: largest/smallest "
-        "arclength s (the paper's x) of a face with h ≥ 1 mm. Time to rest: every face with h ≥ "
-        f"{cases.REST_THICKNESS * 1e3:g} mm moves at most {cases.REST_SPEED * 1e3:g} mm/s (thinner "
-        "residues on the slopes, steeper than the friction angle, must slide on). "
+        "arclength s (the paper's x) of a face with h ≥ 1 mm. Time to rest: the volume moving faster "
+        f"than {cases.REST_SPEED * 1e3:g} mm/s is at most {cases.REST_FRACTION * 100:g} % of the "
+        "volume, thin films included (films on the slopes, steeper than the friction angle, slide "
+        "on until they reach the deposit). Moving: that volume at the last output, as a fraction "
+        "of the released one, and its largest speed. "
         "Front stops: from then on the front stays within one cell of its final position. "
         "Creep: largest speed in the mass at the last output. "
         "Volume error: (final + outflow − initial) / initial.",

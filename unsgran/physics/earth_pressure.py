@@ -1,9 +1,8 @@
 """Earth-pressure coefficient k as a function of the velocity divergence.
 
-Signature ``earth_pressure(div, params) -> k``; div is the cell's velocity
-divergence times its area [m^2/s] from the previous step's edge velocities (lagged by one
-step; docs/physics.md, "Known limitation"), exactly 0 in
-a body at rest or in uniform flow (:func:`unsgran.numerics.cells.update_cell`). A cell
+Signature ``earth_pressure(div, params) -> k``; div is the cell's Green-Gauss velocity
+divergence [1/s] from the previous step's edge velocities (lagged by one step), exactly 0
+in a body at rest or in uniform flow (:func:`unsgran.numerics.cells.update_cell`). A cell
 has one k on all its edges; at rest that of div = 0.
 """
 

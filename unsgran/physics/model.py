@@ -128,12 +128,15 @@ PRESETS: dict[str, dict[str, float]] = {
 
 @dataclass(frozen=True)
 class Switches:
-    """Which source terms are on ([physics] table); all on by default."""
+    """Which source terms are on ([physics] table); all on by default, but
+    ``internal_friction``, whose default (None) is the material's: on for
+    Iverson-Denlinger, off for Savage-Hutter (whose theory neglects the cross-slope
+    stress gradients; true gives the paper's eqs. (3)-(4) with lambda = 0)."""
 
     basal_friction: bool = True
     basal_drag: bool = True
     viscous_diffusion: bool = True
-    internal_friction: bool = True
+    internal_friction: bool | None = None
     pore_pressure_diffusion: bool = True
     curvature: bool = True
 
@@ -188,11 +191,12 @@ class Model:
             fluid = mat.fluid_fraction * mat.fluid_viscosity / mat.density  # v_f mu / rho [m^2/s]
             phys[PH_DRAG] = 3.0 * fluid if sw.basal_drag else 0.0
             phys[PH_VISC] = fluid if sw.viscous_diffusion else 0.0
-            phys[PH_INT] = math.sin(math.radians(mat.phi_int_deg)) if sw.internal_friction else 0.0
         else:
             set_(self, "pore_seam", "unsgran.physics.pore:dry")
             set_(self, "pore_relax_seam", "unsgran.physics.pore:dry_relax")
             set_(self, "pore_params", np.zeros(1))
+        internal = sw.internal_friction if sw.internal_friction is not None else self.has_pore_variable
+        phys[PH_INT] = math.sin(math.radians(mat.phi_int_deg)) if internal else 0.0
         set_(self, "phys", phys)
 
     @property
