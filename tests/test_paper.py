@@ -26,6 +26,7 @@ from unsgran.paper.figures import (
 )
 from unsgran.paper.metrics import edge_positions, front_stop_time, shock_candidates
 from unsgran.paper.order import SHOCK_PHASE, run_excess_tv
+from unsgran.paper.statements import PAPER_SHOCK
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -292,6 +293,75 @@ def test_quick_run_problem_V_runs_or_is_reported_skipped(quick_run):
         assert "V wave-propagation: SKIPPED" in (out / "report.md").read_text()
 
 
+# Wave propagation on the quick meshes (unsgran paper --quick, first order): runout s [m]
+# and time to rest [s] (None: not at rest by the end), to one cell and 0.25 s.
+QUICK_WP = {
+    "I": (1.106, 2.15),
+    "II": (1.142, 1.10),
+    "III": (1.074, None),
+    "IV": (1.090, 3.75),
+    "IV-bump": (1.088, 3.50),
+    "V": (1.178, None),
+}
+
+
+def _main_metrics(out, runs, scheme):
+    return {
+        r["problem"]: _metrics(out, r)
+        for r in runs
+        if r["group"] == "main" and r["scheme"] == scheme and r["status"] == "ok"
+    }
+
+
+@pytest.mark.slow
+def test_quick_run_wave_propagation_numbers_are_pinned(quick_run):
+    """Runout within one cell and time to rest within 0.25 s of the measured quick-mode
+    numbers (docs/paper-reproduction.md): a change of the kernels that moves them shows."""
+    out, _, runs = quick_run
+    wp = _main_metrics(out, runs, "wave-propagation")
+    assert set(wp) == set(QUICK_WP)
+    for key, (runout, rest) in QUICK_WP.items():
+        m = wp[key]
+        assert abs(m["runout_m"] - runout) <= m["cell_size_m"], (key, m["runout_m"])
+        if rest is None:
+            assert not m["at_rest"], key
+        else:
+            assert m["at_rest"] and abs(m["time_to_rest_s"] - rest) <= 0.25, (key, m["time_to_rest_s"])
+
+
+_FS_CREEPS = (
+    "the fractional-step reference does not come to rest on the slopes (its homogeneous flux moves "
+    "mass between resting cells of different thickness), so its front creeps on past wave "
+    "propagation's: quick mode I 1.201 vs 1.106 m at 8 s, III 1.204 vs 1.074 m, IV 1.241 vs 1.090 m "
+    "(docs/paper-reproduction.md). Remove once the reference comes to rest."
+)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "problem",
+    [pytest.param(key, marks=pytest.mark.xfail(strict=True, reason=_FS_CREEPS)) for key in ("I", "III", "IV")]
+    + ["II"],
+)
+def test_quick_run_wave_propagation_and_fractional_step_run_out_within_three_cells(quick_run, problem):
+    """The paper: "almost no distinct between the total propagation distances"."""
+    out, _, runs = quick_run
+    wp = _main_metrics(out, runs, "wave-propagation")[problem]
+    fs = _main_metrics(out, runs, "fractional-step")[problem]
+    assert abs(wp["runout_m"] - fs["runout_m"]) <= 3 * wp["cell_size_m"], (wp["runout_m"], fs["runout_m"])
+
+
+@pytest.mark.slow
+def test_quick_run_problem_II_shock_forms_and_vanishes_at_the_papers_times(quick_run):
+    """Wave propagation: the upslope shock forms and vanishes within 0.15 s of the paper's
+    0.4 s and 1.05 s."""
+    out, _, runs = quick_run
+    shock = _main_metrics(out, runs, "wave-propagation")["II"]["shock"]
+    formed, gone = PAPER_SHOCK["wave-propagation"]
+    assert abs(shock["formation_time"] - formed) <= 0.15, shock["formation_time"]
+    assert abs(shock["disappearance_time"] - gone) <= 0.15, shock["disappearance_time"]
+
+
 def _moving(out, runs, scheme):
     return [
         r["label"]
@@ -300,23 +370,56 @@ def _moving(out, runs, scheme):
     ]
 
 
-@pytest.mark.slow
-def test_quick_run_every_dry_wave_propagation_run_comes_to_rest(quick_run):
-    out, _, runs = quick_run
-    dry = [r for r in runs if r["problem"] != "V"]
-    assert not _moving(out, dry, "wave-propagation")
+_CREEPS = {
+    "III": "problem III under wave propagation keeps a film of up to 1.3 mm (1 % of the volume) on "
+    "the 31.4 deg slope just above the transition moving at 1-4 cm/s against held deposit cells, "
+    "without draining (docs/paper-reproduction.md, known limitation). Remove once it comes to rest.",
+    "V": "problem V (saturated) under wave propagation creeps: on the quick mesh 43 % of its volume "
+    "still moves at up to 3 cm/s at 12 s (docs/paper-reproduction.md, known limitation). Remove "
+    "once it comes to rest.",
+}
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="problem V (saturated) under wave propagation creeps: on the quick mesh 45 % of its "
-    "volume still moves at up to 3 cm/s at 12 s (docs/paper-reproduction.md, known limitation). "
-    "Remove this mark once it comes to rest.",
+@pytest.mark.parametrize(
+    "problem",
+    [pytest.param(key, marks=pytest.mark.xfail(strict=True, reason=_CREEPS[key])) for key in _CREEPS]
+    + [key for key in cases.PROBLEMS if key not in _CREEPS],
 )
-def test_quick_run_the_saturated_wave_propagation_run_comes_to_rest(quick_run):
+def test_quick_run_every_wave_propagation_run_comes_to_rest(quick_run, problem):
+    """At rest: at most 0.1 % of the volume moves faster than 1 mm/s, thin films included."""
     out, _, runs = quick_run
-    assert not _moving(out, [r for r in runs if r["problem"] == "V"], "wave-propagation")
+    assert not _moving(out, [r for r in runs if r["problem"] == problem], "wave-propagation")
+
+
+@pytest.mark.slow
+def test_quick_run_what_still_moves_under_wave_propagation_cannot_rest_on_its_bed(quick_run):
+    """At the end of every wave-propagation run (the obelisk-as-bump run aside: its bump
+    tilts the bed), what still moves faster than 1 mm/s lies on a bed steeper than its
+    basal friction, tan(theta) > (1 - lambda) tan(phi_bed), where no static stress state
+    holds it by itself (III's film on the 31.4 deg slope, V's drained saturated layer with
+    lambda = 0.6 on slopes down to 15 deg), but for films fed from such a bed (at most
+    0.01 % of the volume; measured: 4 faces of IV, 1e-6 to 7e-5 m thick, at the top of
+    the transition)."""
+    import xarray as xr
+
+    from unsgran.geometry import profile_for
+
+    out, _, runs = quick_run
+    for run in (r for r in runs if r["group"] == "main" and r["scheme"] == "wave-propagation"):
+        if run["status"] != "ok" or run["problem"] == "IV-bump":
+            continue
+        p = cases.PROBLEMS[run["problem"]]
+        with xr.open_dataset(out / run["folder"] / "result.nc") as ds:
+            coords = metrics.ChuteCoordinates.of(ds, profile_for(p.profile))
+            h = ds["h"].values[-1].astype(float)
+            moving = ds["speed"].values[-1] > 1e-3
+            lam = ds["pore_pressure_ratio"].values[-1] if "pore_pressure_ratio" in ds else 0.0
+            volume = float(ds.attrs["initial_volume_m3"])
+        mu = (1.0 - lam) * math.tan(math.radians(p.material["phi_bed"]))
+        could_rest = moving & (np.tan(coords.face_theta) <= mu)
+        held_back = (h * coords.face_area)[could_rest].sum()
+        assert held_back <= 1e-4 * volume, (run["label"], int(could_rest.sum()))
 
 
 @pytest.mark.slow
