@@ -124,7 +124,7 @@ def test_internal_friction_for_a_dry_material_is_honoured_without_a_warning():
     """`[physics] internal_friction = true` switches the cross-slope internal friction on
     for a dry material (the paper's eqs. 3-4 with lambda = 0); without the key a dry
     material runs without it."""
-    from unsgran.numerics.layout import PH_INT
+    from unsgran.layout import PH_INT
     from unsgran.runner import model_of
 
     data = {

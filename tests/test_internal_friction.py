@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from unsgran.geometry import structured_rectangle
+from unsgran.layout import HU, HV, PH_INT
 from unsgran.mesh import build_mesh
-from unsgran.numerics.layout import HU, HV, PH_INT
 from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
 from unsgran.solver import Numerics, Simulation
 
