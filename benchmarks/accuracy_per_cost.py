@@ -6,8 +6,9 @@ The set-up of tests/test_second_order_terrain.py (``AvalanchePath(roughness=1.0)
 on a fine mesh of ``--ref`` metres, the reference (order 1 runs on that mesh too, to show
 how far the orders differ there). Per run: the CPU time of the time loop
 (``time.process_time()`` around ``Simulation.run``; set NUMBA_NUM_THREADS=1), and its
-errors against the reference, the coarse fields interpolated linearly from the coarse
-centroids to the reference centroids (zero outside their hull):
+errors against the reference, each coarse field sampled at the reference centroids as
+the finite-volume solution it is, piecewise constant: the value of the coarse cell that
+contains the centroid (matplotlib's triangle finder):
 
 - ``e_hmax``: L1 difference of the peak thickness h_max, relative to the reference's L1 norm
   (both weighted by the reference cells' areas);
@@ -41,7 +42,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import shapely  # noqa: E402
-from scipy.interpolate import LinearNDInterpolator  # noqa: E402
+from matplotlib.tri import Triangulation  # noqa: E402
 from test_second_order_terrain import PATH, RELEASE, REST, coulomb  # noqa: E402
 
 from unsgran.geometry.terrain import SizeSpec, dem_mesh  # noqa: E402
@@ -81,6 +82,7 @@ def fields(mesh, sim: Simulation, runout_h: float) -> dict:
     by_x = np.argsort(x)
     cumulative = np.cumsum((h * area)[by_x])
     return {
+        "mesh": mesh,
         "xy": mesh.cell_centroid[:, :2].copy(),
         "area": area,
         "h_max": sim.h_max.copy(),
@@ -93,8 +95,13 @@ def fields(mesh, sim: Simulation, runout_h: float) -> dict:
 
 def errors(run: dict, ref: dict) -> dict:
     out = {}
+    nodes, triangles = run["mesh"].nodes, run["mesh"].triangles
+    cell = Triangulation(nodes[:, 0], nodes[:, 1], triangles).get_trifinder()(
+        ref["xy"][:, 0], ref["xy"][:, 1]
+    )
+    assert (cell >= 0).all(), "a reference centroid outside the coarse mesh"
     for key, name in (("h_max", "e_hmax"), ("h", "e_dep")):
-        at_ref = LinearNDInterpolator(run["xy"], run[key], fill_value=0.0)(ref["xy"])
+        at_ref = run[key][cell]
         out[name] = float((np.abs(at_ref - ref[key]) * ref["area"]).sum() / (ref[key] * ref["area"]).sum())
     out["e_runout"] = abs(run["runout"] - ref["runout"])
     out["e_com"] = abs(run["com"] - ref["com"])
