@@ -164,7 +164,10 @@ def plot(result: dict, path: Path) -> None:
     fig, axes = plt.subplots(1, 4, figsize=(15, 3.8), constrained_layout=True)
     for ax, key in zip(axes, PLOTTED, strict=True):
         for order, style in ((1, "o-"), (2, "s-")):
-            mine = sorted((r for r in rows if r["order"] == order), key=lambda r: r["cpu_s"])
+            mine = sorted(
+                (r for r in rows if r["order"] == order and r["size_m"] != result["ref_m"]),
+                key=lambda r: r["cpu_s"],
+            )
             cpu = [r["cpu_s"] for r in mine]
             err = [max(r[key], 1e-3) for r in mine]
             ax.loglog(cpu, err, style, label=f"order {order}")
@@ -172,6 +175,13 @@ def plot(result: dict, path: Path) -> None:
                 ax.annotate(
                     f"{r['size_m']:g} m", (c, e), textcoords="offset points", xytext=(4, 4), fontsize=7
                 )
+        for r in rows:  # order 1 on the reference mesh: how far the two orders differ there
+            if r["size_m"] == result["ref_m"]:
+                ax.loglog(r["cpu_s"], max(r[key], 1e-3), "o", mfc="none", color="C0")
+                ax.annotate(
+                    f"{r['size_m']:g} m, ref. mesh", (r["cpu_s"], max(r[key], 1e-3)),
+                    textcoords="offset points", xytext=(-60, -10), fontsize=7,
+                )  # fmt: skip
         ax.set_xlabel("CPU time of the time loop [s] (1 thread)")
         ax.set_title(LABELS[key], fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
