@@ -25,7 +25,7 @@ the coarsest mesh first, outside the timing. The numbers go to ``--json``; ``--p
 draws the errors against CPU time, log-log, one line per order.
 
     NUMBA_NUM_THREADS=1 python benchmarks/accuracy_per_cost.py --end 60 \\
-        --json /tmp/apc.json --plot docs/figures/accuracy_per_cost.png
+        --json /tmp/apc.json --plot docs/img/accuracy_per_cost.png
     python benchmarks/accuracy_per_cost.py --json /tmp/apc.json --plot-only --plot out.png
 """
 
