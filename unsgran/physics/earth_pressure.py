@@ -3,7 +3,7 @@
 Signature ``earth_pressure(div, params) -> k``; div is the cell's Green-Gauss velocity
 divergence [1/s] from the previous step's edge velocities (lagged by one step), exactly 0
 in a body at rest or in uniform flow (:func:`unsgran.numerics.cells.update_cell`). A cell
-has one k on all its edges; at rest that of div = 0.
+has one k on all its edges; inside a body at rest that of div = 0.
 """
 
 from __future__ import annotations
