@@ -18,9 +18,9 @@ PACKAGE = Path(__file__).resolve().parents[1] / "unsgran"
 #: imports nothing of unsgran when it is imported (checked below).
 LAYERS: list[tuple[str, ...]] = [
     ("errors",),
-    ("layout", "_extras", "argtypes", "progress", "exact"),
+    ("layout", "_extras", "argtypes", "progress", "exact", "boundary_kinds", "hydrograph"),
     ("mesh", "physics", "terrain"),
-    ("numerics", "case", "initial", "state", "workspace", "diagnose"),
+    ("numerics", "case", "initial", "state", "workspace", "diagnose", "inflow"),
     ("stepper", "recorder"),
     ("loop",),
     ("solver",),

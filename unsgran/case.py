@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from unsgran.boundary_kinds import BOUNDARY_KINDS, DEFAULT_KIND
 from unsgran.errors import CaseError
 
 REQUIRED = object()  # marker: the key has no default
@@ -261,7 +262,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             _iso_time,
         ),
     },
-    "boundaries": {},  # free keys: boundary group name -> "wall" | "open"
+    "boundaries": {},  # free keys: boundary group name -> a kind (unsgran.boundary_kinds)
     "output": {
         "rasters": Key(
             (bool,), False, "hazard GeoTIFFs (peak thickness, speed, pressure, deposit, arrival), runout.gpkg"
@@ -383,12 +384,7 @@ def _resolve_section(
     if not isinstance(given, dict):
         raise CaseError(f"{source}: [{name}] must be a table, got {type(given).__name__}")
     if name == "boundaries":
-        out = {}
-        for group, kind in given.items():
-            if kind not in ("wall", "open"):
-                raise CaseError(f"{source}: [boundaries] {group} = {kind!r}; expected 'wall' or 'open'")
-            out[group] = kind
-        return out
+        return {group: _boundary(source, group, value) for group, value in given.items()}
     keys = SCHEMA[name] if keys is None else keys
     unknown = sorted(set(given) - set(keys))
     if unknown:
@@ -415,6 +411,35 @@ def _resolve_section(
             raise CaseError(f"{source}: [{name}] {key} = {value!r}; expected {problem}")
         out[key] = float(value) if spec.types == NUM else value
     return out
+
+
+def _boundary(source: str, group: str, value: Any) -> str | dict[str, Any]:
+    """A ``[boundaries]`` entry: a kind's name, or an inline table ``{ kind = ..., KEY = ... }``
+    with exactly the kind's keys (:data:`unsgran.boundary_kinds.BOUNDARY_KINDS`)."""
+    where = f"{source}: [boundaries] {group}"
+    choices = " or ".join(repr(k) for k in BOUNDARY_KINDS)
+    kind = value.get("kind") if isinstance(value, dict) else value
+    if not isinstance(kind, str) or kind not in BOUNDARY_KINDS:
+        shown = f"kind = {kind!r}" if isinstance(value, dict) else f"= {value!r}"
+        raise CaseError(f"{where} {shown}; expected the kind {choices}")
+    keys = BOUNDARY_KINDS[kind].keys
+    example = ", ".join(f'{k} = "..."' for k in keys)
+    if not isinstance(value, dict):
+        if keys:
+            raise CaseError(
+                f'{where} = {kind!r} needs {sorted(keys)}: write {group} = {{ kind = "{kind}", {example} }}'
+            )
+        return kind
+    if unknown := sorted(set(value) - {"kind", *keys}):
+        raise CaseError(f"{where}: unknown key(s) {unknown}; a {kind!r} boundary takes {['kind', *keys]}")
+    if missing := sorted(set(keys) - set(value)):
+        raise CaseError(
+            f"{where}: a {kind!r} boundary needs {missing} ({'; '.join(keys[k] for k in missing)})"
+        )
+    for key in keys:
+        if not isinstance(value[key], str) or not value[key].strip():
+            raise CaseError(f"{where}: {key} = {value[key]!r}; expected a file name ({keys[key]})")
+    return {"kind": kind, **{key: value[key] for key in keys}}
 
 
 def _check_consistency(source: str, s: dict[str, dict[str, Any]]) -> None:
@@ -595,6 +620,21 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
 
+def _boundaries_markdown() -> list[str]:
+    """The ``[boundaries]`` reference: one row per boundary kind of the registry."""
+    lines = [
+        f"Free keys: boundary group name = a kind, or an inline table `{{ kind = ..., KEY = ... }}` for a "
+        f'kind with keys (groups not named are `"{DEFAULT_KIND}"`).',
+        "",
+        "| kind | keys | meaning |",
+        "|---|---|---|",
+    ]
+    for kind in BOUNDARY_KINDS.values():
+        keys = "; ".join(f"`{k}`: {doc}" for k, doc in kind.keys.items()) or "—"
+        lines.append(f"| `{kind.name}` | {keys} | {kind.doc} |")
+    return [*lines, ""]
+
+
 def schema_markdown(schema: dict[str, dict[str, Key]] | None = None) -> str:
     """A Markdown reference of every case-file key (docs/case-file.md is generated from it).
 
@@ -604,10 +644,7 @@ def schema_markdown(schema: dict[str, dict[str, Key]] | None = None) -> str:
     for name, keys in (SCHEMA if schema is None else schema).items():
         lines += [f"### [{name}]", ""]
         if not keys:
-            lines += [
-                'Free keys: boundary group name = `"wall"` or `"open"` (groups not named are walls).',
-                "",
-            ]
+            lines += _boundaries_markdown()
             continue
         lines += ["| key | type | default | meaning |", "|---|---|---|---|"]
         for key, spec in keys.items():

@@ -96,3 +96,17 @@ N_RECON = 4
     # it divides the jump of the interface pressure, which the rest test divides anew
 ) = range(11)
 N_EFLUX = 11
+
+# The state outside each inflow edge ``inflow_state`` (n_inflow_edge, 5), in the order of
+# the inflow edges, set from the hydrographs at the time of every stage (with the normal
+# gravity g_n of the edge's cell):
+#   IN_H   thickness [m] (0: the edge is a wall at this time)
+#   IN_UN  velocity along the edge's outward normal [m/s] (-speed: into the domain)
+#   IN_P   the specific pore variable (p_b [Pa] or lambda, as P_P)
+#   IN_KG  pressure coefficient ((1 - lambda) k + lambda) g_n [m/s^2], k that of no deformation
+#   IN_SIG driving stress g_n h (1 - lambda) [m^2/s^2] (as F_SIG's, per unit length)
+#   IN_WAVE the fastest wave speed |u| + sqrt(kg h) of the hydrograph's rows [m/s] while it
+#          runs (0 before its first and after its last time): the edge's rate is at least
+#          that, so that a step never outruns what is about to enter
+IN_H, IN_UN, IN_P, IN_KG, IN_SIG, IN_WAVE = 0, 1, 2, 3, 4, 5
+N_INFLOW = 6

@@ -2,7 +2,7 @@
 
 A :class:`Recorder` appends one output of a :class:`unsgran.state.State` to a
 :class:`unsgran.state.Record`: thickness, velocity as global vectors, pore variable and
-ratio, volume, outflow and, with entrainment, the eroded depth and volume. The time loop
+ratio, volume, outflow, inflow and, with entrainment, the eroded depth and volume. The time loop
 (:mod:`unsgran.loop`) records at every output time through it.
 """
 
@@ -39,6 +39,7 @@ class Recorder:
         rec.lam.append(state.prim[:, L.P_LAM].copy())
         rec.volume.append(self.volume(state))
         rec.outflow.append(state.outflow_volume)
+        rec.inflow.append(state.inflow_volume)
         if self.entraining:
             rec.eroded.append(state.eroded.copy())
             rec.entrained.append(self.entrained_volume(state))

@@ -14,6 +14,7 @@ from unsgran import geometry, loop, supervise
 from unsgran.case import Case
 from unsgran.errors import CaseError, CheckpointError, NumericalError, RunInterrupted
 from unsgran.geometry.limits import check_build
+from unsgran.hydrograph import read_hydrograph
 from unsgran.initial import thickness_from_expression, to_bed_normal
 from unsgran.io import checkpoint
 from unsgran.io.checkpoint import CHECKPOINT_NAME
@@ -150,6 +151,18 @@ def model_of(case: Case) -> Model:
     return Model(material, gravity=phys["gravity"], switches=switches, entrainment=law)
 
 
+def boundaries_of(case: Case) -> dict[str, object]:
+    """``[boundaries]`` for the Simulation: kinds by group, each hydrograph read (its path
+    relative to the case file's folder)."""
+    out: dict[str, object] = {}
+    for group, value in case["boundaries"].items():
+        if isinstance(value, dict) and "hydrograph" in value:
+            where = f"{case.source}: [boundaries] {group}"
+            value = {**value, "hydrograph": read_hydrograph(case.path(value["hydrograph"]), where)}
+        out[group] = value
+    return out
+
+
 def numerics_of(case: Case) -> Numerics:
     n = case["numerics"]
     return Numerics(
@@ -207,8 +220,9 @@ def prepare(
         c = mesh.cell_centroid
         ratio = np.clip(read_raster(case.path(ratio)).sample(c[:, 0], c[:, 1], "cell centroid"), 0.0, None)
     depth = erodible_depth(case, mesh) if "law" in case["entrainment"] else None
+    boundaries = boundaries_of(case)
     started = time.perf_counter()  # every input is checked: now compile the kernels
-    sim = Simulation(mesh, model_of(case), numerics_of(case), case["boundaries"])
+    sim = Simulation(mesh, model_of(case), numerics_of(case), boundaries)
     compile_time = time.perf_counter() - started
     sim.set_state(h0, pore_pressure_ratio=ratio)
     if sim.entraining:
@@ -234,8 +248,10 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
     volume = np.array(rec.volume)
     outflow = np.array(rec.outflow)
     entrained = np.array(rec.entrained) if sim.entraining else np.zeros_like(volume)
-    budget = volume[-1] + outflow[-1] - p.initial_volume - entrained[-1]
-    supplied = p.initial_volume + entrained[-1]  # the volume that ever flowed
+    fed = sim.stepper.inflow is not None
+    inflow = np.array(rec.inflow) if fed else np.zeros_like(volume)
+    budget = volume[-1] + outflow[-1] - p.initial_volume - entrained[-1] - inflow[-1]
+    supplied = p.initial_volume + entrained[-1] + max(inflow[-1], 0.0)  # the volume that ever flowed
     attrs = {
         "case": p.case.to_toml(),
         "case_file": str(p.case.source),
@@ -258,6 +274,8 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
     }
     if sim.entraining:
         attrs["entrained_volume_m3"] = float(entrained[-1])
+    if fed:
+        attrs["inflow_volume_m3"] = float(inflow[-1])
     from unsgran.io.ugrid import build_dataset
 
     bed = mesh.nodes[:, 2] + mesh.node_bed_offset * _node_normal_z(mesh)
@@ -277,6 +295,7 @@ def result_dataset(p: Prepared, rec: Record) -> xr.Dataset:
         extra_time_vars={
             "outflow_volume": (outflow, "m3", "cumulative volume left through open boundaries"),
             **_entrainment_series(p, rec),
+            **_inflow_series(p, rec),
         },
         extra_face_vars={**_pore_fields(p, rec), **_entrainment_fields(p, rec)},
         crs_wkt=case_crs_wkt(p.case, mesh.source),
@@ -308,6 +327,15 @@ def _entrainment_series(p: Prepared, rec: Record) -> dict:
     if not p.sim.entraining:
         return {}
     return {"entrained_volume": (np.array(rec.entrained), "m3", "cumulative volume entrained from the bed")}
+
+
+def _inflow_series(p: Prepared, rec: Record) -> dict:
+    """inflow_volume time series (runs with an inflow boundary only)."""
+    if p.sim.stepper.inflow is None:
+        return {}
+    return {
+        "inflow_volume": (np.array(rec.inflow), "m3", "cumulative volume entered through inflow boundaries")
+    }
 
 
 def _entrainment_fields(p: Prepared, rec: Record) -> dict:

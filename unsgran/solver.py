@@ -58,7 +58,9 @@ class Simulation:
     mesh : the validated mesh.
     model : physics (material, gravity) — see :class:`unsgran.physics.model.Model`.
     numerics : numerical options.
-    boundaries : boundary group name -> "wall" | "open"; groups not named are walls.
+    boundaries : boundary group name -> "wall" | "open", or
+        ``{"kind": "inflow", "hydrograph": Hydrograph or CSV path}``
+        (:mod:`unsgran.hydrograph`); groups not named are walls.
 
     Building it compiles (or loads from the cache) every kernel and calls each once.
     """
@@ -75,6 +77,7 @@ class Simulation:
     time = _of("state", "time", "Simulated time [s].", True)
     steps = _of("state", "steps", "Steps taken.", True)
     outflow_volume = _of("state", "outflow_volume", "Volume left through open boundaries [m^3].", True)
+    inflow_volume = _of("state", "inflow_volume", "Volume entered through inflow boundaries [m^3].", True)
     drain_events = _of("state", "drain_events", "Steps whose positivity safeguard drained cells.", True)
     wall_time = _of("state", "wall_time", "Wall time spent in the time loop [s].", True)
     # the stepper's geometry and scratch arrays (read-only names for tests and benchmarks)
@@ -98,7 +101,7 @@ class Simulation:
     recon = _of("work", "recon", "(n_edge, 2, N_RECON) the order-2 edge reconstruction.")
     balance = _of("work", "balance", "(n_cell,) hydrostatic fraction of each cell (wave propagation).")
 
-    def __init__(self, mesh: Mesh, model: Model, numerics: Numerics, boundaries: dict[str, str]):
+    def __init__(self, mesh: Mesh, model: Model, numerics: Numerics, boundaries: dict[str, object]):
         self.mesh, self.model, self.numerics = mesh, model, numerics
         self.stepper = Stepper(mesh, model, numerics, boundaries, self.touched_start)
         self.recorder = Recorder(mesh, self.stepper.cgeo, numerics, self.stepper.entraining)
@@ -223,7 +226,11 @@ class Simulation:
         return self.recorder.pore_total(self.state)
 
     def at_rest(self) -> bool:
-        """Whether the material is at rest (:meth:`unsgran.recorder.Recorder.at_rest`)."""
+        """Whether the material is at rest (:meth:`unsgran.recorder.Recorder.at_rest`); never
+        while a hydrograph of an inflow boundary has rows to come."""
+        inflow = self.stepper.inflow
+        if inflow is not None and inflow.running(self.time):
+            return False
         return self.recorder.at_rest(self.state)
 
     def moving_volume(self) -> float:

@@ -33,6 +33,7 @@ class Record:
     lam: list[np.ndarray] = field(default_factory=list)  # (n_cell,) pore-pressure ratio [1]
     volume: list[float] = field(default_factory=list)  # [m^3]
     outflow: list[float] = field(default_factory=list)  # cumulative, open boundaries [m^3]
+    inflow: list[float] = field(default_factory=list)  # cumulative, inflow boundaries [m^3]
     eroded: list[np.ndarray] = field(default_factory=list)  # entrainment only: eroded depth [m]
     entrained: list[float] = field(default_factory=list)  # entrainment only: volume [m^3]
 
@@ -51,7 +52,8 @@ class State:
     h_max : (n_cell,) peak thickness [m]; speed_max : (n_cell,) peak speed [m/s].
     eroded : (n_cell,) depth eroded so far [m]; without an entrainment law read-only
         zeros held by no array.
-    time [s], steps, outflow_volume [m^3] (left through open boundaries), drain_events
+    time [s], steps, outflow_volume [m^3] (left through open boundaries), inflow_volume
+    [m^3] (entered through inflow boundaries, net of any that left through them), drain_events
     (steps the positivity safeguard drained), wall_time [s] (spent stepping),
     retried_steps (steps the guard took again with a smaller dt), next_output (index of
     the first output time not recorded yet), record (the outputs so far).
@@ -65,6 +67,7 @@ class State:
     time: float = 0.0
     steps: int = 0
     outflow_volume: float = 0.0
+    inflow_volume: float = 0.0
     drain_events: int = 0
     wall_time: float = 0.0
     retried_steps: int = 0

@@ -14,6 +14,8 @@ import numpy as np
 
 from unsgran import diagnose
 from unsgran import layout as L
+from unsgran.boundary_kinds import BOUNDARY_KINDS, INFLOW
+from unsgran.inflow import InflowEdges, hydrographs
 from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import reconstruction_geometry
 from unsgran.numerics.active import active_sets
@@ -31,7 +33,9 @@ class Stepper:
     """The kernels, geometry and scratch arrays of one run, and the step they make.
 
     mesh : the validated mesh; model : the physics; numerics : numerical options;
-    boundaries : boundary group name -> "wall" | "open" (groups not named are walls);
+    boundaries : boundary group name -> a kind of
+    :data:`unsgran.boundary_kinds.BOUNDARY_KINDS` ("wall", "open") or a table
+    ``{"kind": "inflow", "hydrograph": Hydrograph or CSV path}`` (groups not named are walls);
     touched_start : first length of the draining work list (see :meth:`drain`).
     """
 
@@ -40,7 +44,7 @@ class Stepper:
         mesh: Mesh,
         model: Model,
         numerics: Numerics,
-        boundaries: dict[str, str],
+        boundaries: dict[str, object],
         touched_start: int = TOUCHED_START,
     ):
         self.mesh, self.model, self.numerics = mesh, model, numerics
@@ -54,6 +58,7 @@ class Stepper:
         edges = mesh.edge_geometry(normal)
         packed = pack_edges(mesh, self.boundary_kinds, edges, model.gravity)
         self.n_interior, self.n_wall_end = packed.n_interior, packed.n_wall_end
+        self.ranges = packed.ranges  # boundary kind -> its edges [start, stop)
         self.edge_cells, self.cell_edges = packed.edge_cells, packed.cell_edges
         self.cell_edge_side, self.egeo = packed.cell_edge_side, packed.egeo
         self.cgeo = cell_geometry(mesh, normal, edges.length, model.gravity, model.switches.curvature)
@@ -75,6 +80,19 @@ class Stepper:
         self.n_active = n
         self.skip = self.work.quiet
         self.held_arg = self.work.no_held  # what the cell pass holds: held, or none
+        # the State counters the boundary kinds' volume fluxes feed, with their edges and sign
+        self.budget = [
+            (k.budget[0], *self.ranges[k.name], k.budget[1]) for k in BOUNDARY_KINDS.values() if k.budget
+        ]
+        self.inflow = None  # the inflow edges (unsgran.inflow), if the mesh has any
+        start, stop = self.ranges[INFLOW.name]
+        if stop > start:
+            k_rest = float(self.kernels.earth_pressure(0.0, model.earth_pressure_params))
+            self.inflow = InflowEdges(
+                mesh, packed.perm, start, stop, self.edge_cells, self.cell_edges, self.cgeo, model, k_rest,
+                hydrographs(boundaries, self.boundary_kinds),
+            )  # fmt: skip
+        self.inflow_state = self.inflow.state if self.inflow is not None else np.zeros((0, L.N_INFLOW))
 
     @property
     def edge_perm(self) -> np.ndarray:
@@ -96,7 +114,7 @@ class Stepper:
         w = self.work
         self.find_active(state.q)
         self.state_changed()  # the warm-up counted a quiet step that no step took
-        self.edges(state.prim)
+        self.edges(state.prim, state.time)
         if self.hold:
             self.release(state.prim)
         self.cell(0.0, state.q, state.prim, w.q_new, w.prim_new, w.no_peaks, w.no_peaks)
@@ -115,6 +133,8 @@ class Stepper:
             self.numerics.order, w.quiet, w.held, w.mark,
         )  # fmt: skip
         self.skip = w.quiet if self.n_active < self.mesh.n_cell else w.no_skip
+        if self.inflow is not None:  # material enters these cells from outside: never quiet
+            w.quiet[self.inflow.wake] = 0
 
     def state_changed(self) -> None:
         """Compute every cell in the next steps: after the state was set from outside, since
@@ -125,11 +145,13 @@ class Stepper:
     def step(self, state: State, dt_limit: float) -> float:
         """Advance ``state`` by one CFL-limited step no longer than ``dt_limit`` [s]; returns dt [s].
 
-        If it raises (:class:`NumericalError`), q, prim, time, steps and the outflow are
-        left as they were (stage 1 of order 2 may have counted a drain event, and the
-        peaks may hold the pre-step state). Order 1: one forward-Euler stage. Order 2:
-        Heun's SSP-RK2, the average of the state and two stages (a convex combination, so
-        it keeps h >= 0 and a state at rest exactly). Where no edge carries a wave
+        If it raises (:class:`NumericalError`), q, prim, time, steps and the boundary
+        volumes (outflow, inflow) are left as they were (stage 1 of order 2 may have
+        counted a drain event, and the peaks may hold the pre-step state). Order 1: one
+        forward-Euler stage. Order 2: Heun's SSP-RK2, the average of the state and two
+        stages (a convex combination, so it keeps h >= 0 and a state at rest exactly); the
+        inflow edges' outside state is that of the stage's time, t and t + dt (so the
+        step's inflow is the trapezoidal rule of the two). Where no edge carries a wave
         (everything dry or held at rest) the step takes the whole ``dt_limit``.
         """
         self.find_active(state.q)
@@ -149,21 +171,25 @@ class Stepper:
     def _advance(self, state: State, dt_limit: float) -> float:
         """:meth:`step` on the active set just found."""
         w = self.work
-        self.edges(state.prim)
+        if self.inflow is not None:  # a step does not step over the start of a hydrograph
+            dt_limit = self.inflow.limit(state.time, dt_limit)
+        self.edges(state.prim, state.time)
         dt = self.cfl_step(dt_limit)
         self.stage(state, dt, state.q, state.prim, w.q_new, w.prim_new, state.h_max, state.speed_max)
-        outflow = float(w.eflux[self.n_wall_end :, L.F_MASS].sum())  # after any draining
+        volumes = self.boundary_fluxes()  # after any draining
         if self.second:
-            self.edges(w.prim_new)
-            outflow = 0.5 * (outflow + float(w.eflux[self.n_wall_end :, L.F_MASS].sum()))
+            self.edges(w.prim_new, state.time + dt)
+            second = self.boundary_fluxes()
             # the start of stage 2 is an intermediate state: not a peak
             self.stage(state, dt, w.q_new, w.prim_new, w.q2, w.div2, w.no_peaks, w.no_peaks)
             self.average(state.q, w.q2)
+            volumes = [0.5 * (a + b) for a, b in zip(volumes, second, strict=True)]
         state.q, w.q_new = w.q_new, state.q
         state.prim, w.prim_new = w.prim_new, state.prim
         if self.entraining:  # cell-local, on the accepted state of the whole step
             self.entrain(state, dt)
-        state.outflow_volume += dt * outflow
+        for (counter, *_), flux in zip(self.budget, volumes, strict=True):
+            setattr(state, counter, getattr(state, counter) + dt * flux)
         state.time += dt
         state.steps += 1
         return dt
@@ -187,8 +213,15 @@ class Stepper:
                 raise diagnose.step_fault(self.mesh, state.time, state.steps + 1, dt, q, q_new)
             state.drain_events += 1
 
-    def edges(self, prim: np.ndarray) -> None:
-        """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)."""
+    def boundary_fluxes(self) -> list[float]:
+        """Per entry of ``self.budget``: sign x the volume flux out of the domain through the
+        kind's edges in the last edge passes [m^3/s] (the cell pass adds exactly these)."""
+        mass = self.work.eflux[:, L.F_MASS]
+        return [sign * float(mass[start:stop].sum()) for _, start, stop, sign in self.budget]
+
+    def edges(self, prim: np.ndarray, time: float = 0.0) -> None:
+        """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)
+        at time ``time`` [s] (that of the inflow edges' outside state)."""
         k, w, h_dry = self.kernels, self.work, self.numerics.h_dry
         fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
         if self.second:
@@ -204,11 +237,17 @@ class Stepper:
             *args, self.n_interior, self.skip, h_dry, self.phys, w.balance, w.recon, self.second,
             w.eflux, w.rate,
         )  # fmt: skip
-        k.wall_pass(
-            *args, self.n_interior, self.n_wall_end, h_dry, w.balance, w.recon, self.second, fold,
-            w.eflux, w.rate,
-        )  # fmt: skip
-        k.open_pass(*args, self.n_wall_end, len(w.rate), fold, w.eflux, w.rate)
+        if self.inflow is not None:
+            self.inflow.set(time)
+        needs = {
+            "h_dry": h_dry, "balance": w.balance, "recon": w.recon, "second": self.second, "fold": fold,
+            "inflow_state": self.inflow_state,
+        }  # fmt: skip
+        for kind in BOUNDARY_KINDS.values():  # each kind's pass on its range (none: not called)
+            start, stop = self.ranges[kind.name]
+            if stop > start:
+                edge_pass = getattr(k, kind.edge_pass)
+                edge_pass(*args, start, stop, *(needs[n] for n in kind.needs), w.eflux, w.rate)
         self.held_arg = w.no_held
         if resting_edges and self.hold:
             self.release(prim)

@@ -117,7 +117,8 @@ class SpeedBound:
     Energy conservation with friction only removing energy: material that drops by at
     most ``drop`` [m] (bed relief plus erodible depth) cannot exceed sqrt(2 g drop), plus
     the speed it started with, plus the shallow-water front speed 2 sqrt(k g h0) of its own
-    thickness h0 [m] (a dam break on a flat bed; k the largest earth-pressure coefficient,
+    thickness h0 [m] (with inflow boundaries, the largest speed and thickness of their
+    hydrographs where those are larger) (a dam break on a flat bed; k the largest earth-pressure coefficient,
     the passive one with ``earth_pressure = "savage-hutter"``, else 1). The check flags
     speeds above :data:`SPEED_MARGIN` times that sum [m/s], in cells at least
     ``min_thickness`` [m] thick.
@@ -138,6 +139,8 @@ class SpeedBound:
         h = sim.prim[:, L.P_H]
         h0 = float(np.max(h, initial=0.0))
         v0 = float(np.max(np.hypot(sim.prim[:, L.P_U1], sim.prim[:, L.P_U2]), initial=0.0))
+        if (inflow := sim.stepper.inflow) is not None:  # what enters may be thicker and faster
+            h0, v0 = max(h0, inflow.max_thickness), max(v0, inflow.max_speed)
         material = sim.model.material
         k = 1.0
         if getattr(material, "earth_pressure", "hydrostatic") == "savage-hutter":
@@ -274,10 +277,10 @@ def _state_is_valid(q: np.ndarray) -> bool:
     return bool(np.isfinite(q).all() and (q[:, L.H] >= 0).all())
 
 
-def _counters(state: State) -> tuple[float, int, float, int]:
+def _counters(state: State) -> tuple[float, int, float, float, int]:
     """What a failed step may have changed and a retry puts back."""
-    return state.time, state.steps, state.outflow_volume, state.drain_events
+    return state.time, state.steps, state.outflow_volume, state.inflow_volume, state.drain_events
 
 
-def _restore_counters(state: State, saved: tuple[float, int, float, int]) -> None:
-    state.time, state.steps, state.outflow_volume, state.drain_events = saved
+def _restore_counters(state: State, saved: tuple[float, int, float, float, int]) -> None:
+    state.time, state.steps, state.outflow_volume, state.inflow_volume, state.drain_events = saved

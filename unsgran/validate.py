@@ -55,8 +55,13 @@ def check_input_files(case: Case) -> None:
     keys = list(FILE_KEYS)
     if "build" not in mesh:
         keys.insert(0, ("mesh", "file", "mesh file"))
-    for section, key, what in keys:
-        value = case[section].get(key)
+    found = [(section, key, what, case[section].get(key)) for section, key, what in keys]
+    found += [
+        ("boundaries", f"{group}.hydrograph", "hydrograph", table["hydrograph"])
+        for group, table in case["boundaries"].items()
+        if isinstance(table, dict) and "hydrograph" in table
+    ]
+    for section, key, what, value in found:
         if not isinstance(value, str):  # absent, or a number (pore_pressure_ratio)
             continue
         path = case.path(value)
@@ -89,13 +94,15 @@ def check_release(case: Case, mesh: Mesh, h0: np.ndarray) -> None:
 
     ``h0`` : initial bed-normal thickness per cell [m]. A zero volume means the release
     lies outside the mesh (another CRS, a typo in a coordinate) or is negative everywhere:
-    the run would end at once "at rest", which is never what was meant.
+    the run would end at once "at rest", which is never what was meant. A case with an
+    inflow boundary may release nothing (the material comes in through it).
     """
     rel = case["release"]
     key = next(k for k in ("expression", "raster", "polygon") if k in rel)
     what = f"{case.source}: [release] {key} = {rel[key]!r}"
     volume = float(np.dot(h0, mesh.cell_area))
-    if not volume > 0.0:
+    fed = any(isinstance(b, dict) and b["kind"] == "inflow" for b in case["boundaries"].values())
+    if not volume > 0.0 and not (fed and volume == 0.0):
         lo, hi = mesh.nodes.min(axis=0), mesh.nodes.max(axis=0)
         raise CaseError(
             f"{what} puts no material on the mesh (initial volume {volume:g} m^3): the release lies "

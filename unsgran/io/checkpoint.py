@@ -14,7 +14,7 @@ uninterrupted one would. Each field of the State is one member of the file:
   (the entrained depth; zero without entrainment, and optional on load: a checkpoint
   without it resumes with none eroded);
 - its counters (:data:`unsgran.state.COUNTERS`) as ``counter.NAME``: ``time`` [s],
-  ``steps``, ``outflow_volume`` [m^3], ``drain_events``, ``wall_time`` [s],
+  ``steps``, ``outflow_volume`` [m^3], ``inflow_volume`` [m^3], ``drain_events``, ``wall_time`` [s],
   ``retried_steps``, and ``next_output`` (index of the first output time not yet recorded);
   a counter the file lacks is zero;
 - its :class:`unsgran.state.Record` as ``record.FIELD`` (every field);
@@ -61,7 +61,7 @@ CHECKPOINT_NAME = "checkpoint.npz"
 FORMAT = "unsgran-checkpoint-1"
 #: Arrays and record fields a checkpoint may lack (they then stay zero: nothing entrained).
 OPTIONAL = ("eroded",)
-OPTIONAL_RECORD = ("eroded", "entrained")
+OPTIONAL_RECORD = ("eroded", "entrained", "inflow")
 #: Sections that may differ between the checkpoint's case and the case given to resume:
 #: they change what is written, not what is computed.
 RESUME_MAY_CHANGE = ("output",)

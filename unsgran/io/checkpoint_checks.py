@@ -33,9 +33,9 @@ from unsgran.state import ARRAYS, COUNTERS, PER_CELL_RECORD
 #: one float64, one row per cell.
 STATE_ARRAYS = ARRAYS
 #: Counters that must be integers (the State's int fields); the others are floats. All are
-#: >= 0 but outflow_volume.
+#: >= 0 but the boundary volumes (SIGNED_COUNTERS).
 INT_COUNTERS = tuple(name for name, kind in COUNTERS.items() if kind is int)
-SIGNED_COUNTERS = ("outflow_volume",)
+SIGNED_COUNTERS = ("outflow_volume", "inflow_volume")
 REQUIRED_COUNTERS = ("time", "steps", "next_output")
 __all__ = ["PER_CELL_RECORD", "check_against_run", "check_fields"]
 _DIGEST = re.compile(r"[0-9a-f]{64}")

@@ -1,4 +1,5 @@
-"""The wall and open boundary edge passes.
+"""The boundary edge passes: wall, open and inflow (one per kind of
+:mod:`unsgran.boundary_kinds`).
 
 Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
 and compiled.
@@ -26,6 +27,12 @@ from unsgran.layout import (
     F_PORE,
     F_SIG,
     F_UT,
+    IN_H,
+    IN_KG,
+    IN_P,
+    IN_SIG,
+    IN_UN,
+    IN_WAVE,
     P_H,
     P_KG,
     P_P,
@@ -160,3 +167,68 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, eflux, rate):
         eflux[e, F_UT] = length * ut
         eflux[e, F_SIG] = length * driving_stress(prim, cgeo, c)
         rate[e] = (un + math.sqrt(prim[c, P_KG] * h)) * scale
+
+
+@template(parallel=False)  # few edges: a parallel section would cost more than it saves
+def inflow_pass(prim, cgeo, egeo, edge_cells, start, stop, inflow_state, fold, eflux, rate):
+    """Inflow boundary edges: the Riemann problem between the cell's state and the state
+    outside, ``inflow_state[e - start]`` (thickness, velocity along the outward normal,
+    pore variable, pressure coefficient: ``IN_*`` in :mod:`unsgran.layout`; no velocity
+    along the edge), which the stepper sets from the hydrograph at the stage's time.
+
+    The cell's side is its own state at the edge at both orders, with (``fold`` = 1, wave
+    propagation) the source of its half cell h (Phi_e - Phi_c), as an open edge has it;
+    its fluctuation is F(q_c, q_out) - f(q_c) + s_c as on an interior edge
+    (:func:`unsgran.numerics.edge_flux.midpoint_edge`), and the mass and pore fluxes are
+    F's, left (the cell) -> right (outside): negative where material enters. Where the
+    flow outside is supercritical into the domain F is the flux of the outside state,
+    exactly what the hydrograph prescribes; where it is not, the cell's state takes part
+    (a deeper, faster cell can push material back out, which the budget counts). Where
+    the outside thickness is 0 the edge is a wall (:func:`wall_side`, as an open edge
+    whose flow points inwards). The edge means for the gradients are those of the two
+    states; there is no viscous exchange with the outside. The edge's rate is at least
+    the hydrograph's fastest wave over the cell's inradius (``IN_WAVE``) while the
+    hydrograph runs, also where nothing enters yet: a step from a dry domain is then as
+    short as the inflow to come allows, not the whole time to the next output.
+    """
+    for e in range(start, stop):
+        c = edge_cells[e, 0]
+        i = e - start
+        h = prim[c, P_H]
+        h_out = inflow_state[i, IN_H]
+        scale = 1.0 / cgeo[c, C_INRAD]
+        floor = inflow_state[i, IN_WAVE] * scale
+        if h <= H_EPS and h_out <= H_EPS:
+            zero_edge(eflux, rate, e)
+            rate[e] = floor
+            continue
+        n1 = egeo[e, E_NL1]
+        n2 = egeo[e, E_NL2]
+        un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
+        source = fold * h * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))
+        if h_out <= H_EPS:
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], source, scale)
+            rate[e] = max(rate[e], floor)
+            continue
+        p = prim[c, P_P]
+        kg = prim[c, P_KG]
+        un_out = inflow_state[i, IN_UN]
+        p_out = inflow_state[i, IN_P]
+        kg_out = inflow_state[i, IN_KG]
+        am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
+            h, un, ut, p, kg, h_out, un_out, 0.0, p_out, kg_out
+        )
+        f0, f1, f2, f3 = physical_flux(h, un, ut, p, kg)
+        length = egeo[e, E_LEN]
+        # the cell's own flux f(q_c) is f here: its fluctuation is the Riemann part am + s_c
+        m1, m2 = from_edge(am_n + source, am_t, n1, n2)
+        for j in range(eflux.shape[1]):
+            eflux[e, j] = 0.0
+        eflux[e, F_MASS] = length * (f0 + am_h)
+        eflux[e, F_PORE] = length * (f3 + am_p)
+        eflux[e, F_ML1] = length * m1
+        eflux[e, F_ML2] = length * m2
+        eflux[e, F_DIV] = 0.5 * length * (un + un_out)
+        eflux[e, F_UT] = 0.5 * length * ut
+        eflux[e, F_SIG] = 0.5 * length * (driving_stress(prim, cgeo, c) + inflow_state[i, IN_SIG])
+        rate[e] = max(smax * scale, floor)

@@ -1,6 +1,7 @@
 """The static arrays the kernels read, packed once per run from the mesh: the edges
-renumbered by kind (interior, wall, open) with their geometry ``egeo``, the cell
-geometry ``cgeo``, and the boundary kind of every mesh group."""
+renumbered by kind (interior, then the boundary kinds in the order of
+:data:`unsgran.boundary_kinds.BOUNDARY_KINDS`) with their geometry ``egeo``, the
+cell geometry ``cgeo``, and the boundary kind of every mesh group."""
 
 from __future__ import annotations
 
@@ -9,31 +10,39 @@ from typing import NamedTuple
 import numpy as np
 
 from unsgran import layout as L
+from unsgran.boundary_kinds import BOUNDARY_KINDS, DEFAULT_KIND, kind_code
 from unsgran.errors import CaseError
 from unsgran.mesh import Mesh
 from unsgran.mesh.geometry import cell_perimeters, inradii
 from unsgran.mesh.mesh import EdgeGeometry
 
-BOUNDARY_KINDS = ("wall", "open")
+__all__ = ["BOUNDARY_KINDS", "PackedEdges", "boundary_kinds", "cell_geometry", "edge_order", "pack_edges"]
 
 
 class PackedEdges(NamedTuple):
-    """The solver's edge numbering: interior edges first, then wall, then open edges, so
-    each edge pass is one range. ``edge_cells``, ``cell_edges`` and ``cell_edge_side`` as
-    in :class:`unsgran.mesh.topology.Topology`, in that numbering; ``egeo`` (n_edge,
-    N_EGEO) the edge geometry (``E_*`` in :mod:`unsgran.layout`)."""
+    """The solver's edge numbering: interior edges first, then the boundary edges kind by
+    kind (wall, open, inflow: the order of ``BOUNDARY_KINDS``), each kind's in mesh order,
+    so each edge pass is one range: ``ranges`` kind name -> (start, stop). ``n_interior``
+    and ``n_wall_end`` are the start and end of the wall edges. ``edge_cells``,
+    ``cell_edges`` and ``cell_edge_side`` as in :class:`unsgran.mesh.topology.Topology`, in
+    that numbering; ``egeo`` (n_edge, N_EGEO) the edge geometry (``E_*`` in
+    :mod:`unsgran.layout`); ``perm`` (n_edge,) the mesh's index of each solver edge."""
 
     n_interior: int
     n_wall_end: int
+    ranges: dict[str, tuple[int, int]]
+    perm: np.ndarray
     edge_cells: np.ndarray
     cell_edges: np.ndarray
     cell_edge_side: np.ndarray
     egeo: np.ndarray
 
 
-def boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
-    """Kind ("wall" or "open") of every boundary group of ``mesh``; groups that
-    ``boundaries`` does not name are walls. Raises :class:`CaseError` on unknown names."""
+def boundary_kinds(mesh: Mesh, boundaries: dict[str, object]) -> dict[str, str]:
+    """Kind (a name of ``BOUNDARY_KINDS``) of every boundary group of ``mesh``; groups that
+    ``boundaries`` does not name are walls. A value of ``boundaries`` is a kind name or a
+    table ``{"kind": name, ...}`` (the kind's keys). Raises :class:`CaseError` on unknown
+    groups or kinds."""
     unknown = sorted(set(boundaries) - set(mesh.group_names))
     if unknown:
         raise CaseError(
@@ -42,7 +51,8 @@ def boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
         )
     kinds = {}
     for name in mesh.group_names:
-        kind = boundaries.get(name, "wall")
+        given = boundaries.get(name, DEFAULT_KIND)
+        kind = given.get("kind") if isinstance(given, dict) else given
         if kind not in BOUNDARY_KINDS:
             raise CaseError(f"[boundaries] {name} = {kind!r}; choose from {list(BOUNDARY_KINDS)}")
         kinds[name] = kind
@@ -50,10 +60,11 @@ def boundary_kinds(mesh: Mesh, boundaries: dict[str, str]) -> dict[str, str]:
 
 
 def edge_kinds(mesh: Mesh, kinds: dict[str, str]) -> np.ndarray:
-    """(n_edge,) kind of each mesh edge: 0 interior, 1 wall, 2 open."""
+    """(n_edge,) kind of each mesh edge: 0 interior, else the kind's
+    :func:`~unsgran.boundary_kinds.kind_code` (1 wall, 2 open, 3 inflow)."""
     out = np.full(mesh.topology.n_edge, 0)
     for gi, name in enumerate(mesh.group_names):
-        out[mesh.edge_group == gi] = 1 if kinds[name] == "wall" else 2
+        out[mesh.edge_group == gi] = kind_code(kinds[name])
     return out
 
 
@@ -63,8 +74,8 @@ def edge_order(mesh: Mesh, kinds: dict[str, str]) -> np.ndarray:
 
 
 def _by_kind(kind: np.ndarray) -> np.ndarray:
-    """The solver's edge numbering from the kind of each mesh edge: interior, wall, open,
-    each in mesh order (the one definition :func:`pack_edges` and :func:`edge_order` share)."""
+    """The solver's edge numbering from the kind of each mesh edge: interior, then each
+    boundary kind, each in mesh order (the one definition :func:`pack_edges` and :func:`edge_order` share)."""
     return np.argsort(kind, kind="stable")
 
 
@@ -76,6 +87,9 @@ def pack_edges(mesh: Mesh, kinds: dict[str, str], edges: EdgeGeometry, g: float)
     inverse = np.empty_like(perm)
     inverse[perm] = np.arange(len(perm))
     n_interior = int(np.count_nonzero(kind == 0))
+    ends = np.cumsum([np.count_nonzero(kind == kind_code(name)) for name in BOUNDARY_KINDS]) + n_interior
+    starts = np.concatenate([[n_interior], ends[:-1]])
+    ranges = {name: (int(a), int(b)) for name, a, b in zip(BOUNDARY_KINDS, starts, ends, strict=True)}
     topo = mesh.topology
     egeo = np.empty((len(perm), L.N_EGEO))
     egeo[:, L.E_LEN] = edges.length
@@ -86,7 +100,9 @@ def pack_edges(mesh: Mesh, kinds: dict[str, str], edges: EdgeGeometry, g: float)
     egeo[:, L.E_B] = mesh.node_bed_offset[topo.edge_nodes].mean(axis=1)
     return PackedEdges(
         n_interior=n_interior,
-        n_wall_end=n_interior + int(np.count_nonzero(kind == 1)),
+        n_wall_end=ranges["wall"][1],
+        ranges=ranges,
+        perm=perm,
         edge_cells=np.ascontiguousarray(topo.edge_cells[perm]),
         cell_edges=inverse.astype(topo.cell_edges.dtype)[topo.cell_edges],
         cell_edge_side=np.ascontiguousarray(topo.cell_edge_side),
