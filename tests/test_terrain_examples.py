@@ -16,6 +16,21 @@ EXAMPLES = Path(__file__).parents[1] / "examples"
 
 
 @pytest.mark.slow
+def test_the_inflow_example_is_fed_through_its_inlet(tmp_path):
+    """examples/terrain_inflow.toml: nothing released, the hydrograph's volume enters
+    through the 60 m inlet (within 1 %: measured 22,518 of 22,545 m^3), the budget closes."""
+    path = EXAMPLES / "terrain_inflow.toml"
+    data = tomllib.loads(path.read_text())
+    data["mesh"]["file"] = str(tmp_path / "mesh.msh")
+    ds = run(
+        Case.from_dict(data, base_dir=EXAMPLES, source=str(path)), out_dir=tmp_path / "out", progress=False
+    )
+    assert ds.attrs["initial_volume_m3"] == 0.0 and abs(ds.attrs["relative_volume_error"]) < 1e-12
+    assert ds.attrs["inflow_volume_m3"] == pytest.approx(375.75 * 60.0, rel=0.01)  # the rows' h u dt x 60 m
+    assert ds.attrs["at_rest"] == 1 and float(ds["h_max"].max()) > 1.0
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "epsg"), [("terrain_jacksboro", 32616), ("terrain_synthetic", 32632)])
 def test_example_runs_and_renders(tmp_path, name, epsg):
     path = EXAMPLES / f"{name}.toml"

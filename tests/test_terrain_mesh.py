@@ -101,3 +101,19 @@ def test_mesh_command_option_errors(inputs, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "give what to mesh" in err and "--outline need --dem" in err
     assert "needs --outline" in err and "--refine-release needs --release" in err
+
+
+def test_an_inflow_stretch_is_its_own_group(inputs):
+    """``inflow_boundary`` (``--inflow``, ``[mesh] build`` ``inflow``) marks the outline
+    segments along it as the group ``inflow``, beside ``open`` and ``wall``."""
+    dem = read_raster(inputs / "dem.tif")
+    raw = dem_mesh(
+        dem, shapely.box(0, -50, 300, 50), SizeSpec(size=12.0),
+        open_boundary=shapely.LineString([(300, -60), (300, 60)]),
+        inflow_boundary=shapely.LineString([(0, -20), (0, 20)]),
+    ).raw  # fmt: skip
+    assert set(raw.boundary_names) == {"wall", "open", "inflow"}
+    edges = raw.boundary_edges[raw.boundary_tags == raw.boundary_names.index("inflow")]
+    ends = raw.nodes[edges][:, :, :2]
+    assert np.allclose(ends[:, :, 0], 0.0) and (np.abs(ends[:, :, 1]) <= 20.0 + 1e-9).all()
+    assert np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1).sum() == pytest.approx(40.0, rel=1e-9)

@@ -4,6 +4,8 @@
   downhill towards the east: 30° down to x = 300 m, bending to flat by x = 400 m
   (:class:`unsgran.terrain.synthetic.SlopeToPlain`), flat on to x = 900 m.
 - ``outline.geojson``: the domain, 900 m x 300 m; ``open.geojson``: its eastern side, open.
+- ``inlet.geojson``: 60 m of its western side (y = 120..180 m), where the channel of
+  examples/terrain_inflow.toml enters; ``hydrograph.csv``: what it feeds (a 90 s surge).
 - ``release.geojson``: an ellipse 80 m x 50 m centred at x = 100 m on the slope, thickness
   attribute ``thickness_m`` = 5 m (vertical).
 - ``obstacle.geojson``: a 30 m x 20 m block on the plain (a building, say), cut out as a hole.
@@ -52,7 +54,18 @@ def main() -> list[Path]:
         _write("open", shapely.LineString([(X0 + 900, Y0 - 10), (X0 + 900, Y0 + 310)])),
         _write("release", ellipse, {"thickness_m": 5.0}),
         _write("obstacle", shapely.box(X0 + 600, Y0 + 130, X0 + 630, Y0 + 150)),
+        _write("inlet", shapely.LineString([(X0, Y0 + 120), (X0, Y0 + 180)])),
+        _hydrograph(HERE / "hydrograph.csv"),
     ]
+
+
+def _hydrograph(path: Path) -> Path:
+    """A debris-flow surge down the channel: 0.8 m at 5 m/s after 5 s, a 1.5 m peak at
+    7 m/s after 20 s, receding to nothing by 90 s (Froude about 1.9 on the 30° slope)."""
+    rows = [(0, 0.0, 0.0), (5, 0.8, 5.0), (20, 1.5, 7.0), (50, 0.8, 5.0), (90, 0.0, 0.0)]
+    lines = ["# time [s], thickness [m, bed-normal], speed [m/s, into the domain]", "time,thickness,speed"]
+    path.write_text("\n".join([*lines, *(f"{t},{h},{u}" for t, h, u in rows)]) + "\n")
+    return path
 
 
 if __name__ == "__main__":

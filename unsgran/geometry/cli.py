@@ -95,6 +95,7 @@ TERRAIN_OPTIONS = {
     "--release": dict(type=Path, help="release area polygon(s): mesh finer in and around it"),
     "--obstacle": dict(type=Path, action="append", help="obstacle polygons, cut out as holes (repeatable)"),
     "--open": dict(type=Path, help="lines/polygons marking the open stretches of the outline"),
+    "--inflow": dict(type=Path, help="lines/polygons marking the inflow stretches of the outline"),
     "--refine-release": dict(type=float, help="edge length inside the release area [m]"),
     "--refine-distance": dict(type=float, help="distance over which sizes grow back [m] (default 4 x size)"),
     "--steep-angle": dict(type=float, help="with --steep-size: refine where steeper than this [deg]"),
@@ -131,8 +132,8 @@ def _add_terrain_options(parser: argparse.ArgumentParser) -> None:
         "unsgran mesh --dem DEM --outline POLY|valid-data [--release POLY] [--obstacle POLY ...] --size S "
         "[--refine-release S2] [--path LINE --refine-path S3] [--footprint RESULT.nc --refine-footprint S4] "
         "-o MESH.msh: sizes are plan-view edge lengths [m]; the triangle count is estimated first; writes "
-        "MESH.msh and its CRS as MESH.msh.prj. Boundary groups: 'outline' (or 'open'/'wall' with --open), "
-        "'obstacle'.",
+        "MESH.msh and its CRS as MESH.msh.prj. Boundary groups: 'outline' (or 'open'/'inflow'/'wall' "
+        "with --open/--inflow), 'obstacle'.",
     )
     for flag, kwargs in TERRAIN_OPTIONS.items():
         group.add_argument(flag, **kwargs)
@@ -171,7 +172,8 @@ def _build_terrain(args: argparse.Namespace):
         raise ValueError(f"--max-elements must be >= 1, got {args.max_elements}")
     return terrain_mesh_from_files(
         args.dem, args.outline, spec, release=args.release, obstacles=args.obstacle or (),
-        open_boundary=args.open, crs=args.crs, reproject=args.reproject, verbose=args.verbose,
+        open_boundary=args.open, inflow_boundary=args.inflow, crs=args.crs, reproject=args.reproject,
+        verbose=args.verbose,
         outline_margin=args.outline_margin, refinements=refinements,
         max_elements=args.max_elements or DEFAULT_MAX_ELEMENTS,
         log=lambda text: print(f"unsgran mesh: {text}", flush=True),

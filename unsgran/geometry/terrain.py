@@ -9,9 +9,10 @@ are plan-view lengths [m]: on a slope of angle θ the true edge is longer by 1/c
 Boundary groups (gmsh physical curves):
 
 - ``outline``: the outline's segments, when no open stretch is given;
-- ``open`` / ``wall``: with ``open_boundary``, the outline segments within half a cell
-  of that geometry (lines or polygons; the outline is split where it enters and leaves
-  it) and the rest;
+- ``open`` / ``inflow`` / ``wall``: with ``open_boundary`` or ``inflow_boundary``, the
+  outline segments within half a cell of that geometry (lines or polygons; the outline
+  is split where it enters and leaves it, for an inflow line exactly at the line's ends,
+  so that the stretch is as wide as the line; inflow where both are near) and the rest;
 - ``obstacle``: the rings of the holes (obstacles, and holes of the outline itself).
 
 The groups' kinds are set in the case's ``[boundaries]`` (groups not named are walls).
@@ -37,7 +38,7 @@ from unsgran.mesh.raw import RawMesh
 from unsgran.terrain.dem import check_coverage
 from unsgran.terrain.raster import Raster
 
-OUTLINE, OPEN, WALL, OBSTACLE = "outline", "open", "wall", "obstacle"
+OUTLINE, OPEN, INFLOW, WALL, OBSTACLE = "outline", "open", "inflow", "wall", "obstacle"
 MAX_SIZE_GRID_CELLS = 4_000_000  # the size grid is coarsened beyond this
 
 
@@ -112,6 +113,7 @@ def dem_mesh(
     verbose: bool = False,
     max_elements: int | None = DEFAULT_MAX_ELEMENTS,
     log=None,
+    inflow_boundary: BaseGeometry | None = None,
 ) -> TerrainMesh:
     """Mesh ``outline`` minus ``obstacles`` on ``dem`` (all in the DEM's projected CRS, metres).
 
@@ -130,7 +132,7 @@ def dem_mesh(
     if release is not None:
         _check_release_inside(release, outline)
     check_coverage(dem, domain, "outline")
-    rings = _labelled_rings(domain, spec.size, obstacles, open_boundary)
+    rings = _labelled_rings(domain, spec.size, obstacles, open_boundary, inflow_boundary)
     sizes = SizeGrid.build(dem, domain, spec, release)
     estimate = sizes.estimate(domain)
     if log is not None:
@@ -197,7 +199,11 @@ def _check_release_inside(release: BaseGeometry, outline: Polygon) -> None:
 
 
 def _labelled_rings(
-    domain: Polygon, size: float, obstacles, open_boundary: BaseGeometry | None
+    domain: Polygon,
+    size: float,
+    obstacles,
+    open_boundary: BaseGeometry | None,
+    inflow_boundary: BaseGeometry | None = None,
 ) -> list[tuple[np.ndarray, list[str]]]:
     """Each ring (closed coordinate array, simplified) with one group label per segment."""
     simple = domain.simplify(0.05 * size, preserve_topology=True)
@@ -207,10 +213,12 @@ def _labelled_rings(
     obstacle_edges = shapely.union_all([o.boundary for o in obstacles]) if obstacles else None
     # on an obstacle's ring: to the round-off of the difference's intersection points
     tol = max(1e-6 * size, 1e-9 * max(1.0, max(abs(v) for v in domain.bounds)))
-    zone = open_boundary.buffer(0.5 * size) if open_boundary is not None else None
-    parts = [] if open_boundary is None else list(getattr(open_boundary, "geoms", [open_boundary]))
-    open_lines = [g for g in parts if "Line" in g.geom_type]
-    open_areas = [g for g in parts if "Polygon" in g.geom_type]
+    # an inflow line's stretch ends where the line ends (flat caps): its width is the line's
+    marked = [] if open_boundary is None else [open_boundary.buffer(0.5 * size)]
+    if inflow_boundary is not None:
+        marked.append(inflow_boundary.buffer(0.5 * size, cap_style="flat"))
+    zone = shapely.union_all(marked) if marked else None
+    near_open, near_inflow = _near(open_boundary, size), _near(inflow_boundary, size)
     rings = []
     for k, ring in enumerate([simple.exterior, *simple.interiors]):
         xy = np.asarray(ring.coords)[:, :2]
@@ -224,11 +232,24 @@ def _labelled_rings(
             elif zone is None:
                 labels.append(OUTLINE)
             else:
-                inside = any(area.covers(mid) for area in open_areas)
-                along = any(_runs_along(a, b, line, 0.5 * size) for line in open_lines)
-                labels.append(OPEN if inside or along else WALL)
+                labels.append(INFLOW if near_inflow(a, b, mid) else OPEN if near_open(a, b, mid) else WALL)
         rings.append((xy, labels))
     return rings
+
+
+def _near(marks: BaseGeometry | None, size: float):
+    """A test (a, b, midpoint) -> True for an outline segment a-b that ``marks`` (lines or
+    polygons) selects: inside one of its polygons or running along one of its lines."""
+    parts = [] if marks is None else list(getattr(marks, "geoms", [marks]))
+    lines = [g for g in parts if "Line" in g.geom_type]
+    areas = [g for g in parts if "Polygon" in g.geom_type]
+
+    def near(a: np.ndarray, b: np.ndarray, mid) -> bool:
+        return any(area.covers(mid) for area in areas) or any(
+            _runs_along(a, b, ln, 0.5 * size) for ln in lines
+        )
+
+    return near
 
 
 def _runs_along(a: np.ndarray, b: np.ndarray, line: BaseGeometry, tol: float) -> bool:
@@ -276,7 +297,7 @@ def _add_domain(rings: list[tuple[np.ndarray, list[str]]]) -> dict[str, list[int
         loops.append(geo.addCurveLoop(lines))
     surface = geo.addPlaneSurface(loops)
     geo.synchronize()
-    for name in (OUTLINE, WALL, OPEN, OBSTACLE):
+    for name in (OUTLINE, WALL, OPEN, INFLOW, OBSTACLE):
         if name in groups:
             gmsh.model.addPhysicalGroup(1, groups[name], name=name)
     gmsh.model.addPhysicalGroup(2, [surface], name="domain")

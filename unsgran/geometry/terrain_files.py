@@ -103,6 +103,7 @@ def terrain_mesh_from_files(
     refinements: Refinements | None = None,
     max_elements: int | None = DEFAULT_MAX_ELEMENTS,
     log: Callable[[str], None] | None = None,
+    inflow_boundary: str | Path | None = None,
 ) -> TerrainMesh:
     """:func:`dem_mesh` from files: a DEM raster and vector files of the polygons.
 
@@ -142,12 +143,17 @@ def terrain_mesh_from_files(
         if open_boundary is not None
         else None
     )
+    inflow_geometry = (
+        shapely.union_all(read_features(inflow_boundary, run_crs, "inflow boundary", lines=True).geometries)
+        if inflow_boundary is not None
+        else None
+    )
     if refinements is not None:
         zones = refinements.zones(run_crs, spec.refine_distance, log)
         spec = dataclasses.replace(spec, zones=spec.zones + zones)
     return dem_mesh(
         raster, outline_polygon, spec, release_area, obstacle_polygons, open_geometry, verbose,
-        max_elements=max_elements, log=log,
+        max_elements=max_elements, log=log, inflow_boundary=inflow_geometry,
     )  # fmt: skip
 
 
@@ -195,7 +201,7 @@ CASE_REFINEMENT_KEYS = {
     "refine_path": "path_size", "path_margin": "path_margin", "refine_footprint": "footprint_size",
     "footprint_margin": "footprint_margin", "footprint_threshold": "footprint_threshold",
 }  # fmt: skip
-CASE_FILE_KEYS = ("outline", "release", "obstacles", "open", "path", "footprint")
+CASE_FILE_KEYS = ("outline", "release", "obstacles", "open", "inflow", "path", "footprint")
 CASE_OTHER_KEYS = ("outline_margin", "max_elements")
 #: How the case spells the Refinements fields, for messages.
 CASE_NAMES = {
@@ -254,6 +260,7 @@ def build_case_terrain_mesh(case, build: dict, path: Path) -> Path:
         release=case.path(release) if release else None,
         obstacles=[case.path(o) for o in obstacles],
         open_boundary=case.path(build["open"]) if "open" in build else None,
+        inflow_boundary=case.path(build["inflow"]) if "inflow" in build else None,
         crs=terrain.get("crs"), reproject=terrain.get("reproject", False), option="[terrain] reproject",
         outline_margin=margin, refinements=refinements, max_elements=max_elements,
         log=_log_line,
