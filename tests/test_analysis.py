@@ -9,6 +9,7 @@ thick, slides from x 20..70 m (t = 0) to 270..320 m (t = 10 s) in steps of 25 m,
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 
 import numpy as np
@@ -111,6 +112,23 @@ def test_the_centre_of_mass_path_gives_the_same_answers(tmp_path):
     assert a.runout_length_m == pytest.approx(e["runout_length"], abs=1e-9)
     assert a.alpha_deg == pytest.approx(e["alpha"], abs=1e-9)
     assert a.com_angle_deg == pytest.approx(e["com_angle"], abs=1e-9)
+
+
+def test_a_run_fed_through_an_inflow_starts_at_its_first_output_with_material(tmp_path):
+    """Nothing at t = 0 but an inflow volume: the release top and the first centre of mass
+    are those of the first output that holds material (the block at x 45..95 m)."""
+    run = read_run(block_run(tmp_path / "result.nc"))
+    h = run.h.copy()
+    h[0] = 0.0
+    volume = float(h[1] @ run.true_area)
+    fed = dataclasses.replace(run, h=h, inflow=volume)
+    a = analyse(fed, shapely.LineString([(0, 0), (400, 0)]), threshold=0.1)
+    top_x, front = 45.0 + D / 3, 320.0
+    assert a.runout_length_m == pytest.approx(front - top_x, abs=1e-9)
+    assert a.com_end_s_m - a.com_start_s_m == pytest.approx(270.0 - 45.0, abs=1e-9)
+    assert a.release_volume_m3 == 0.0 and a.row()["inflow_volume_m3"] == volume
+    with pytest.raises(CaseError, match="holds no material at t = 0 s"):
+        analyse(dataclasses.replace(fed, inflow=0.0), None, threshold=0.1)  # not fed: a lost release
 
 
 def test_path_from_track_drops_jitter_and_refuses_a_mass_at_rest():

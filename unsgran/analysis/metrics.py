@@ -6,14 +6,17 @@ Definitions (all lengths in plan view unless said otherwise, stations s along th
   its plan area [m^2].
 - *runout point*: the point of the path at the largest station of any node of an
   affected face (the farthest point of the affected area, projected onto the path).
-- *release top*: the highest centroid of a face holding material at t = 0.
+- *release top*: the highest centroid of a face holding material at t = 0 (in a run
+  fed through an inflow boundary that releases nothing: at the first output that holds
+  material, near the inlet).
 - *travel angle* α: tan α = (z_top − z_runout) / (s_runout − s_top), z_runout the bed
   elevation at the runout point.
 - *centre-of-mass angle*: tan = (z_com,0 − z_com,end) / (s_com,end − s_com,0), the centre
-  of mass of h × true area at the first and last output.
+  of mass of h × true area at the first (that output, for a fed run) and last output.
 - *peak speed* of a face: the largest speed over the output times at which it was at
   least ``threshold`` thick (the hazard rasters' definition); *peak pressure* ρ v² [kPa].
-- *release / deposit volume*: sum of h × true area at the first / last output [m^3].
+- *release / deposit volume*: sum of h × true area at the first / last output [m^3];
+  *inflow volume*: what entered through inflow boundaries (``inflow_volume``) [m^3].
 """
 
 from __future__ import annotations
@@ -94,6 +97,7 @@ class Analysis:
     max_pressure_kpa: float
     profile: Profile = field(repr=False)
     notes: tuple[str, ...] = ()
+    inflow_volume_m3: float = 0.0
 
     def row(self) -> dict[str, float | str]:
         """The table row: scalars only."""
@@ -116,6 +120,7 @@ class Analysis:
             "release_volume_m3": self.release_volume_m3,
             "deposit_volume_m3": self.deposit_volume_m3,
             "outflow_volume_m3": self.outflow_volume_m3,
+            "inflow_volume_m3": self.inflow_volume_m3,
             "max_thickness_m": self.max_thickness_m,
             "max_speed_ms": self.max_speed_ms,
             "max_pressure_kpa": self.max_pressure_kpa,
@@ -156,7 +161,9 @@ def analyse(
             f"{run.name}: no face reached h_max >= {thr:g} m (largest {run.h_max.max():.3g} m); "
             "lower --threshold"
         )
-    released = run.h[0] > 0
+    held = np.flatnonzero((run.h > 0).any(axis=1))
+    first = int(held[0]) if len(held) and run.inflow > 0 else 0  # a fed run: its first output with material
+    released = run.h[first] > 0
     if not released.any():
         raise CaseError(f"{run.name}: the run holds no material at t = {run.times[0]:g} s")
     # runout: the farthest node of an affected face along the path
@@ -171,7 +178,7 @@ def analyse(
     top_xyz = tuple(float(v) for v in centroids[top])
     s_top = float(stations(path, centroids[[top]])[0])
     # centre of mass, first and last output
-    track = centre_of_mass_track(run.h[[0, -1]], area3, centroids)
+    track = centre_of_mass_track(run.h[[first, -1]], area3, centroids)
     s_com = stations(path, track[:, :2])
     volumes = run.h[[0, -1]] @ area3
     notes = path_notes(run.name, path, s_run, s_top)
@@ -188,7 +195,7 @@ def analyse(
         affected_area_m2=float(plan[affected].sum()), release_volume_m3=float(volumes[0]),
         deposit_volume_m3=float(volumes[1]), outflow_volume_m3=run.outflow,
         max_thickness_m=float(run.h_max.max()), max_speed_ms=float(v_peak.max()),
-        max_pressure_kpa=float(pressure.max()),
+        max_pressure_kpa=float(pressure.max()), inflow_volume_m3=run.inflow,
         profile=profile_along(run, path, v_peak, pressure, affected), notes=notes,
     )  # fmt: skip
 

@@ -36,6 +36,7 @@ MARKDOWN_ROWS = (
     ("release_volume_m3", "release volume [m³]", "{:.5g}"),
     ("deposit_volume_m3", "deposit volume (last output) [m³]", "{:.5g}"),
     ("outflow_volume_m3", "volume that left the domain [m³]", "{:.4g}"),
+    ("inflow_volume_m3", "volume that entered through inflow boundaries [m³]", "{:.5g}"),
     ("max_thickness_m", "largest peak thickness [m]", "{:.3g}"),
     ("max_speed_ms", "largest peak speed [m/s]", "{:.3g}"),
     ("max_pressure_kpa", "largest peak pressure [kPa]", "{:.4g}"),

@@ -22,7 +22,8 @@ class RunData:
     times : (n_time,) output times [s]; h : (n_time, n_face) bed-normal thickness [m];
     speed : (n_time, n_face) [m/s]; h_max : (n_face,) peak thickness over every step [m];
     density : bulk density [kg/m^3]; outflow : volume that left the domain by the last
-    output [m^3]; threshold : the run's hazard threshold [m]; crs_wkt : its CRS or None.
+    output [m^3]; threshold : the run's hazard threshold [m]; crs_wkt : its CRS or None;
+    inflow : volume that entered through inflow boundaries by the last output [m^3].
     """
 
     name: str
@@ -36,6 +37,7 @@ class RunData:
     outflow: float
     threshold: float
     crs_wkt: str | None
+    inflow: float = 0.0
 
     @property
     def centroids(self) -> np.ndarray:
@@ -79,9 +81,11 @@ def read_run(path: str | Path, name: str | None = None) -> RunData:
             )
         nodes = np.column_stack([ds[f"mesh2d_node_{c}"].values for c in "xyz"]).astype(float)
         outflow = float(ds["outflow_volume"].values[-1]) if "outflow_volume" in ds else 0.0
+        inflow = float(ds["inflow_volume"].values[-1]) if "inflow_volume" in ds else 0.0
         return RunData(
             name=name or run_name(path), nodes=nodes, faces=ds["mesh2d_face_nodes"].values.astype(np.int64),
             times=ds["time"].values.astype(float), h=ds["h"].values.astype(float),
             speed=np.asarray(speed, dtype=float), h_max=ds["h_max"].values.astype(float),
             density=density_of(ds), outflow=outflow, threshold=default_threshold(ds), crs_wkt=crs_of(ds),
+            inflow=inflow,
         )  # fmt: skip
