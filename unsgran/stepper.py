@@ -80,9 +80,12 @@ class Stepper:
         self.n_active = n
         self.skip = self.work.quiet
         self.held_arg = self.work.no_held  # what the cell pass holds: held, or none
-        # the State counters the boundary kinds' volume fluxes feed, with their edges and sign
+        # the boundary kinds this mesh has, with their edges: one pass each
+        kinds = [(k, *self.ranges[k.name]) for k in BOUNDARY_KINDS.values()]
+        self.boundary_passes = [(k, start, stop) for k, start, stop in kinds if stop > start]
+        # the State counters their volume fluxes feed, with their edges and sign
         self.budget = [
-            (k.budget[0], *self.ranges[k.name], k.budget[1]) for k in BOUNDARY_KINDS.values() if k.budget
+            (k.budget[0], start, stop, k.budget[1]) for k, start, stop in self.boundary_passes if k.budget
         ]
         self.inflow = None  # the inflow edges (unsgran.inflow), if the mesh has any
         start, stop = self.ranges[INFLOW.name]
@@ -243,11 +246,9 @@ class Stepper:
             "h_dry": h_dry, "balance": w.balance, "recon": w.recon, "second": self.second, "fold": fold,
             "inflow_state": self.inflow_state,
         }  # fmt: skip
-        for kind in BOUNDARY_KINDS.values():  # each kind's pass on its range (none: not called)
-            start, stop = self.ranges[kind.name]
-            if stop > start:
-                edge_pass = getattr(k, kind.edge_pass)
-                edge_pass(*args, start, stop, *(needs[n] for n in kind.needs), w.eflux, w.rate)
+        for kind, start, stop in self.boundary_passes:  # each kind's pass on its edges
+            edge_pass = getattr(k, kind.edge_pass)
+            edge_pass(*args, start, stop, *[needs[n] for n in kind.needs], w.eflux, w.rate)
         self.held_arg = w.no_held
         if resting_edges and self.hold:
             self.release(prim)
