@@ -6,8 +6,8 @@ Each measurement is a fresh Python process running what ``unsgran run CASE`` run
 beforehand, so gmsh is not timed). The child reports on the monotonic clock, which the
 parent shares, when its imports were done, when the first time step began (the
 Simulation is built and its kernels compiled or loaded) and when it ended. The first run
-gets empty kernel caches (``UNSGRAN_CACHE_DIR`` and ``NUMBA_CACHE_DIR`` in a fresh
-folder); the second and later runs reuse them. Also timed: ``python -c pass``,
+gets an empty kernel cache (``NUMBA_CACHE_DIR`` in a fresh folder); the second and later
+runs reuse it. Also timed: ``python -c pass``,
 ``import unsgran`` and the CLI's imports (``import unsgran.cli`` and building its
 parser), each the median of ``--repeats`` processes, and the heaviest modules by
 cumulative import time (``python -X importtime``).
@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
 
-        cold = dict(env, UNSGRAN_CACHE_DIR=str(tmp / "kernels"), NUMBA_CACHE_DIR=str(tmp / "numba"))
+        cold = dict(env, NUMBA_CACHE_DIR=str(tmp / "numba"))
         first = run_once(case, tmp / "out0", cold)
         print(
             f"  first run (empty caches):  to first step {first['to_first_step_s']:.2f} s"

@@ -28,6 +28,7 @@ from conftest import SCHEMES, G, chute_strip, uniform_slope
 from unsgran.case import Case
 from unsgran.errors import CaseError
 from unsgran.layout import HU, HV, P_U1, P_U2, H
+from unsgran.physics import rheology
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.physics.rheology import MuI, Voellmy
 from unsgran.solver import Numerics, Simulation
@@ -167,8 +168,8 @@ def test_rheology_keys_resolve_to_the_model():
     c = case(rheology="voellmy", voellmy_mu=0.2, voellmy_xi=1500.0)
     assert c["material"]["phi_bed"] == pytest.approx(math.degrees(math.atan(0.2)))
     model = model_of(c)
-    assert model.rheology_seam.endswith(":voellmy")
+    assert model.rheology_kind == rheology.VOELLMY
     np.testing.assert_array_equal(model.rheology_params, [0.2, 9.81 / 1500.0])
     default = model_of(case(phi_bed=20.0))
-    assert default.rheology_seam.endswith(":coulomb")
+    assert default.rheology_kind == rheology.COULOMB
     np.testing.assert_array_equal(default.rheology_params, [math.tan(math.radians(20.0))])

@@ -45,20 +45,20 @@ class BoundaryKind:
 WALL = BoundaryKind(
     "wall",
     "wall_pass",
-    ("h_dry", "balance", "recon", "second", "fold"),
+    ("h_dry", "balance", "recon", "second", "fold", "solver"),
     "reflective: nothing crosses (the default of groups not named)",
 )
 OPEN = BoundaryKind(
     "open",
     "open_pass",
-    ("fold",),
+    ("fold", "solver"),
     "free outflow: material leaves, nothing enters (`outflow_volume`)",
     budget=("outflow_volume", 1.0),
 )
 INFLOW = BoundaryKind(
     "inflow",
     "inflow_pass",
-    ("inflow_state", "fold"),
+    ("inflow_state", "fold", "solver"),
     "material enters with the thickness and speed of a hydrograph (`inflow_volume`); a wall "
     "before its first and after its last time and while its thickness is 0",
     keys={

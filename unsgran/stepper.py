@@ -1,9 +1,10 @@
-"""One time step: the kernels bound once, the static geometry packed once, and the passes
+"""One time step: the seams chosen once, the static geometry packed once, and the passes
 of a step in order.
 
 A :class:`Stepper` is thin Python around the Numba passes of
-:mod:`unsgran.numerics.kernels`: it binds the seams once (:mod:`unsgran.numerics.bind`),
-packs the edges and cells once (:mod:`unsgran.numerics.packing`), holds the scratch arrays
+:mod:`unsgran.numerics.kernels`: it chooses the seam kinds once
+(:class:`unsgran.numerics.options.Seams`: integers the passes branch on), packs the edges
+and cells once (:mod:`unsgran.numerics.packing`), holds the scratch arrays
 (:class:`unsgran.workspace.Workspace`) and advances a :class:`unsgran.state.State` in place:
 the step only calls kernels and swaps buffers.
 """
@@ -18,12 +19,10 @@ from unsgran.boundary_kinds import BOUNDARY_KINDS, INFLOW
 from unsgran.inflow import InflowEdges, hydrographs
 from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import reconstruction_geometry
-from unsgran.numerics.active import active_sets
-from unsgran.numerics.balance import balance_pass
-from unsgran.numerics.bind import kernels_for
+from unsgran.numerics import kernels
 from unsgran.numerics.options import Numerics
 from unsgran.numerics.packing import boundary_kinds, cell_geometry, edge_order, pack_edges
-from unsgran.numerics.rest import release_pass, rest_pass
+from unsgran.physics.earth_pressure import active_passive
 from unsgran.physics.model import Model
 from unsgran.state import State
 from unsgran.workspace import TOUCHED_START, Workspace, touched_cap
@@ -49,10 +48,10 @@ class Stepper:
     ):
         self.mesh, self.model, self.numerics = mesh, model, numerics
         self.boundary_kinds = boundary_kinds(mesh, boundaries)
-        edge_kernel, source_weight, self.binding = numerics.edge_kernel_and_binding(model)
+        edge_kernel, source_weight, self.seams = numerics.edge_kernel_and_seams(model)
         self.phys = model.phys.copy()
         self.phys[L.PH_SOURCE] = source_weight
-        self.kernels = kernels_for(self.binding)
+        self.kernels = kernels
         self.edge_kernel = getattr(self.kernels, edge_kernel)
         normal = mesh.cell_normal  # derived geometry, computed on access: once here
         edges = mesh.edge_geometry(normal)
@@ -90,7 +89,7 @@ class Stepper:
         self.inflow = None  # the inflow edges (unsgran.inflow), if the mesh has any
         start, stop = self.ranges[INFLOW.name]
         if stop > start:
-            k_rest = float(self.kernels.earth_pressure(0.0, model.earth_pressure_params))
+            k_rest = float(active_passive(0.0, model.earth_pressure_params))
             self.inflow = InflowEdges(
                 mesh, packed.perm, start, stop, self.edge_cells, self.cell_edges, self.cgeo, model, k_rest,
                 hydrographs(boundaries, self.boundary_kinds),
@@ -105,10 +104,10 @@ class Stepper:
     # -- set-up ---------------------------------------------------------------------------
     def init_primitives(self, state: State) -> None:
         """Compute ``state.prim`` from ``state.q``."""
-        m = self.model
+        m, s = self.model, self.seams
         self.kernels.init_primitives(
-            state.q, self.cgeo, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
-            m.pore_params, state.prim,
+            state.q, self.cgeo, self.numerics.h_dry, s.rheology, m.rheology_params, m.earth_pressure_params,
+            s.pore, m.pore_params, state.prim,
         )  # fmt: skip
 
     def warm_up(self, state: State) -> None:
@@ -131,7 +130,7 @@ class Stepper:
         """Count each cell's quiet steps for the coming step: the passes skip the cells quiet
         long enough (see :mod:`unsgran.numerics.active`)."""
         w = self.work
-        self.n_active = active_sets(
+        self.n_active = self.kernels.active_sets(
             q, self.edge_cells, self.cell_edges, self.cell_edge_side, self.n_interior,
             self.numerics.order, w.quiet, w.held, w.mark,
         )  # fmt: skip
@@ -225,7 +224,7 @@ class Stepper:
     def edges(self, prim: np.ndarray, time: float = 0.0) -> None:
         """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)
         at time ``time`` [s] (that of the inflow edges' outside state)."""
-        k, w, h_dry = self.kernels, self.work, self.numerics.h_dry
+        k, w, h_dry, solver = self.kernels, self.work, self.numerics.h_dry, self.seams.riemann
         fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
         if self.second:
             k.gradient_pass(
@@ -233,18 +232,18 @@ class Stepper:
                 h_dry, fold, self.model.has_pore_variable, w.recon,
             )  # fmt: skip
         if self.folds:
-            balance_pass(prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells,
+            k.balance_pass(prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells,
                          h_dry, self.skip, w.balance)  # fmt: skip
         args = (prim, self.cgeo, self.egeo, self.edge_cells)
         resting_edges = self.edge_kernel(
-            *args, self.n_interior, self.skip, h_dry, self.phys, w.balance, w.recon, self.second,
+            *args, self.n_interior, self.skip, h_dry, self.phys, w.balance, w.recon, self.second, solver,
             w.eflux, w.rate,
         )  # fmt: skip
         if self.inflow is not None:
             self.inflow.set(time)
         needs = {
             "h_dry": h_dry, "balance": w.balance, "recon": w.recon, "second": self.second, "fold": fold,
-            "inflow_state": self.inflow_state,
+            "inflow_state": self.inflow_state, "solver": solver,
         }  # fmt: skip
         for kind, start, stop in self.boundary_passes:  # each kind's pass on its edges
             edge_pass = getattr(k, kind.edge_pass)
@@ -256,13 +255,13 @@ class Stepper:
     def release(self, prim: np.ndarray) -> None:
         """Weigh the resting cells' forces against their static friction and apply the
         outcome (see :mod:`unsgran.numerics.rest`); the cell pass then holds the held ones."""
-        w = self.work
-        rest_pass(
+        k, w = self.kernels, self.work
+        k.rest_pass(
             prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
             self.n_interior, self.n_wall_end, self.numerics.h_dry, self.second, w.recon, w.eflux, w.held,
             self.skip,
         )  # fmt: skip
-        release_pass(prim, self.edge_cells, self.n_interior, w.held, w.eflux, w.rate, self.skip)
+        k.release_pass(prim, self.edge_cells, self.n_interior, w.held, w.eflux, w.rate, self.skip)
         self.held_arg = w.held
 
     def cell(
@@ -278,11 +277,11 @@ class Stepper:
         """The cell pass over ``dt`` [s] from (q, prim) into (q_new, prim_new), folding the
         start state into the peaks ``h_max`` [m] and ``speed_max`` [m/s] (empty arrays: no
         peaks); returns the number of cells that would go negative."""
-        m, w = self.model, self.work
+        m, s, w = self.model, self.seams, self.work
         return self.kernels.cell_pass(
             q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, w.eflux, w.balance,
-            self.held_arg, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
-            m.pore_params, self.phys, q_new, prim_new, h_max, speed_max, self.skip,
+            self.held_arg, dt, self.numerics.h_dry, s.rheology, m.rheology_params, m.earth_pressure_params,
+            s.pore, m.pore_params, self.phys, q_new, prim_new, h_max, speed_max, self.skip,
         )  # fmt: skip
 
     def drain(
@@ -296,7 +295,7 @@ class Stepper:
         the values they have), and the list is made four times as long, up to 8 n_cell +
         16 entries. So the list costs memory only in runs whose drains need it.
         """
-        k, m, w = self.kernels, self.model, self.work
+        k, m, s, w = self.kernels, self.model, self.seams, self.work
         n = k.drain_outflows(
             q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.edge_cells, w.eflux,
             dt, q_new, w.touched,
@@ -307,23 +306,23 @@ class Stepper:
             w.touched = np.zeros(min(4 * n, touched_cap(self.mesh.n_cell)), dtype=w.touched.dtype)
         return k.recompute_cells(
             cells, q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, w.eflux,
-            w.balance, self.held_arg, dt, self.numerics.h_dry, m.rheology_params, m.earth_pressure_params,
-            m.pore_params, self.phys, q_new, prim_new,
+            w.balance, self.held_arg, dt, self.numerics.h_dry, s.rheology, m.rheology_params,
+            m.earth_pressure_params, s.pore, m.pore_params, self.phys, q_new, prim_new,
         )  # fmt: skip
 
     def average(self, q: np.ndarray, q2: np.ndarray) -> None:
         """Heun's average of ``q`` and the second stage ``q2`` into the new buffers, which
         hold the first stage (a cell both stages end at rest ends the step at rest)."""
-        m, w = self.model, self.work
+        m, s, w = self.model, self.seams, self.work
         self.kernels.average_states(
-            q, w.q_new, q2, w.div2, self.cgeo, self.numerics.h_dry, m.rheology_params,
-            m.earth_pressure_params, m.pore_params, w.q_new, w.prim_new, self.skip,
+            q, w.q_new, q2, w.div2, self.cgeo, self.numerics.h_dry, s.rheology, m.rheology_params,
+            m.earth_pressure_params, s.pore, m.pore_params, w.q_new, w.prim_new, self.skip,
         )  # fmt: skip
 
     def entrain(self, state: State, dt: float) -> None:
         """Erode the bed over ``dt`` [s] (cell-local; entrainment law only)."""
-        m = self.model
+        m, s = self.model, self.seams
         self.kernels.entrain_pass(
-            state.q, state.prim, self.cgeo, dt, self.numerics.h_dry, m.rheology_params,
-            m.earth_pressure_params, m.pore_params, m.entrainment_params, self.erodible, state.eroded,
+            state.q, state.prim, self.cgeo, dt, self.numerics.h_dry, s.rheology, m.rheology_params,
+            m.earth_pressure_params, s.pore, m.pore_params, m.entrainment_params, self.erodible, state.eroded,
         )  # fmt: skip

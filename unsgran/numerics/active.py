@@ -1,7 +1,7 @@
 """The active set of a step: the cells whose update is not the identity.
 
 A cell that is empty (h = 0 exactly) and whose neighbours are all empty gets zero fluxes
-on every edge (both sides at most ``H_EPS``: :func:`~unsgran.numerics.templates.zero_edge`),
+on every edge (both sides at most ``H_EPS``: :func:`~unsgran.numerics.frame.zero_edge`),
 and its update then writes back the state and primitives it has: it is *quiet*. The
 interior edge, rest, release and cell passes and Heun's average skip the cells that
 have been quiet for the last ``QUIET_STEPS`` steps and the edges between two of them (the

@@ -21,9 +21,9 @@ from numba import njit, prange
 
 from unsgran.layout import P_H, P_KG
 from unsgran.numerics.active import is_quiet
+from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.edge_flux import cell_potential
 from unsgran.numerics.gradient import ROUND_OFF
-from unsgran.numerics.templates import block, n_blocks
 
 
 @njit(cache=True, parallel=True)

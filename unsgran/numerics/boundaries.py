@@ -1,15 +1,12 @@
 """The boundary edge passes: wall, open and inflow (one per kind of
 :mod:`unsgran.boundary_kinds`).
-
-Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
-and compiled.
 """
 
 from __future__ import annotations
 
 import math
 
-from numba import prange
+from numba import njit, prange
 
 from unsgran.layout import (
     C_INRAD,
@@ -50,17 +47,18 @@ from unsgran.numerics.edge_flux import (
     edge_potential,
     half_cell_source,
 )
-from unsgran.numerics.riemann import H_EPS, physical_flux
-from unsgran.numerics.templates import from_edge, riemann, template, to_edge, zero_edge
+from unsgran.numerics.frame import from_edge, to_edge, zero_edge
+from unsgran.numerics.riemann import H_EPS, physical_flux, riemann
 
 
-@template(parallel=False, inline=True)
-def wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un_e, ut_e, p_e, source, rate_scale):
+@njit(cache=True, error_model="numpy", inline="always")
+def wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un_e, ut_e, p_e, source, rate_scale, solver):
     """Cell c, on ``side`` of edge e, against a wall there (mirror ghost state): its
     fluctuation F(q_e, q_e mirrored) - f(q_c) + s_c, with q_e = (h_e, un_e, ut_e, p_e)
     its state at the edge (velocity along its outward normal and the tangent, [m/s]) and
     ``source`` [m^3/s^2] the source of its half cell (as :func:`half_cell_source`, along
-    the outward normal). No mass or pore flux crosses.
+    the outward normal); ``solver`` is the Riemann solver's kind. No mass or pore flux
+    crosses.
     """
     if side == 0:  # the outward normal of c, in its frame
         n1 = egeo[e, E_NL1]
@@ -70,7 +68,7 @@ def wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un_e, ut_e, p_e, s
         n2 = -egeo[e, E_NR2]
     kg = prim[c, P_KG]
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-        h_e, un_e, ut_e, p_e, kg, h_e, -un_e, ut_e, p_e, kg
+        solver, h_e, un_e, ut_e, p_e, kg, h_e, -un_e, ut_e, p_e, kg
     )
     un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
     fe0, fe1, fe2, fe3 = physical_flux(h_e, un_e, ut_e, p_e, kg)
@@ -91,8 +89,9 @@ def wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un_e, ut_e, p_e, s
     rate[e] = smax * rate_scale
 
 
-@template(parallel=False)  # few edges: a parallel section would cost more than it saves
-def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, second, fold, eflux, rate):
+@njit(cache=True, error_model="numpy")  # few edges: a parallel section would cost more than it saves
+def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, second, fold, solver, eflux,
+              rate):  # fmt: skip
     """Reflective (wall) boundary edges (:func:`wall_side`).
 
     The cell's state at the wall: at second order its reconstructed midpoint state with
@@ -121,16 +120,17 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, 
         if h_e >= 0.0:
             source = half_cell_source(c, e, h, h_e, cgeo, egeo, fold)
             wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, recon[e, 0, RE_UN], recon[e, 0, RE_UT],
-                      recon[e, 0, RE_P], source, scale)  # fmt: skip
+                      recon[e, 0, RE_P], source, scale, solver)  # fmt: skip
         elif fold != 0.0:
             h_e, source = balanced_state(prim, cgeo, egeo, balance, c, e, cell_potential(cgeo, c))
-            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, un, ut, prim[c, P_P], source, scale)
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, un, ut, prim[c, P_P], source, scale,
+                      solver)  # fmt: skip
         else:
-            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], 0.0, scale)
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], 0.0, scale, solver)
 
 
-@template(parallel=False)  # few edges: a parallel section would cost more than it saves
-def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, eflux, rate):
+@njit(cache=True, error_model="numpy")  # few edges: a parallel section would cost more than it saves
+def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, solver, eflux, rate):
     """Open (free outflow) boundary edges: the outside repeats the inside state, so the
     cell's own flux leaves; where the flow points inwards nothing may enter (a wall, with
     the same source).
@@ -154,7 +154,8 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, eflux, rate):
         scale = 1.0 / cgeo[c, C_INRAD]
         drop = edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c)
         if un < 0.0:
-            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], fold * h * drop, scale)
+            source = fold * h * drop
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], source, scale, solver)
             continue
         for j in range(eflux.shape[1]):
             eflux[e, j] = 0.0
@@ -169,8 +170,8 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, eflux, rate):
         rate[e] = (un + math.sqrt(prim[c, P_KG] * h)) * scale
 
 
-@template(parallel=False)  # few edges: a parallel section would cost more than it saves
-def inflow_pass(prim, cgeo, egeo, edge_cells, start, stop, inflow_state, fold, eflux, rate):
+@njit(cache=True, error_model="numpy")  # few edges: a parallel section would cost more than it saves
+def inflow_pass(prim, cgeo, egeo, edge_cells, start, stop, inflow_state, fold, solver, eflux, rate):
     """Inflow boundary edges: the Riemann problem between the cell's state and the state
     outside, ``inflow_state[e - start]`` (thickness, velocity along the outward normal,
     pore variable, pressure coefficient: ``IN_*`` in :mod:`unsgran.layout`; no velocity
@@ -207,7 +208,7 @@ def inflow_pass(prim, cgeo, egeo, edge_cells, start, stop, inflow_state, fold, e
         un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], n1, n2)
         source = fold * h * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))
         if h_out <= H_EPS:
-            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], source, scale)
+            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], source, scale, solver)
             rate[e] = max(rate[e], floor)
             continue
         p = prim[c, P_P]
@@ -216,7 +217,7 @@ def inflow_pass(prim, cgeo, egeo, edge_cells, start, stop, inflow_state, fold, e
         p_out = inflow_state[i, IN_P]
         kg_out = inflow_state[i, IN_KG]
         am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-            h, un, ut, p, kg, h_out, un_out, 0.0, p_out, kg_out
+            solver, h, un, ut, p, kg, h_out, un_out, 0.0, p_out, kg_out
         )
         f0, f1, f2, f3 = physical_flux(h, un, ut, p, kg)
         length = egeo[e, E_LEN]

@@ -1,8 +1,5 @@
 """The cell passes: gather the edges into each cell, apply the sources and basal
 friction, update the primitives; Heun's average, entrainment and the positivity drain.
-
-Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
-and compiled.
 """
 
 from __future__ import annotations
@@ -47,18 +44,12 @@ from unsgran.layout import (
     H,
 )
 from unsgran.numerics.active import is_quiet
-from unsgran.numerics.templates import (
-    basal_stress,
-    block,
-    earth_pressure,
-    from_edge,
-    n_blocks,
-    pore_ratio,
-    pore_relax,
-    template,
-    to_edge,
-)
+from unsgran.numerics.blocks import block, n_blocks
+from unsgran.numerics.frame import from_edge, to_edge
+from unsgran.physics.earth_pressure import active_passive
 from unsgran.physics.entrainment import erosion_rate
+from unsgran.physics.pore import pore_ratio, pore_relax
+from unsgran.physics.rheology import basal_stress
 from unsgran.physics.sources import gravity_source
 
 # Relative size below which a cell's velocity divergence is taken as round-off (of the
@@ -66,10 +57,10 @@ from unsgran.physics.sources import gravity_source
 DIV_ROUND_OFF = 1e-12
 
 
-@template(parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def cell_pass(
-    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo, epress, pore,
-    phys, q_new, prim_new, h_max, speed_max, quiet,
+    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo_kind, rheo, epress,
+    pore_kind, pore, phys, q_new, prim_new, h_max, speed_max, quiet,
 ):  # fmt: skip
     """Advance every cell but the quiet ones (see :func:`update_cell`,
     :mod:`unsgran.numerics.active`); returns the number of bad cells.
@@ -93,31 +84,31 @@ def cell_pass(
                 if speed > speed_max[c]:
                     speed_max[c] = speed
             bad += update_cell(
-                c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo,
-                epress, pore, phys, q_new, prim_new,
+                c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry,
+                rheo_kind, rheo, epress, pore_kind, pore, phys, q_new, prim_new,
             )  # fmt: skip
     return bad
 
 
-@template(parallel=False)
+@njit(cache=True, error_model="numpy")
 def recompute_cells(
-    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo, epress,
-    pore, phys, q_new, prim_new,
+    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo_kind, rheo,
+    epress, pore_kind, pore, phys, q_new, prim_new,
 ):  # fmt: skip
     """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
     bad = 0
     for i in range(len(cells)):
         bad += update_cell(
-            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo,
-            epress, pore, phys, q_new, prim_new,
+            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry,
+            rheo_kind, rheo, epress, pore_kind, pore, phys, q_new, prim_new,
         )  # fmt: skip
     return bad
 
 
-@template(parallel=False, inline=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def update_cell(
-    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo, epress, pore,
-    phys, q_new, prim_new,
+    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo_kind, rheo,
+    epress, pore_kind, pore, phys, q_new, prim_new,
 ):  # fmt: skip
     """Gather the edges into cell c, apply the cell sources and basal friction.
 
@@ -180,19 +171,19 @@ def update_cell(
         m1 += dt * (1.0 - balance[c]) * s1
         m2 += dt * (1.0 - balance[c]) * s2
     gn = cgeo[c, C_GN]
-    k_earth = earth_pressure(div, epress)
+    k_earth = active_passive(div, epress)
     u1 = prim[c, P_U1]
     u2 = prim[c, P_U2]
     if phys[PH_INT] > 0.0 and h > h_dry and (u1 != 0.0 or u2 != 0.0):
         f1, f2 = internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, phys[PH_INT])
         m1 += dt * f1
         m2 += dt * f2
-    hp = pore_relax(h, hp, gn, dt, pore)
+    hp = pore_relax(pore_kind, h, hp, gn, dt, pore)
 
-    lam = pore_ratio(h, hp, gn, pore)
+    lam = pore_ratio(pore_kind, h, hp, gn, pore)
     centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
     sigma = (1.0 - lam) * h * max(gn + centripetal, 0.0)  # take-off: no negative stress
-    tau = basal_stress(h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
+    tau = basal_stress(rheo_kind, h, math.sqrt(u1 * u1 + u2 * u2), sigma, rheo)
     m_abs = math.sqrt(m1 * m1 + m2 * m2)
     if m_abs > 0.0:
         keep = max(0.0, 1.0 - dt * tau / m_abs)
@@ -212,7 +203,7 @@ def update_cell(
     if prim_new.shape[1] == 1:  # Heun's second stage: only the divergence its average needs
         prim_new[c, 0] = div
     else:
-        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore)
+        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore)
     if h >= 0.0 and math.isfinite(h) and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
         return 0
     return 1
@@ -252,24 +243,26 @@ def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_ear
     return f1, f2
 
 
-@template(parallel=False)
-def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo, epress, pore):
-    """Velocity, pore variable, pressure coefficient and static friction capacity of a cell."""
+@njit(cache=True, error_model="numpy")
+def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore):
+    """Velocity, pore variable, pressure coefficient and static friction capacity of a cell
+    (``rheo_kind``, ``pore_kind``: the kinds of the rheology and of the pore closure)."""
     wet = h > h_dry
     prim[c, P_H] = h
     prim[c, P_U1] = m1 / h if wet else 0.0
     prim[c, P_U2] = m2 / h if wet else 0.0
     prim[c, P_P] = hp / h if h > 0.0 else 0.0
-    lam = pore_ratio(h, hp, gn, pore)
-    k = earth_pressure(div, epress)
+    lam = pore_ratio(pore_kind, h, hp, gn, pore)
+    k = active_passive(div, epress)
     prim[c, P_LAM] = lam
     prim[c, P_DIV] = div
     prim[c, P_KG] = ((1.0 - lam) * k + lam) * gn
-    prim[c, P_TAUS] = basal_stress(h, 0.0, (1.0 - lam) * h * gn, rheo)
+    prim[c, P_TAUS] = basal_stress(rheo_kind, h, 0.0, (1.0 - lam) * h * gn, rheo)
 
 
-@template(parallel=True)
-def average_states(q, q1, q2, div2, cgeo, h_dry, rheo, epress, pore, q_new, prim_new, quiet):
+@njit(cache=True, parallel=True, error_model="numpy")
+def average_states(q, q1, q2, div2, cgeo, h_dry, rheo_kind, rheo, epress, pore_kind, pore, q_new, prim_new,
+                   quiet):  # fmt: skip
     """Heun's final stage of every cell but the quiet ones: q_new = (q + q2) / 2, with
     primitives; the earth-pressure coefficient from stage 2's velocity divergence ``div2``
     (n_cell, 1) [1/s]. ``q1`` is stage 1's state (it may be the same array as q_new).
@@ -301,11 +294,14 @@ def average_states(q, q1, q2, div2, cgeo, h_dry, rheo, epress, pore, q_new, prim
             q_new[c, HV] = m2
             q_new[c, HP] = hp
             div = div2[c, 0]
-            set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, cgeo[c, C_GN], rheo, epress, pore)
+            gn = cgeo[c, C_GN]
+            set_primitives(
+                prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore
+            )
 
 
-@template(parallel=True)
-def init_primitives(q, cgeo, h_dry, rheo, epress, pore, prim):
+@njit(cache=True, parallel=True, error_model="numpy")
+def init_primitives(q, cgeo, h_dry, rheo_kind, rheo, epress, pore_kind, pore, prim):
     """Primitives of a state (at the start of a run; divergence taken as 0)."""
     for c in prange(q.shape[0]):
         set_primitives(
@@ -318,14 +314,16 @@ def init_primitives(q, cgeo, h_dry, rheo, epress, pore, prim):
             h_dry,
             0.0,
             cgeo[c, C_GN],
+            rheo_kind,
             rheo,
             epress,
+            pore_kind,
             pore,
         )
 
 
-@template(parallel=True)
-def entrain_pass(q, prim, cgeo, dt, h_dry, rheo, epress, pore, ero, erodible, eroded):
+@njit(cache=True, parallel=True, error_model="numpy")
+def entrain_pass(q, prim, cgeo, dt, h_dry, rheo_kind, rheo, epress, pore_kind, pore, ero, erodible, eroded):
     """Entrain erodible bed into every wet, moving cell over a step dt [s], in place.
 
     The depth dt * rate (:func:`unsgran.physics.entrainment.erosion_rate`, from the basal
@@ -351,7 +349,7 @@ def entrain_pass(q, prim, cgeo, dt, h_dry, rheo, epress, pore, ero, erodible, er
             gn = cgeo[c, C_GN]
             centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
             sigma = (1.0 - prim[c, P_LAM]) * h * max(gn + centripetal, 0.0)
-            depth = dt * erosion_rate(basal_stress(h, speed, sigma, rheo), speed, ero)
+            depth = dt * erosion_rate(basal_stress(rheo_kind, h, speed, sigma, rheo), speed, ero)
             if depth <= 0.0:
                 continue
             if depth >= left:
@@ -364,10 +362,14 @@ def entrain_pass(q, prim, cgeo, dt, h_dry, rheo, epress, pore, ero, erodible, er
             q[c, H] = h_new
             q[c, HP] = hp
             div = prim[c, P_DIV]
-            set_primitives(prim, c, h_new, q[c, HU], q[c, HV], hp, h_dry, div, gn, rheo, epress, pore)
+            m1 = q[c, HU]
+            m2 = q[c, HV]
+            set_primitives(
+                prim, c, h_new, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore
+            )
 
 
-@template(parallel=False)
+@njit(cache=True, error_model="numpy")
 def drain_outflows(q, prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, eflux, dt, q_new, touched):
     """Scale down the outflows of every cell that would empty below zero in this step.
 

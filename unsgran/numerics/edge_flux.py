@@ -6,9 +6,6 @@ Fractional step: the homogeneous Riemann flux between the two centroid states
 the two sides' states at the edge and s_c the gravity and bed source of the half cell
 between the centroid and the edge; first order takes the balanced edge states of
 :func:`balanced_state`, second order the reconstructed midpoint states.
-
-Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
-and compiled.
 """
 
 from __future__ import annotations
@@ -51,14 +48,15 @@ from unsgran.layout import (
     RE_UN,
     RE_UT,
 )
-from unsgran.numerics.riemann import physical_flux
-from unsgran.numerics.templates import from_edge, riemann, template, to_edge
+from unsgran.numerics.frame import from_edge, to_edge
+from unsgran.numerics.riemann import physical_flux, riemann
 
 
-@template(parallel=False, inline=True)
-def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, eflux, rate):
+@njit(cache=True, error_model="numpy", inline="always")
+def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, solver, eflux, rate):
     """First-order edge of the fractional-step scheme: the homogeneous Riemann problem
-    between the two centroid states."""
+    between the two centroid states (``solver``: the Riemann solver's kind,
+    :data:`unsgran.numerics.riemann.SOLVERS`)."""
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     length = egeo[e, E_LEN]
@@ -72,7 +70,7 @@ def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, eflux, rate):
     unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
     pl = prim[left, P_P]
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-        hl, unl, utl, pl, prim[left, P_KG], hr, unr, utr, prim[right, P_P], prim[right, P_KG]
+        solver, hl, unl, utl, pl, prim[left, P_KG], hr, unr, utr, prim[right, P_P], prim[right, P_KG]
     )
     store_edge(
         eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
@@ -136,8 +134,8 @@ def balanced_state(prim, cgeo, egeo, balance, c, e, phi_star):
     return h_e, source
 
 
-@template(parallel=False, inline=True)
-def balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, eflux, rate):
+@njit(cache=True, error_model="numpy", inline="always")
+def balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, solver, eflux, rate):
     """First-order wave-propagation edge: :func:`midpoint_edge` between the balanced edge
     states of the two sides (:func:`balanced_state`) with the centroid velocities."""
     left = edge_cells[e, 0]
@@ -149,12 +147,12 @@ def balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, eflux, 
     unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
     midpoint_edge(
         e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unl, utl, prim[left, P_P], sl,
-        hre, unr, utr, prim[right, P_P], sr, eflux, rate,
+        hre, unr, utr, prim[right, P_P], sr, solver, eflux, rate,
     )  # fmt: skip
 
 
-@template(parallel=False, inline=True)
-def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold, eflux, rate):
+@njit(cache=True, error_model="numpy", inline="always")
+def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold, solver, eflux, rate):
     """Second-order edge between the reconstructed midpoint states; False if either side's
     reconstruction is not admissible (negative thickness), for a first-order fallback.
 
@@ -174,15 +172,15 @@ def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold
     midpoint_edge(
         e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, recon[e, 0, RE_UN], recon[e, 0, RE_UT],
         recon[e, 0, RE_P], sl, hre, recon[e, 1, RE_UN], recon[e, 1, RE_UT], recon[e, 1, RE_P], sr,
-        eflux, rate,
+        solver, eflux, rate,
     )  # fmt: skip
     return True
 
 
-@template(parallel=False, inline=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def midpoint_edge(
     e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unle, utle, ple, sl, hre, unre, utre, pre, sr,
-    eflux, rate,
+    solver, eflux, rate,
 ):  # fmt: skip
     """The edge between the two sides' states at the edge (h_e, u_n, u_t, p in the edge
     frame) with the sources sl, sr [m^3/s^2] of the two half cells (along the normal
@@ -203,7 +201,7 @@ def midpoint_edge(
     kgl = prim[left, P_KG]
     kgr = prim[right, P_KG]
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-        hle, unle, utle, ple, kgl, hre, unre, utre, pre, kgr
+        solver, hle, unle, utle, ple, kgl, hre, unre, utre, pre, kgr
     )
     fe0, fe1, fe2, fe3 = physical_flux(hle, unle, utle, ple, kgl)
     flux_n = fe1 + am_n

@@ -1,15 +1,12 @@
-"""The interior edge passes of the two schemes (parallel over edges).
-
-Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
-and compiled.
-"""
+"""The interior edge passes of the two schemes (parallel over edges)."""
 
 from __future__ import annotations
 
-from numba import prange
+from numba import njit, prange
 
 from unsgran.layout import C_INRAD, E_NL1, E_NL2, E_NR1, E_NR2, P_H, P_P, P_U1, P_U2
 from unsgran.numerics.active import quiet_edge
+from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.boundaries import wall_side
 from unsgran.numerics.edge_flux import (
     balanced_edge,
@@ -19,14 +16,14 @@ from unsgran.numerics.edge_flux import (
     plain_edge,
     reconstructed_edge,
 )
+from unsgran.numerics.frame import to_edge, zero_edge
 from unsgran.numerics.rest import both_at_rest
 from unsgran.numerics.riemann import H_EPS
-from unsgran.numerics.templates import block, n_blocks, template, to_edge, zero_edge
 
 
-@template(parallel=True)
-def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, balance, recon, second, eflux,
-                 rate):  # fmt: skip
+@njit(cache=True, parallel=True, error_model="numpy")
+def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, balance, recon, second, solver,
+                 eflux, rate):  # fmt: skip
     """Wave-propagation edge pass over the interior edges but those between two quiet cells
     (see :func:`wp_edge`, :mod:`unsgran.numerics.active`); returns the number of resting
     edges (:func:`unsgran.numerics.rest.is_resting_edge`; 0: the rest and release passes
@@ -39,15 +36,15 @@ def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, b
             if quiet_edge(quiet, edge_cells, e):
                 continue
             count += wp_edge(
-                e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, eflux, rate
+                e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, solver, eflux, rate
             )
         resting += count
     return resting
 
 
-@template(parallel=True)
-def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, balance, recon, second, eflux,
-                 rate):  # fmt: skip
+@njit(cache=True, parallel=True, error_model="numpy")
+def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, balance, recon, second, solver,
+                 eflux, rate):  # fmt: skip
     """Fractional-step edge pass over the interior edges but those between two quiet cells:
     the homogeneous HLLC/HLL flux (``balance`` is not used). Returns 0 (no edge is weighed
     at rest: the explicit friction of the cell pass holds)."""
@@ -62,14 +59,16 @@ def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, b
                 zero_edge(eflux, rate, e)
                 continue
             if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry:
-                if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 0.0, eflux, rate):
+                if reconstructed_edge(
+                    e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 0.0, solver, eflux, rate
+                ):
                     continue
-            plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, eflux, rate)
+            plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, solver, eflux, rate)
     return 0
 
 
-@template(parallel=False, inline=True)
-def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, eflux, rate):
+@njit(cache=True, error_model="numpy", inline="always")
+def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, solver, eflux, rate):
     """One interior edge of the wave-propagation scheme; returns 1 for a resting edge
     (:func:`unsgran.numerics.rest.is_resting_edge`), else 0.
 
@@ -98,28 +97,30 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
         if hr <= h_dry and hl > H_EPS:
             unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
             if blocked(hl, unl, left, right, cgeo):
-                emerged_wall(e, left, 0, unl, utl, prim, cgeo, egeo, balance, second, rate_scale, eflux, rate)
+                emerged_wall(
+                    e, left, 0, unl, utl, prim, cgeo, egeo, balance, second, rate_scale, solver, eflux, rate
+                )
                 return resting
         if hl <= h_dry and hr > H_EPS:
             unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
             if blocked(hr, -unr, right, left, cgeo):
-                emerged_wall(
-                    e, right, 1, -unr, -utr, prim, cgeo, egeo, balance, second, rate_scale, eflux, rate
-                )
+                emerged_wall(e, right, 1, -unr, -utr, prim, cgeo, egeo, balance, second, rate_scale, solver,
+                             eflux, rate)  # fmt: skip
                 return resting
     if second and hl > h_dry and hr > h_dry:
-        if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 1.0, eflux, rate):
+        if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 1.0, solver, eflux, rate):
             return resting
-    balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, eflux, rate)
+    balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, solver, eflux, rate)
     return resting
 
 
-@template(parallel=False, inline=True)
-def emerged_wall(e, c, side, un, ut, prim, cgeo, egeo, balance, second, rate_scale, eflux, rate):
+@njit(cache=True, error_model="numpy", inline="always")
+def emerged_wall(e, c, side, un, ut, prim, cgeo, egeo, balance, second, rate_scale, solver, eflux, rate):
     """Interior edge e as a wall to the wet cell c on ``side`` (un, ut [m/s]: its velocity
     along its outward normal and the tangent), its dry neighbour's bed out of reach."""
     h_e = prim[c, P_H]
     source = 0.0
     if not second:  # as a wall edge (unsgran.numerics.boundaries.wall_pass)
         h_e, source = balanced_state(prim, cgeo, egeo, balance, c, e, cell_potential(cgeo, c))
-    wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un, ut, prim[c, P_P], source, rate_scale)
+    p_e = prim[c, P_P]
+    wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un, ut, p_e, source, rate_scale, solver)

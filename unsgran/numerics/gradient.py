@@ -1,8 +1,5 @@
 """The second-order gradient pass: limited linear reconstruction of every wet cell at
 the midpoints of its edges.
-
-Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
-and compiled.
 """
 
 from __future__ import annotations
@@ -29,15 +26,16 @@ from unsgran.layout import (
     RE_UN,
     RE_UT,
 )
+from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.edge_flux import cell_potential, edge_potential
-from unsgran.numerics.templates import block, from_edge, n_blocks, template, to_edge
+from unsgran.numerics.frame import from_edge, to_edge
 
 # Relative round-off allowance of the hydrostatic test (head and potential are metres
 # against millimetres of h, so their sum carries round-off of that size).
 ROUND_OFF = 8 * 2.2e-16
 
 
-@template(parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, pore, recon):
     """Limited linear reconstruction of every wet cell at the midpoints of its edges.
 

@@ -1,23 +1,28 @@
-"""Kernel templates: the edge and cell passes of one time step, gathered from their modules.
+"""The passes of one time step, by name: the Numba kernels the stepper calls.
 
-These are plain Python functions written against a few free names — the plug-in seams:
+Each pass is an ordinary ``@njit(cache=True)`` function of the module that holds it; this
+module only gathers them. The plug-in seams are integer kinds, chosen once per run by the
+stepper and passed as arguments: ``solver`` (the Riemann solver,
+:data:`unsgran.numerics.riemann.SOLVERS`) to the edge passes, ``rheo_kind`` (the basal
+rheology, :mod:`unsgran.physics.rheology`) and ``pore_kind`` (the pore-pressure closure,
+:mod:`unsgran.physics.pore`) to the cell passes; the earth-pressure law is one function
+(:func:`unsgran.physics.earth_pressure.active_passive`). Inside the passes small
+``inline="always"`` dispatchers (:func:`~unsgran.numerics.riemann.riemann`,
+:func:`~unsgran.physics.rheology.basal_stress`, :func:`~unsgran.physics.pore.pore_ratio`,
+:func:`~unsgran.physics.pore.pore_relax`) branch on the kind. So one compiled pass serves
+every combination of seams, and Numba's on-disk cache (``NUMBA_CACHE_DIR``, by default
+``__pycache__`` next to the modules) holds it for the next process.
 
-- ``riemann``: an edge solver of :mod:`unsgran.numerics.riemann`;
-- ``basal_stress``: a rheology of :mod:`unsgran.physics.rheology`;
-- ``earth_pressure``: an earth-pressure law of :mod:`unsgran.physics.earth_pressure`;
-- ``pore_ratio`` and ``pore_relax``: a pore-pressure closure of :mod:`unsgran.physics.pore`.
+Numba keys a cached function on its own source file only: after editing a module whose
+functions a pass inlines (say :mod:`unsgran.numerics.riemann`), delete the cache
+(``make clean`` does) or touch the modules that call it.
 
-The two schemes share one binding: they differ in the interior edge pass and in the
-weight ``phys[PH_SOURCE]`` of the explicit cell source (0 for wave propagation, which
-folds gravity into the edge flux differences).
-
-:mod:`unsgran.numerics.bind` binds the names once per run configuration by writing a
-small module that imports the chosen functions under these names and compiles these
-templates with Numba there (``cache=True``, so a second run starts from the cache).
-Nothing is chosen by branching inside the loops.
+The two schemes differ in the interior edge pass and in the weight
+``phys[PH_SOURCE]`` of the explicit cell source (0 for wave propagation, which folds
+gravity into the edge flux differences).
 
 Passes of a step (all race-free; the parallel ones split their items into blocks that
-are spread over the threads, see :func:`n_blocks`):
+are spread over the threads, see :func:`unsgran.numerics.blocks.n_blocks`):
 0. at order 2, the gradient pass (parallel over cells): the limited linear reconstruction
    of every wet cell, written as midpoint states per edge and side (``recon``);
 1. edge passes (interior, wall, open; parallel over edges): per edge the mass and pore
@@ -29,45 +34,55 @@ are spread over the threads, see :func:`n_blocks`):
 If the cell pass finds a negative thickness, ``drain_outflows`` scales down the outflows
 of the cells that would empty (mass stays conserved) and the cell pass is redone.
 
-Where they live (one responsibility each; every template registers itself in
-:data:`TEMPLATES` when its module is imported):
+Where they live (one responsibility each):
 
-- :mod:`~unsgran.numerics.templates`: the ``template`` marker, the seam placeholders,
-  edge-frame rotations and the load-balanced parallel blocks;
+- :mod:`~unsgran.numerics.frame`: edge-frame rotations and the empty edge;
+- :mod:`~unsgran.numerics.blocks`: the load-balanced parallel blocks;
 - :mod:`~unsgran.numerics.active`: the quiet (empty) cells the passes skip;
 - :mod:`~unsgran.numerics.edge_flux`: the flux of one interior edge (first order and
   reconstructed);
 - :mod:`~unsgran.numerics.rest`: static friction of resting material (rest and release
-  passes; plain Numba functions, called directly);
-- :mod:`~unsgran.numerics.balance`: the hydrostatic fraction of each cell (plain Numba);
+  passes);
+- :mod:`~unsgran.numerics.balance`: the hydrostatic fraction of each cell;
 - :mod:`~unsgran.numerics.edge_passes`: the interior edge passes of the two schemes;
 - :mod:`~unsgran.numerics.boundaries`: the wall and open edge passes;
 - :mod:`~unsgran.numerics.gradient`: the second-order gradient pass;
 - :mod:`~unsgran.numerics.cells`: the cell passes, Heun's average, entrainment and the
   positivity drain.
-
-The module that :mod:`unsgran.numerics.bind` writes imports every name of each of them
-(:data:`MODULES`).
 """
 
 from __future__ import annotations
 
-from unsgran.numerics import (
-    active,
-    balance,
-    boundaries,
-    cells,
-    edge_flux,
-    edge_passes,
-    gradient,
-    rest,
-    templates,
+from unsgran.numerics.active import active_sets
+from unsgran.numerics.balance import balance_pass
+from unsgran.numerics.boundaries import inflow_pass, open_pass, wall_pass
+from unsgran.numerics.cells import (
+    average_states,
+    cell_pass,
+    drain_outflows,
+    entrain_pass,
+    init_primitives,
+    recompute_cells,
 )
-from unsgran.numerics.templates import TEMPLATES
+from unsgran.numerics.edge_passes import edge_pass_fs, edge_pass_wp
+from unsgran.numerics.gradient import gradient_pass
+from unsgran.numerics.rest import release_pass, rest_pass
 
-#: The modules that hold kernel templates and helpers, lowest layer first: importing
-#: them registers their templates in :data:`TEMPLATES`; the bound module imports every
-#: name of each, and their sources key the cache.
-MODULES = (templates, active, edge_flux, balance, boundaries, rest, edge_passes, gradient, cells)
-
-__all__ = ["MODULES", "TEMPLATES"]
+__all__ = [
+    "active_sets",
+    "average_states",
+    "balance_pass",
+    "cell_pass",
+    "drain_outflows",
+    "edge_pass_fs",
+    "edge_pass_wp",
+    "entrain_pass",
+    "gradient_pass",
+    "inflow_pass",
+    "init_primitives",
+    "open_pass",
+    "recompute_cells",
+    "release_pass",
+    "rest_pass",
+    "wall_pass",
+]

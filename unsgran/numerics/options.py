@@ -1,19 +1,32 @@
-"""Numerical options of a run and the tables that turn them into kernels and seams."""
+"""Numerical options of a run and the tables that turn them into kernels and seam kinds."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from unsgran.errors import CaseError
-from unsgran.numerics.bind import Binding
+from unsgran.numerics import riemann
 from unsgran.physics.model import Model
 
-RIEMANN_SOLVERS = {"hllc": "unsgran.numerics.riemann:hllc", "hll": "unsgran.numerics.riemann:hll"}
+#: case-file name -> Riemann solver kind (:data:`unsgran.numerics.riemann.SOLVERS`)
+RIEMANN_SOLVERS = riemann.SOLVERS
 SCHEMES = {
     # scheme name -> (interior edge pass, weight of the explicit cell source)
     "wave-propagation": ("edge_pass_wp", 0.0),
     "fractional-step": ("edge_pass_fs", 1.0),
 }
+
+
+@dataclass(frozen=True)
+class Seams:
+    """The kinds (integers) the passes branch on: the Riemann solver
+    (:data:`unsgran.numerics.riemann.SOLVERS`), the basal rheology
+    (:mod:`unsgran.physics.rheology`) and the pore-pressure closure
+    (:mod:`unsgran.physics.pore`)."""
+
+    riemann: int
+    rheology: int
+    pore: int
 
 
 @dataclass(frozen=True)
@@ -42,23 +55,17 @@ class Numerics:
     rest_fraction: float = 0.0
     rest_thickness: float = 0.0
 
-    def edge_kernel_and_binding(self, model: Model) -> tuple[str, float, Binding]:
-        """(interior edge pass, explicit source weight, seams to bind) for this scheme."""
+    def edge_kernel_and_seams(self, model: Model) -> tuple[str, float, Seams]:
+        """(interior edge pass, explicit source weight, seam kinds) for this scheme."""
         try:
             edge_kernel, source_weight = SCHEMES[self.scheme]
         except KeyError:
             raise CaseError(f"unknown scheme {self.scheme!r}; choose from {sorted(SCHEMES)}") from None
         try:
-            riemann = RIEMANN_SOLVERS[self.riemann]
+            solver = RIEMANN_SOLVERS[self.riemann]
         except KeyError:
             raise CaseError(
                 f"unknown riemann solver {self.riemann!r}; choose from {sorted(RIEMANN_SOLVERS)}"
             ) from None
-        binding = Binding(
-            riemann=riemann,
-            basal_stress=model.rheology_seam,
-            earth_pressure=model.earth_pressure_seam,
-            pore_ratio=model.pore_seam,
-            pore_relax=model.pore_relax_seam,
-        )
-        return edge_kernel, source_weight, binding
+        seams = Seams(riemann=solver, rheology=model.rheology_kind, pore=model.pore_kind)
+        return edge_kernel, source_weight, seams

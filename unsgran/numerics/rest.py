@@ -56,9 +56,10 @@ from unsgran.layout import (
     RE_H,
 )
 from unsgran.numerics.active import is_quiet, quiet_edge
+from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.edge_flux import cell_potential, edge_potential
+from unsgran.numerics.frame import from_edge, zero_edge
 from unsgran.numerics.riemann import H_EPS
-from unsgran.numerics.templates import block, from_edge, n_blocks, zero_edge
 
 
 @njit(cache=True, inline="always")

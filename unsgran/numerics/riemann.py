@@ -20,7 +20,9 @@ bounds (which contain the paper's u_L - c_L and u_R + c_R).
 
 Every solver returns ``(am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, s_max)``: the
 fluctuations into the left and the right cell per unit edge length and the largest
-wave speed [m/s].
+wave speed [m/s]. The edge passes call :func:`riemann` with the solver's kind
+(:data:`SOLVERS`, the case file's ``[numerics] riemann``), an integer the stepper chooses
+once per run.
 """
 
 from __future__ import annotations
@@ -32,6 +34,12 @@ from numba import njit
 # Thickness [m] below which a side counts as dry in the solvers: far below any physical
 # layer, it only keeps round-off residues of drained cells out of the wave speeds.
 H_EPS = 1e-15
+
+# Kinds of solver, the ``kind`` argument of :func:`riemann`.
+HLLC = 0
+HLL = 1
+#: case-file name -> kind
+SOLVERS = {"hllc": HLLC, "hll": HLL}
 
 
 @njit(cache=True, inline="always")
@@ -126,3 +134,11 @@ def hll(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
     f_t = hll_scalar(s1, s3, hl * utl, hr * utr, fl2, fr2)
     f_p = hll_scalar(s1, s3, hl * pl, hr * pr, fl3, fr3)
     return am_h, am_n, f_t - fl2, f_p - fl3, ap_h, ap_n, fr2 - f_t, fr3 - f_p, max(abs(s1), abs(s3))
+
+
+@njit(cache=True, inline="always")
+def riemann(kind, hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
+    """The solver of ``kind`` (:data:`SOLVERS`) on the edge problem (see :func:`hllc`)."""
+    if kind == HLL:
+        return hll(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr)
+    return hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr)

@@ -1,9 +1,10 @@
 """Materials as frozen dataclasses with units, and the Model the solver binds.
 
-A material knows which Numba functions fill the physics seams and the float parameters
-they take; the kernels only ever see plain arrays. The dry Savage-Hutter material is the
-Iverson-Denlinger model with lambda = 0 and no pore fluid: the same kernels, with the pore
-seams bound to ``dry`` and the fluid coefficients zero.
+A material knows which laws fill the physics seams (their kinds: integers the kernels
+branch on, :mod:`unsgran.physics.rheology`, :mod:`unsgran.physics.pore`) and the float
+parameters they take; the kernels only ever see plain arrays and integers. The dry
+Savage-Hutter material is the Iverson-Denlinger model with lambda = 0 and no pore fluid:
+the same kernels, with the pore closure of kind ``DRY`` and the fluid coefficients zero.
 """
 
 from __future__ import annotations
@@ -17,10 +18,11 @@ from unsgran.errors import CaseError
 from unsgran.layout import N_PHYS, PH_DRAG, PH_INT, PH_VISC
 from unsgran.physics.earth_pressure import savage_hutter_coefficients
 from unsgran.physics.entrainment import Entrainment
+from unsgran.physics.pore import DRY, TRANSPORTS
 from unsgran.physics.rheology import Coulomb, Rheology
 
 EARTH_PRESSURES = ("hydrostatic", "savage-hutter")
-PORE_TRANSPORTS = ("pressure", "ratio")
+PORE_TRANSPORTS = tuple(TRANSPORTS)
 
 
 def _check(ok: bool, key: str, value, expected: str) -> None:
@@ -143,22 +145,22 @@ class Switches:
 
 @dataclass(frozen=True)
 class Model:
-    """What the solver binds: seam names and their parameter arrays, and gravity [m/s^2].
+    """What the kernels take: the kinds of the rheology and of the pore closure (integers
+    of :mod:`unsgran.physics.rheology` and :mod:`unsgran.physics.pore`), the parameter arrays
+    of those and of the earth pressure, and gravity [m/s^2].
 
-    ``entrainment`` is the law of an erodible bed (None: the bed does not erode), with its
-    parameter array ``entrainment_params`` (see :mod:`unsgran.physics.entrainment`).
+        ``entrainment`` is the law of an erodible bed (None: the bed does not erode), with its
+        parameter array ``entrainment_params`` (see :mod:`unsgran.physics.entrainment`).
     """
 
     material: SavageHutter
     gravity: float = 9.81
     switches: Switches = Switches()
     entrainment: Entrainment | None = None
-    rheology_seam: str = field(init=False)
+    rheology_kind: int = field(init=False)
     rheology_params: np.ndarray = field(init=False, repr=False)
-    earth_pressure_seam: str = field(init=False)
     earth_pressure_params: np.ndarray = field(init=False, repr=False)
-    pore_seam: str = field(init=False)
-    pore_relax_seam: str = field(init=False)
+    pore_kind: int = field(init=False)
     pore_params: np.ndarray = field(init=False, repr=False)
     phys: np.ndarray = field(init=False, repr=False)
     entrainment_params: np.ndarray = field(init=False, repr=False)
@@ -170,12 +172,11 @@ class Model:
         set_ = object.__setattr__
         # Without basal friction every rheology is frictionless Coulomb (tau = 0).
         rheology = mat.basal_rheology() if sw.basal_friction else Coulomb(0.0)
-        set_(self, "rheology_seam", rheology.seam)
+        set_(self, "rheology_kind", rheology.kind)
         set_(self, "rheology_params", rheology.params(self.gravity))
         law = self.entrainment
         set_(self, "entrainment_params", law.params(mat.density) if law is not None else np.zeros(4))
         k_act, k_pass = mat.earth_pressure_coefficients()
-        set_(self, "earth_pressure_seam", "unsgran.physics.earth_pressure:active_passive")
         set_(self, "earth_pressure_params", np.array([k_act, k_pass, mat.earth_pressure_rate]))
         phys = np.zeros(N_PHYS)
         if isinstance(mat, IversonDenlinger):
@@ -184,16 +185,13 @@ class Model:
                 params = [mat.density, mat.fluid_density, mat.max_pore_pressure_ratio, diff]
             else:
                 params = [mat.fluid_density / mat.density, mat.max_pore_pressure_ratio, diff]
-            transport = mat.pore_pressure_transport
-            set_(self, "pore_seam", f"unsgran.physics.pore:{transport}_ratio")
-            set_(self, "pore_relax_seam", f"unsgran.physics.pore:{transport}_relax")
+            set_(self, "pore_kind", TRANSPORTS[mat.pore_pressure_transport])
             set_(self, "pore_params", np.array(params))
             fluid = mat.fluid_fraction * mat.fluid_viscosity / mat.density  # v_f mu / rho [m^2/s]
             phys[PH_DRAG] = 3.0 * fluid if sw.basal_drag else 0.0
             phys[PH_VISC] = fluid if sw.viscous_diffusion else 0.0
         else:
-            set_(self, "pore_seam", "unsgran.physics.pore:dry")
-            set_(self, "pore_relax_seam", "unsgran.physics.pore:dry_relax")
+            set_(self, "pore_kind", DRY)
             set_(self, "pore_params", np.zeros(1))
         internal = sw.internal_friction if sw.internal_friction is not None else self.has_pore_variable
         phys[PH_INT] = math.sin(math.radians(mat.phi_int_deg)) if internal else 0.0

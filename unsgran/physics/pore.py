@@ -1,10 +1,12 @@
 """Pore-pressure closures: the ratio lambda = p_b / (rho g_n h) and the basal drainage.
 
-Two seams, bound together by the material's pore-pressure transport:
-``pore_ratio(h, hp, gn, params) -> lambda`` from the conserved pore variable hp, and
-``pore_relax(h, hp, gn, dt, params) -> hp`` which integrates the diffusion source over a
-step exactly. The diffusion source of eq. (5), D d2p_b/dz2 at the bed, is closed by the
-slowest vertical mode of a layer drained at its free surface (docs/physics.md):
+Two functions per closure, chosen together by the material's pore-pressure transport
+(the closure's kind: :data:`DRY`, :data:`PRESSURE`, :data:`RATIO`, the ``kind`` argument
+of the dispatchers the cell passes call): :func:`pore_ratio`
+``(kind, h, hp, gn, params) -> lambda`` from the conserved pore variable hp, and
+:func:`pore_relax` ``(kind, h, hp, gn, dt, params) -> hp``, which integrates the
+diffusion source over a step exactly. The diffusion source of eq. (5), D d2p_b/dz2 at
+the bed, is closed by the slowest vertical mode of a layer drained at its free surface (docs/physics.md):
 d p_b/dt = -(pi^2 D / (4 h^2)) (p_b - rho_f g_n h), so p_b relaxes exponentially towards the
 hydrostatic fluid pressure.
 
@@ -20,6 +22,13 @@ from __future__ import annotations
 import math
 
 from numba import njit
+
+# Kinds of closure, the ``kind`` argument of :func:`pore_ratio` and :func:`pore_relax`.
+DRY = 0
+PRESSURE = 1
+RATIO = 2
+#: ``pore_pressure_transport`` -> kind (a dry material is :data:`DRY`)
+TRANSPORTS = {"pressure": PRESSURE, "ratio": RATIO}
 
 
 @njit(cache=True, inline="always")
@@ -65,3 +74,23 @@ def ratio_relax(h, hp, gn, dt, params):
     if params[2] == 0.0 or h <= 0.0:
         return hp
     return h * (params[0] + (hp / h - params[0]) * math.exp(-params[2] * dt / (h * h)))
+
+
+@njit(cache=True, inline="always")
+def pore_ratio(kind, h, hp, gn, params):
+    """lambda of the closure of ``kind``."""
+    if kind == PRESSURE:
+        return pressure_ratio(h, hp, gn, params)
+    if kind == RATIO:
+        return ratio_ratio(h, hp, gn, params)
+    return dry(h, hp, gn, params)
+
+
+@njit(cache=True, inline="always")
+def pore_relax(kind, h, hp, gn, dt, params):
+    """hp after the drainage of a step dt [s] under the closure of ``kind``."""
+    if kind == PRESSURE:
+        return pressure_relax(h, hp, gn, dt, params)
+    if kind == RATIO:
+        return ratio_relax(h, hp, gn, dt, params)
+    return dry_relax(h, hp, gn, dt, params)

@@ -1,13 +1,14 @@
 """Basal rheologies: shear resistance per unit density tau [m^2/s^2] as Numba functions.
 
-Signature ``basal_stress(h, speed, sigma, params) -> tau`` with h the thickness [m],
+Each law is ``law(h, speed, sigma, params) -> tau`` with h the thickness [m],
 speed [m/s], sigma the effective basal normal stress per unit density
 (1 - lambda) h (g_n + u.K.u) [m^2/s^2] and params a float64 array. The cell pass applies
 tau against the motion without ever reversing it; at rest (speed 0) tau is the yield
 capacity the wave-propagation scheme uses to hold deposits exactly still.
 
-Each law comes with a frozen dataclass holding its parameters with units, which names the
-seam function and builds its parameter array; :data:`RHEOLOGIES` maps the case-file name
+Each law comes with a frozen dataclass holding its parameters with units, which gives its
+kind (an integer, the ``kind`` argument of :func:`basal_stress`, which the cell passes
+call) and builds its parameter array; :data:`RHEOLOGIES` maps the case-file name
 (``[material] rheology``) to it. docs/rheology.md gives the equations and typical values.
 """
 
@@ -20,6 +21,11 @@ import numpy as np
 from numba import njit
 
 from unsgran.errors import CaseError
+
+# Kinds of law, the ``kind`` argument of :func:`basal_stress`.
+COULOMB = 0
+VOELLMY = 1
+MU_I = 2
 
 
 @njit(cache=True, inline="always")
@@ -54,6 +60,16 @@ def mu_i(h, speed, sigma, params):
     return (params[0] + (params[1] - params[0]) * inertial / (params[2] + inertial)) * sigma
 
 
+@njit(cache=True, inline="always")
+def basal_stress(kind, h, speed, sigma, params):
+    """tau [m^2/s^2] of the law of ``kind`` (:data:`COULOMB`, :data:`VOELLMY`, :data:`MU_I`)."""
+    if kind == VOELLMY:
+        return voellmy(h, speed, sigma, params)
+    if kind == MU_I:
+        return mu_i(h, speed, sigma, params)
+    return coulomb(h, speed, sigma, params)
+
+
 def _require(ok: bool, key: str, value, expected: str) -> None:
     if not ok:
         raise CaseError(f"[material] {key} = {value}: expected {expected}")
@@ -65,7 +81,7 @@ class Coulomb:
 
     phi_bed_deg: float
 
-    seam = "unsgran.physics.rheology:coulomb"
+    kind = COULOMB
 
     def params(self, gravity: float) -> np.ndarray:
         return np.array([math.tan(math.radians(self.phi_bed_deg))])
@@ -86,7 +102,7 @@ class Voellmy:
     mu: float
     xi: float
 
-    seam = "unsgran.physics.rheology:voellmy"
+    kind = VOELLMY
 
     def __post_init__(self):
         _require(self.mu >= 0 and math.isfinite(self.mu), "voellmy_mu", self.mu, "a coefficient >= 0")
@@ -114,7 +130,7 @@ class MuI:
     i_0: float
     grain_diameter: float
 
-    seam = "unsgran.physics.rheology:mu_i"
+    kind = MU_I
 
     def __post_init__(self):
         _require(self.mu_s >= 0 and math.isfinite(self.mu_s), "mu_s", self.mu_s, "a coefficient >= 0")

@@ -1,45 +1,13 @@
-"""The template mechanism, the seam placeholders and the small helpers every pass uses
-(edge-frame rotations, load-balanced parallel blocks).
-
-Kernel templates and helpers; see :mod:`unsgran.numerics.kernels` for how they are bound
-and compiled.
-"""
+"""Load-balanced parallel loops over edges or cells: blocks spread over the threads."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-# Placeholders for the seams; bind.py replaces them by real Numba functions.
-riemann = basal_stress = earth_pressure = pore_ratio = pore_relax = None
-#: template name -> (the plain function, parallel, inline), filled by :func:`template`
-TEMPLATES: dict[str, tuple[object, bool, bool]] = {}
-
-# Load-balanced parallel loops: items (edges or cells) per block, and blocks per group.
+# Items (edges or cells) per block, and blocks per group.
 BLOCK = 256
 SPREAD = 16
-
-
-def template(parallel: bool, inline: bool = False):
-    """Mark a function as a kernel template to be compiled by :mod:`unsgran.numerics.bind`."""
-
-    def mark(fn):
-        TEMPLATES[fn.__name__] = (fn, parallel, inline)
-        return fn
-
-    return mark
-
-
-@njit(cache=True, inline="always")
-def to_edge(u1, u2, n1, n2):
-    """Cell-frame velocity -> (normal, tangential) components for edge normal (n1, n2)."""
-    return u1 * n1 + u2 * n2, -u1 * n2 + u2 * n1
-
-
-@njit(cache=True, inline="always")
-def from_edge(vn, vt, n1, n2):
-    """(normal, tangential) components -> cell-frame components."""
-    return vn * n1 - vt * n2, vn * n2 + vt * n1
 
 
 @njit(cache=True, inline="always")
@@ -70,10 +38,3 @@ def block(b, n):
     j = (b % groups) * SPREAD + b // groups  # a permutation of the blocks
     start = min(j * BLOCK, n)
     return np.uint64(start), np.uint64(min(start + BLOCK, n))
-
-
-@njit(cache=True, inline="always")
-def zero_edge(eflux, rate, e):
-    for j in range(eflux.shape[1]):
-        eflux[e, j] = 0.0
-    rate[e] = 0.0
