@@ -27,8 +27,11 @@ from pathlib import Path
 
 WORKER = r"""
 import importlib.util, json, sys
+reply = sys.stdout
+sys.stdout = sys.stderr  # what the benchmark prints goes to stderr; the replies to stdout
 spec = importlib.util.spec_from_file_location("throughput", sys.argv[1])
 tp = importlib.util.module_from_spec(spec)
+sys.modules["throughput"] = tp  # its dataclasses look their module up
 spec.loader.exec_module(tp)
 configs = json.loads(sys.argv[2])
 benches = []
@@ -36,22 +39,25 @@ for c in configs:
     mesh = tp.mesh_for(c["size"], tp.CASE_SLOPE[c["case"]], tp.Path(c["mesh_cache"]), c["renumber"])
     benches.append(tp.Bench(c["case"], mesh, c["scheme"], c["order"], c["threads"], c["renumber"],
                             c["steps"], c["warmup"], 0.5))
-    print(json.dumps({"built": len(benches), "setup_s": benches[-1].setup}), flush=True)
+    print(json.dumps({"built": len(benches), "setup_s": benches[-1].setup, "unsgran": tp.L.__file__}),
+          file=reply, flush=True)
 for line in sys.stdin:
     i = int(line)
     b = benches[i]
     b.time_block(0.0)
-    print(json.dumps({"rate": b.rates[-1], "others": b.others[-1]}), flush=True)
+    print(json.dumps({"rate": b.rates[-1], "others": b.others[-1]}), file=reply, flush=True)
 """
 WIDTHS = (3, 3, 7, 7, 6, 9, 11)  # columns after case and scheme
 
 
 def start(tree: Path, cache: Path, configs: list[dict]) -> subprocess.Popen:
+    """The worker of ``tree``, in that folder (``python -c`` puts the current folder first on
+    the module path)."""
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=str(cache))
     script = tree / "benchmarks" / "throughput.py"
     return subprocess.Popen(
         [sys.executable, "-c", WORKER, str(script), json.dumps(configs)],
-        env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        env=env, cwd=tree, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
     )  # fmt: skip
 
 
@@ -95,7 +101,10 @@ def main(argv: list[str] | None = None) -> int:
         cache = caches[name] or tree / ".cache" / "numba"
         workers[name] = start(tree, cache, configs)
         for _ in configs:  # build one tree at a time: compilation is not timed
-            print(f"  {name} {workers[name].stdout.readline().strip()}", flush=True)
+            line = workers[name].stdout.readline()
+            if not line:
+                raise RuntimeError(f"the worker of {tree} failed (its error is above)")
+            print(f"  {name} {line.strip()}", flush=True)
     rates: dict[str, list[list[float]]] = {n: [[] for _ in configs] for n in trees}
     others: dict[str, list[list[float | None]]] = {n: [[] for _ in configs] for n in trees}
     for r in range(args.rounds):

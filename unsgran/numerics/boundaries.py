@@ -117,16 +117,16 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, 
         un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
         scale = 1.0 / cgeo[c, C_INRAD]
         h_e = recon[e, 0, RE_H] if second and h > h_dry else -1.0  # the gradient pass wrote it
+        p_e = prim[c, P_P]
         if h_e >= 0.0:
             source = half_cell_source(c, e, h, h_e, cgeo, egeo, fold)
-            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, recon[e, 0, RE_UN], recon[e, 0, RE_UT],
-                      recon[e, 0, RE_P], source, scale, solver)  # fmt: skip
+            un, ut, p_e = recon[e, 0, RE_UN], recon[e, 0, RE_UT], recon[e, 0, RE_P]
         elif fold != 0.0:
             h_e, source = balanced_state(prim, cgeo, egeo, balance, c, e, cell_potential(cgeo, c))
-            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, un, ut, prim[c, P_P], source, scale,
-                      solver)  # fmt: skip
         else:
-            wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h, un, ut, prim[c, P_P], 0.0, scale, solver)
+            h_e, source = h, 0.0
+        # one call for all three: each Riemann call site compiles every solver
+        wall_side(eflux, rate, e, c, 0, prim, cgeo, egeo, h_e, un, ut, p_e, source, scale, solver)
 
 
 @njit(cache=True, error_model="numpy")  # few edges: a parallel section would cost more than it saves

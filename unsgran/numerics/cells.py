@@ -243,7 +243,7 @@ def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_ear
     return f1, f2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore):
     """Velocity, pore variable, pressure coefficient and static friction capacity of a cell
     (``rheo_kind``, ``pore_kind``: the kinds of the rheology and of the pore closure)."""

@@ -135,9 +135,11 @@ def balanced_state(prim, cgeo, egeo, balance, c, e, phi_star):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, solver, eflux, rate):
-    """First-order wave-propagation edge: :func:`midpoint_edge` between the balanced edge
-    states of the two sides (:func:`balanced_state`) with the centroid velocities."""
+def balanced_states(e, prim, cgeo, egeo, edge_cells, balance):
+    """First-order wave-propagation edge states: the balanced edge thickness and half-cell
+    source of each side (:func:`balanced_state`) with the centroid velocities and pore
+    variables, as ``(h_e, u_n, u_t, p, s)`` of the left side then of the right side, the
+    arguments :func:`midpoint_edge` takes."""
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     phi_star = max(cell_potential(cgeo, left), cell_potential(cgeo, right))
@@ -145,36 +147,33 @@ def balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, solver,
     hre, sr = balanced_state(prim, cgeo, egeo, balance, right, e, phi_star)
     unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
     unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
-    midpoint_edge(
-        e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unl, utl, prim[left, P_P], sl,
-        hre, unr, utr, prim[right, P_P], sr, solver, eflux, rate,
-    )  # fmt: skip
+    return hle, unl, utl, prim[left, P_P], sl, hre, unr, utr, prim[right, P_P], sr
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, fold, solver, eflux, rate):
-    """Second-order edge between the reconstructed midpoint states; False if either side's
-    reconstruction is not admissible (negative thickness), for a first-order fallback.
+def admissible(e, recon):
+    """True if both sides' reconstructed thickness at edge e is admissible (not negative);
+    otherwise the edge falls back to first order."""
+    return not (recon[e, 0, RE_H] < 0.0 or recon[e, 1, RE_H] < 0.0)
 
-    The midpoint states come from the gradient pass (``recon``, see :func:`gradient_pass`);
-    the sources are those of the half cells between centroid and edge midpoint,
-    (h_c + h_e)/2 (Phi_e - Phi_c) (times ``fold``: 0 for the fractional-step scheme), see
-    :func:`midpoint_edge`: a lake at rest gives zero on every edge.
-    """
-    hle = recon[e, 0, RE_H]
-    hre = recon[e, 1, RE_H]
-    if hle < 0.0 or hre < 0.0:
-        return False
+
+@njit(cache=True, error_model="numpy", inline="always")
+def reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, fold):
+    """Second-order edge states: the reconstructed midpoint states of both sides (from the
+    gradient pass, ``recon``, see :func:`gradient_pass`) with the sources of the half cells
+    between centroid and edge midpoint, (h_c + h_e)/2 (Phi_e - Phi_c) (times ``fold``: 0
+    for the fractional-step scheme), as :func:`balanced_states` returns them. A lake at
+    rest gives zero on every edge (see :func:`midpoint_edge`)."""
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
+    hle = recon[e, 0, RE_H]
+    hre = recon[e, 1, RE_H]
     sl = half_cell_source(left, e, prim[left, P_H], hle, cgeo, egeo, fold)
     sr = half_cell_source(right, e, prim[right, P_H], hre, cgeo, egeo, fold)
-    midpoint_edge(
-        e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, recon[e, 0, RE_UN], recon[e, 0, RE_UT],
-        recon[e, 0, RE_P], sl, hre, recon[e, 1, RE_UN], recon[e, 1, RE_UT], recon[e, 1, RE_P], sr,
-        solver, eflux, rate,
+    return (
+        hle, recon[e, 0, RE_UN], recon[e, 0, RE_UT], recon[e, 0, RE_P], sl,
+        hre, recon[e, 1, RE_UN], recon[e, 1, RE_UT], recon[e, 1, RE_P], sr,
     )  # fmt: skip
-    return True
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -9,12 +9,14 @@ from unsgran.numerics.active import quiet_edge
 from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.boundaries import wall_side
 from unsgran.numerics.edge_flux import (
-    balanced_edge,
+    admissible,
     balanced_state,
+    balanced_states,
     blocked,
     cell_potential,
+    midpoint_edge,
     plain_edge,
-    reconstructed_edge,
+    reconstructed_states,
 )
 from unsgran.numerics.frame import to_edge, zero_edge
 from unsgran.numerics.rest import both_at_rest
@@ -58,11 +60,15 @@ def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, b
             if prim[left, P_H] <= H_EPS and prim[right, P_H] <= H_EPS:
                 zero_edge(eflux, rate, e)
                 continue
-            if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry:
-                if reconstructed_edge(
-                    e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 0.0, solver, eflux, rate
-                ):
-                    continue
+            if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry and admissible(e, recon):
+                hle, unl, utl, pl, sl, hre, unr, utr, pr, sr = reconstructed_states(
+                    e, prim, cgeo, egeo, edge_cells, recon, 0.0
+                )
+                midpoint_edge(
+                    e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unl, utl, pl, sl, hre, unr, utr, pr,
+                    sr, solver, eflux, rate,
+                )  # fmt: skip
+                continue
             plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, solver, eflux, rate)
     return 0
 
@@ -74,7 +80,7 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
 
     Every edge is computed as in motion: per side F - f(q_c) + s_c
     (:func:`unsgran.numerics.edge_flux.midpoint_edge`), at first order between the
-    balanced edge states (:func:`balanced_edge`), at second order between the
+    balanced edge states (:func:`balanced_states`), at second order between the
     reconstructed midpoint states where both sides are wet and admissible. Static
     friction acts afterwards, cell by cell (:func:`unsgran.numerics.rest.rest_pass`). A dry
     neighbour whose bed the wet side cannot reach (:func:`blocked`) is a wall to it
@@ -91,26 +97,35 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
         return 0
     resting = 1 if both_at_rest(prim, left, right) else 0
     if hr <= h_dry or hl <= h_dry:
-        rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
         # only a side with material can be blocked (for an empty side against a neighbour at
         # the same height the test would be decided by the round-off of the potentials)
+        side = -1  # the side that meets a wall, if either does
+        c = left
+        un = ut = 0.0
         if hr <= h_dry and hl > H_EPS:
             unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
             if blocked(hl, unl, left, right, cgeo):
-                emerged_wall(
-                    e, left, 0, unl, utl, prim, cgeo, egeo, balance, second, rate_scale, solver, eflux, rate
-                )
-                return resting
-        if hl <= h_dry and hr > H_EPS:
+                side, un, ut = 0, unl, utl
+        if side < 0 and hl <= h_dry and hr > H_EPS:
             unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
             if blocked(hr, -unr, right, left, cgeo):
-                emerged_wall(e, right, 1, -unr, -utr, prim, cgeo, egeo, balance, second, rate_scale, solver,
-                             eflux, rate)  # fmt: skip
-                return resting
-    if second and hl > h_dry and hr > h_dry:
-        if reconstructed_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, recon, 1.0, solver, eflux, rate):
+                side, c, un, ut = 1, right, -unr, -utr
+        if side >= 0:
+            rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+            emerged_wall(
+                e, c, side, un, ut, prim, cgeo, egeo, balance, second, rate_scale, solver, eflux, rate
+            )
             return resting
-    balanced_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, solver, eflux, rate)
+    # one call of the edge flux for both orders: each Riemann call site compiles every solver
+    if second and hl > h_dry and hr > h_dry and admissible(e, recon):
+        states = reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, 1.0)
+    else:
+        states = balanced_states(e, prim, cgeo, egeo, edge_cells, balance)
+    hle, unl, utl, pl, sl, hre, unr, utr, pr, sr = states
+    midpoint_edge(
+        e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unl, utl, pl, sl, hre, unr, utr, pr, sr, solver,
+        eflux, rate,
+    )  # fmt: skip
     return resting
 
 
