@@ -46,9 +46,9 @@ def _cap(h0: float, sc: float) -> str:
 
 
 # Not in the paper: k blends from 1 at no deformation to its active/passive limit at
-# |div u| = 10/s (the flows' typical u / L); with the sharp switch or a rate of 1/s the
-# deposits of the quick runs do not come to rest (docs/paper-reproduction.md, "Earth
-# pressure").
+# |div u| = 30/s; with the sharp switch or a rate of 1/s the deposits of the quick runs do
+# not come to rest, and at 10/s 40-66 % of quick problem II still creeps
+# (docs/paper-reproduction.md, "Earth pressure: the blend rate").
 EARTH_PRESSURE_RATE = 30.0
 # At rest: at most 0.1 % of the volume moves faster than 1 mm/s, thin films included
 # (pore-fluid drag slows a saturated deposit exponentially, never to exactly 0).
@@ -94,9 +94,10 @@ class Problem:
     release : initial bed-normal thickness [m] as a formula of s and y [m].
     stated_volume_cm3 : the volume the paper states [cm³].
     material : the [material] table.
-    end : end time [s] (the runs stop earlier when everything is at rest). IV and V run
-        longer than the others: at the paper's resolution IV with the obelisk as a bump
-        came to rest at 8.85 s (wave propagation), and V at 8.15 s.
+    end : end time [s] (the runs stop earlier when everything is at rest): 8 s for I-III,
+        10 s for IV and IV-bump, 12 s for V, long enough for the wave-propagation deposits
+        that come to rest at the paper's resolution (IV-bump last, at 6.70 s) and for the
+        films that slide on to reach their deposit.
     output_interval : time between outputs [s].
     slices : the time slices [s] of the figures.
     """
