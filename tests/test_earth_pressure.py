@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from unsgran.geometry import structured_rectangle
-from unsgran.layout import P_DIV
+from unsgran.layout import P_DIV, P_KG, P_U1, P_U2
 from unsgran.mesh import build_mesh
+from unsgran.physics.earth_pressure import savage_hutter_coefficients
 from unsgran.physics.model import Model, SavageHutter, Switches
 from unsgran.solver import Numerics, Simulation
 
@@ -31,3 +32,38 @@ def test_a_uniformly_spreading_layer_has_the_divergence_of_its_velocity(n):
     sim.step(1e-4)
     inner = (x > 0.15) & (x < 0.85) & (y > 0.15) & (y < 0.85)
     np.testing.assert_allclose(sim.prim[inner, P_DIV], 2 * RATE, rtol=1e-9)
+
+
+
+@pytest.mark.parametrize("rate", [0.0, 5.0])
+def test_a_cell_at_rest_beside_moving_material_has_the_coefficient_of_no_deformation(rate):
+    """One half of a uniform layer on a flat bed slides away from the other at 0.1 m/s, the
+    other rests, held by its friction: after a step every cell at rest, those bordering the
+    moving half too, has div u = 0 and the coefficient of no deformation (k_act with the
+    sharp switch, 1 with a blend rate), while moving cells at the border have the
+    divergence their velocity jump makes."""
+    mesh = build_mesh(structured_rectangle(20, 10, 1.0, 0.5, pattern="alternating"))
+    material = SavageHutter(
+        phi_bed_deg=20.0, phi_int_deg=30.0, earth_pressure="savage-hutter", earth_pressure_rate=rate
+    )
+    model = Model(material)
+    sim = Simulation(mesh, model, Numerics(), {})
+    x = mesh.cell_centroid[:, 0]
+    moving = x < 0.5
+    velocity = np.zeros((mesh.n_cell, 2))  # 0.1 m/s along -x, in each cell's frame
+    velocity[moving, 0] = -0.1 * mesh.cell_t1[moving, 0]
+    velocity[moving, 1] = -0.1 * mesh.cell_t2[moving, 0]
+    sim.set_state(np.full(mesh.n_cell, 0.02), velocity=velocity)
+    sim.step(1e-4)
+    speed = np.hypot(sim.prim[:, P_U1], sim.prim[:, P_U2])
+    at_rest = speed == 0.0
+    pairs = sim.stepper.edge_cells[: sim.stepper.n_interior]
+    bordering = np.zeros(mesh.n_cell, dtype=bool)
+    for a, b in ((0, 1), (1, 0)):
+        bordering[pairs[:, a][at_rest[pairs[:, a]] & ~at_rest[pairs[:, b]]]] = True
+    assert bordering.sum() >= 10 and (speed[moving] > 0.09).all() and at_rest[~moving].all()
+    assert (sim.prim[at_rest, P_DIV] == 0.0).all()
+    k_act, _ = savage_hutter_coefficients(30.0, 20.0)
+    k = k_act if rate == 0.0 else 1.0
+    np.testing.assert_allclose(sim.prim[at_rest, P_KG], k * model.gravity, rtol=1e-12)
+    assert (np.abs(sim.prim[moving & (x > 0.4), P_DIV]) > 0.0).any()

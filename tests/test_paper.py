@@ -299,7 +299,7 @@ QUICK_WP = {
     "I": (1.106, 2.15),
     "II": (1.142, 1.10),
     "III": (1.074, None),
-    "IV": (1.090, 3.75),
+    "IV": (1.090, 4.15),
     "IV-bump": (1.088, 3.50),
     "V": (1.178, None),
 }
@@ -371,9 +371,9 @@ def _moving(out, runs, scheme):
 
 
 _CREEPS = {
-    "III": "problem III under wave propagation keeps a film of up to 1.3 mm (1 % of the volume) on "
-    "the 31.4 deg slope just above the transition moving at 1-4 cm/s against held deposit cells, "
-    "without draining (docs/paper-reproduction.md, known limitation). Remove once it comes to rest.",
+    "III": "problem III under wave propagation keeps a film (0.9 % of the volume) on the 31.4 deg "
+    "slope just above the transition moving at up to 3 cm/s against held deposit cells, without "
+    "draining (docs/paper-reproduction.md, known limitation). Remove once it comes to rest.",
     "V": "problem V (saturated) under wave propagation creeps: on the quick mesh 43 % of its volume "
     "still moves at up to 3 cm/s at 12 s (docs/paper-reproduction.md, known limitation). Remove "
     "once it comes to rest.",

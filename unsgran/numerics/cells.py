@@ -123,8 +123,11 @@ def update_cell(
     friction (Coulomb or any rheology) may only reduce the momentum, never reverse it: a
     cell whose driving force is below the yield stress stops within the step and has
     velocity exactly 0; a cell the rest pass holds (``held[c]`` = 1; an empty ``held``:
-    none) keeps zero momentum. Writes q_new and the primitives prim_new (n_cell, N_PRIM), or,
-    where prim_new has one column, only the velocity divergence (Heun's second stage,
+    none) keeps zero momentum. A cell that ends the step at rest gets the divergence 0,
+    and with it the earth-pressure coefficient of no deformation: its material does not
+    deform, whatever the velocities of its neighbours (which the Green-Gauss divergence
+    of the edge means would give it). Writes q_new and the primitives prim_new
+    (n_cell, N_PRIM), or, where prim_new has one column, only the velocity divergence (Heun's second stage,
     whose primitives :func:`average_states` computes from the average). Returns 1 if the
     new state is negative or non-finite, else 0.
     """
@@ -192,6 +195,8 @@ def update_cell(
     if h <= h_dry or (held.shape[0] != 0 and held[c] == 1):
         m1 = 0.0
         m2 = 0.0
+    if m1 == 0.0 and m2 == 0.0:
+        div = 0.0  # a cell at rest does not deform, whatever its neighbours do
     if h > h_dry and phys[PH_DRAG] > 0.0:  # -3 v_f mu u / (rho h), integrated exactly over the step
         decay = math.exp(-dt * phys[PH_DRAG] / (h * h))
         m1 *= decay

@@ -3,9 +3,9 @@
 One law, :func:`active_passive` ``(div, params) -> k``, which the cell passes call
 directly (its coefficients give the hydrostatic and the Savage-Hutter pressure); div is
 the cell's Green-Gauss velocity divergence [1/s] from the previous step's edge velocities
-(lagged by one step), exactly 0 in a body at rest or in uniform flow
-(:func:`unsgran.numerics.cells.update_cell`). A cell has one k on all its edges; inside a
-body at rest that of div = 0.
+(lagged by one step), exactly 0 in a cell at rest or in uniform flow
+(:func:`unsgran.numerics.cells.update_cell`). A cell has one k on all its edges; at rest
+that of div = 0.
 """
 
 from __future__ import annotations
