@@ -34,7 +34,6 @@ def test_a_uniformly_spreading_layer_has_the_divergence_of_its_velocity(n):
     np.testing.assert_allclose(sim.prim[inner, P_DIV], 2 * RATE, rtol=1e-9)
 
 
-
 @pytest.mark.parametrize("rate", [0.0, 5.0])
 def test_a_cell_at_rest_beside_moving_material_has_the_coefficient_of_no_deformation(rate):
     """One half of a uniform layer on a flat bed slides away from the other at 0.1 m/s, the
