@@ -10,7 +10,7 @@ The rule (docs/case-file.md, "Paths"):
   ``examples/`` and ``meshes/``) and the Numba cache, unless ``--allow-outside`` is given
   (``unsgran run``, ``unsgran check``, ``unsgran ensemble``). The one write a case file
   asks for is ``[mesh] file`` when ``[mesh] build`` builds it. The command line enforces
-  the rule; from Python, :func:`unsgran.runner.run` and :func:`~unsgran.runner.prepare`
+  the rule; from Python, :func:`unsgran.runner.run` and :func:`~unsgran.preparation.prepare`
   enforce it with ``allow_outside=False`` (their default is True: a script's cases are
   the script's own);
 - paths stored in a checkpoint are not trusted: a resumed run builds no mesh and writes

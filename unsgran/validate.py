@@ -1,7 +1,7 @@
 """Checks of a case against the files and the mesh it names, before anything is computed.
 
 :mod:`unsgran.case` checks the case file on its own (keys, types, ranges); these checks
-need the file system or the mesh, and run in :func:`unsgran.runner.prepare` (so in
+need the file system or the mesh, and run in :func:`unsgran.preparation.prepare` (so in
 ``unsgran check`` as well). Every error names the case file, the key, what was expected
 and the fix.
 """

@@ -14,7 +14,7 @@ Two stages, both raising :class:`CheckpointError` naming the field:
   an output of this case, and the recorded times are this case's output times.
 
 The stored case itself is checked as any case file is (:meth:`Checkpoint.case`), and a
-resumed run builds no mesh (:func:`unsgran.runner.prepare`), so a tampered case cannot
+resumed run builds no mesh (:func:`unsgran.preparation.prepare`), so a tampered case cannot
 make it write anywhere.
 """
 

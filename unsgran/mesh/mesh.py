@@ -216,7 +216,7 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
     locality (:mod:`unsgran.mesh.ordering`, about twice the throughput on large gmsh
     meshes); the mesh's arrays then follow that order and ``file_cell`` / ``file_node``
     map back to the file's ids. Case runs reorder by default (``[mesh] reorder``,
-    :func:`unsgran.runner.prepare`) and write every output in the file's numbering; this
+    :func:`unsgran.preparation.prepare`) and write every output in the file's numbering; this
     function leaves the numbering alone unless asked, so that a caller indexing the
     solver's arrays by the raw mesh's ids gets what it indexes. The positivity safeguard
     drains cells in index order, so results agree between numberings to round-off, not
