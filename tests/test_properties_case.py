@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from unsgran.case import SCHEMA, Case
+from unsgran.case import SCHEMA, Case, choices_of
 from unsgran.errors import CaseError
 
 PROPERTY = settings(
@@ -58,7 +58,7 @@ east = "open"
 """
 
 WORDS = sorted(
-    {c for keys in SCHEMA.values() for key in keys.values() for c in getattr(key.check, "choices", ())}
+    {c for keys in SCHEMA.values() for key in keys.values() for c in choices_of(key)}
     | {"wall", "open", "m.msh", "0.01", "x", ""},
     key=repr,
 )

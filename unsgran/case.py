@@ -31,6 +31,9 @@ class Key:
     default: Any = REQUIRED
     doc: str = ""
     check: Callable[[Any], str | None] | None = None
+    #: the default applied after the presets (``default`` is then None): read from where
+    #: it is declared when the case is resolved
+    later: Callable[[], Any] | None = None
 
 
 def _positive(v) -> str | None:
@@ -55,6 +58,70 @@ def _one_of(*choices: str) -> Callable[[Any], str | None]:
 
     check.choices = choices  # for the generated reference
     return check
+
+
+def _registered(names: Callable[[], tuple[str, ...]]) -> Callable[[Any], str | None]:
+    """:func:`_one_of` the names of a plug-in registry, read from it when a case is checked
+    (``names()`` imports it: the physics modules import Numba, which this module does not,
+    so that reading a case stays fast)."""
+
+    def check(v):
+        return None if v in names() else f"one of {list(names())}"
+
+    check.choices = names
+    return check
+
+
+def choices_of(key: Key) -> tuple:
+    """The values a key accepts, if its check is a choice among names (else ())."""
+    choices = getattr(key.check, "choices", ())
+    return tuple(choices() if callable(choices) else choices)
+
+
+def _material_models() -> tuple[str, ...]:
+    from unsgran.physics.model import MODELS
+
+    return tuple(MODELS)
+
+
+def _earth_pressures() -> tuple[str, ...]:
+    from unsgran.physics.model import EARTH_PRESSURES
+
+    return EARTH_PRESSURES
+
+
+def _pore_transports() -> tuple[str, ...]:
+    from unsgran.physics.model import PORE_TRANSPORTS
+
+    return PORE_TRANSPORTS
+
+
+def _presets() -> tuple[str, ...]:
+    from unsgran.physics.model import PRESETS
+
+    return tuple(PRESETS)
+
+
+def _rheologies() -> tuple[str, ...]:
+    from unsgran.physics.rheology import RHEOLOGIES
+
+    return tuple(RHEOLOGIES)
+
+
+def _entrainment_laws() -> tuple[str, ...]:
+    from unsgran.physics.entrainment import LAWS
+
+    return tuple(LAWS)
+
+
+def _default_density() -> float:
+    """The bulk density [kg/m^3] of a material that sets none (nor a preset): the
+    material dataclass's default."""
+    from dataclasses import fields
+
+    from unsgran.physics.model import SavageHutter
+
+    return next(f.default for f in fields(SavageHutter) if f.name == "density")
 
 
 def _fraction(v) -> str | None:
@@ -143,14 +210,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
     },
     "material": {
-        "model": Key(
-            (str,), "savage-hutter", "material model", _one_of("savage-hutter", "iverson-denlinger")
-        ),
-        "preset": Key((str,), None, "fill in the paper's Table 1", _one_of("paper-dry", "paper-saturated")),
+        "model": Key((str,), "savage-hutter", "material model", _registered(_material_models)),
+        "preset": Key((str,), None, "fill in the paper's Table 1", _registered(_presets)),
         "phi_bed": Key(NUM, None, "basal friction angle [deg] (required without a preset)", _angle),
         "phi_int": Key(NUM, None, "internal friction angle [deg] (default: phi_bed)", _angle),
         "earth_pressure": Key(
-            (str,), "hydrostatic", "earth-pressure coefficient", _one_of("hydrostatic", "savage-hutter")
+            (str,), "hydrostatic", "earth-pressure coefficient", _registered(_earth_pressures)
         ),
         "earth_pressure_rate": Key(
             NUM,
@@ -159,7 +224,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "passive limit, blending from k = 1 at no deformation (0: sharp switch)",
             _non_negative,
         ),
-        "density": Key(NUM, None, "bulk density [kg/m^3] (default 1600)", _positive),
+        "density": Key(NUM, None, "bulk density [kg/m^3]", _positive, later=_default_density),
         # Iverson-Denlinger only:
         "fluid_fraction": Key(NUM, None, "pore-fluid volume fraction v_f [-]", _fraction),
         "fluid_viscosity": Key(NUM, None, "pore-fluid viscosity mu [Pa s]", _non_negative),
@@ -170,7 +235,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             (int, float, str), None, "initial lambda = p_b / (rho g_n h), a number or a raster file"
         ),
         "pore_pressure_transport": Key(
-            (str,), None, "conserved pore variable: h p_b or h lambda", _one_of("pressure", "ratio")
+            (str,), None, "conserved pore variable: h p_b or h lambda", _registered(_pore_transports)
         ),
         "max_pore_pressure_ratio": Key(NUM, None, "upper clip of lambda, < 1", _fraction),
         # Basal rheology (docs/rheology.md):
@@ -178,7 +243,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             (str,),
             None,
             "basal rheology (default coulomb, with phi_bed)",
-            _one_of("coulomb", "voellmy", "mu-i"),
+            _registered(_rheologies),
         ),
         "voellmy_mu": Key(NUM, None, "Voellmy Coulomb coefficient mu [-]", _non_negative),
         "voellmy_xi": Key(NUM, None, "Voellmy turbulence coefficient xi [m/s^2]", _positive),
@@ -194,7 +259,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "erodible bed depth [m], a number or a raster file sampled at cell centroids",
             _non_negative_depth,
         ),
-        "law": Key((str,), None, "entrainment law", _one_of("constant", "shear-threshold")),
+        "law": Key((str,), None, "entrainment law", _registered(_entrainment_laws)),
         "rate": Key(NUM, None, "constant: erosion rate [m/s]", _positive),
         "erosion_energy": Key(NUM, None, "shear-threshold: specific erosion energy e_b [J/kg]", _positive),
         "critical_stress": Key(
@@ -538,7 +603,7 @@ def _resolve_material(source: str, mat: dict[str, Any]) -> None:
             f"{source}: [material] phi_bed is required (basal friction angle [deg]) unless a preset is given"
         )
     mat.setdefault("phi_int", mat["phi_bed"])
-    mat.setdefault("density", 1600.0)
+    mat.setdefault("density", SCHEMA["material"]["density"].later())
     if saturated:
         for key, value in ID_DEFAULTS.items():
             mat.setdefault(key, value)
@@ -649,13 +714,14 @@ def schema_markdown(schema: dict[str, dict[str, Key]] | None = None) -> str:
         lines += ["| key | type | default | meaning |", "|---|---|---|---|"]
         for key, spec in keys.items():
             types = " or ".join(t.__name__ for t in spec.types)
-            default = (
-                "required"
-                if spec.default is REQUIRED
-                else ("—" if spec.default is None else repr(spec.default))
-            )
+            if spec.later is not None:
+                default = f"{spec.later()!r} (or the preset's)"
+            elif spec.default is REQUIRED:
+                default = "required"
+            else:
+                default = "—" if spec.default is None else repr(spec.default)
             doc = spec.doc
-            if choices := getattr(spec.check, "choices", None):
+            if choices := choices_of(spec):
                 doc += (": " if doc else "") + " / ".join(f"`{c}`" for c in choices)
             lines.append(f"| `{key}` | {types} | {default} | {doc} |")
         lines.append("")

@@ -116,6 +116,9 @@ class IversonDenlinger(SavageHutter):
 
 
 # Table 1 of the paper.
+#: case-file name of each material model -> its dataclass
+MODELS: dict[str, type[SavageHutter]] = {"savage-hutter": SavageHutter, "iverson-denlinger": IversonDenlinger}
+
 PRESETS: dict[str, dict[str, float]] = {
     "paper-dry": dict(
         phi_bed_deg=29.0, phi_int_deg=40.0, fluid_fraction=0.4, fluid_viscosity=2e-5, solid_density=2650.0,
