@@ -232,3 +232,31 @@ def test_thin_layer_meeting_a_deposit_on_a_steep_slope_keeps_h_within_range():
         # far from the junction the uniform layer is reconstructed exactly
         deep = inner & (mesh.cell_centroid[:, 0] > 0.6)
         assert np.allclose(sim.recon[e[deep], side[deep], RE_H], 0.038, rtol=1e-12)
+
+
+def test_thin_front_cell_below_a_thick_one_on_a_steep_slope_holds_what_it_carries():
+    """A 5 cm front cell on a 22 deg slope, a 1.25 m cell upslope and dry cells downslope
+    (cell 5546 of examples/terrain_workflow_coarse.toml after the first Heun stage, its
+    four triangles as in that mesh). Its head h + Phi/kg falls faster than the bed towards
+    the dry cells, although their beds lie below its free surface, so the head put -0.27
+    and -0.66 m at those midpoints (first order there) and 1.08 m, 21 times what the cell
+    holds, at the edge to the thick cell: the stage sent out half the cell, its momentum
+    stayed, and the cell left the step at 50.9 m/s (first order: 31.6 m/s at most in that
+    run). Reconstructed as h there, every midpoint thickness is >= 0 and, as the three
+    midpoints of a linear profile average to the cell's value, none exceeds 3 h_c."""
+    nodes = np.array([[52.80, 101.60, 492.49], [0.00, 102.28, 510.55], [25.23, 56.43, 487.00],
+                      [87.10, 48.66, 467.94], [55.54, 0.00, 462.19], [101.63, 101.84, 477.23]])  # fmt: skip
+    tris = np.array([[0, 2, 3], [0, 1, 2], [3, 2, 4], [0, 3, 5]])
+    none = np.zeros((0, 2), dtype=np.int64)
+    mesh = build_mesh(RawMesh(nodes, tris, none, np.zeros(0, dtype=np.int64), ()))
+    model = Model(SavageHutter(phi_bed_deg=15.0, phi_int_deg=30.0, earth_pressure="hydrostatic"))
+    sim = Simulation(mesh, model, Numerics(order=2, h_dry=0.01), {})
+    h_c = 0.0517
+    sim.set_state(np.array([h_c, 1.2546, 0.0, 0.0]))
+    sim.stepper.edges(sim.prim)
+    e, side = sim.cell_edges[0], sim.cell_edge_side[0]
+    h_e = sim.recon[e, side, RE_H]
+    assert (h_e >= 0.0).all() and (h_e <= 3.0 * h_c).all(), h_e  # measured 0.142, 0.013, 0
+    # a lake's shoreline keeps its negative midpoint thickness where the bed is above the
+    # lake (emerged): the edge stays first order, the lake exact
+    # (test_lake_at_rest_is_exact_at_second_order, emerged)

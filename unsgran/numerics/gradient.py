@@ -199,10 +199,16 @@ def hydrostatic_fits(c, rgeo, own0, ge1, ge2, pe0, pe1, pe2, lo_h, hi_h, lo_phi,
     of a thin layer, too.
     """
     for k in range(3):
-        if dry & (1 << k):
-            continue  # an edge to a dry cell stays first order: its midpoint state is not used
         pe = pe0 if k == 0 else (pe1 if k == 1 else pe2)
         h_e = own0 + ge1 * rgeo[c, k, R_D1] + ge2 * rgeo[c, k, R_D2] - pe
+        if dry & (1 << k):
+            # An edge to a dry cell stays first order, but its midpoint thickness may be
+            # negative only where the bed there lies above the cell's own head (a
+            # shoreline, emerged bed): below it, the head falls faster than the bed
+            # towards the dry side, and the other edges then carry more than the cell holds.
+            if h_e < -ROUND_OFF * (abs(own0) + abs(pe)) and pe <= own0:
+                return False
+            continue
         slack = max(pe - hi_phi, lo_phi - pe, 0.0) + ROUND_OFF * (abs(own0) + abs(pe))
         if h_e < lo_h - slack or h_e > hi_h + slack:
             return False
