@@ -47,3 +47,31 @@ def test_example_runs_and_renders(tmp_path, name, epsg):
     assert (out / "rasters" / "runout.gpkg").is_file() and (out / "paraview" / "result.pvd").is_file()
     assert len(list((out / "render").glob("flow_t*.png"))) >= 3 and (out / "render" / "flow.gif").is_file()
     assert len(list((out / "render" / "maps").glob("*.png"))) == 5
+
+
+def _run_at_order(name: str, order: int, tmp_path: Path):
+    path = EXAMPLES / f"{name}.toml"
+    data = tomllib.loads(path.read_text())
+    data["mesh"]["file"] = str(tmp_path / "mesh.msh")  # both orders on the same mesh
+    data["numerics"]["order"] = order
+    data["output"] = {"rasters": False, "vtu": False, "render": False}
+    out = tmp_path / f"order{order}"
+    return run(Case.from_dict(data, base_dir=EXAMPLES, source=str(path)), out_dir=out, progress=False)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "at_rest"), [("terrain_synthetic", True), ("terrain_workflow_coarse", False)]
+)
+def test_second_order_example_speed_is_that_of_first_order(tmp_path, name, at_rest):
+    """speed_max (any cell, any step) at order 2 within 10 % of order 1's on the same mesh
+    (measured: terrain_synthetic 27.6 against 29.2 m/s, terrain_workflow_coarse 32.0 against
+    31.6 m/s, where a thin front cell below the release left the first step at 50.9 m/s
+    while its head reconstruction put 21 times its thickness at one edge), and the runs
+    that come to rest at order 1 do so at order 2 (terrain_synthetic: 30 and 44 s;
+    terrain_workflow_coarse moves at both orders at 120 s)."""
+    first, second = (_run_at_order(name, order, tmp_path) for order in (1, 2))
+    v1, v2 = float(first["speed_max"].max()), float(second["speed_max"].max())
+    assert 20.0 < v1 < 40.0, v1
+    assert v2 <= 1.1 * v1, (v2, v1)
+    assert first.attrs["at_rest"] == second.attrs["at_rest"] == int(at_rest)
