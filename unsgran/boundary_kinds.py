@@ -24,9 +24,10 @@ class BoundaryKind:
     """One kind of boundary edge.
 
     name : the name a case gives it (``[boundaries] group = "name"``).
-    edge_pass : the kernel that computes its edges; it is called as
-        ``edge_pass(prim, cgeo, egeo, edge_cells, start, stop, *needs, eflux, rate)``.
-    needs : names of the stepper's values the pass takes after ``stop``, in order.
+    edge_pass : the kernel that computes its edges [start, stop); it is called as
+        ``edge_pass(prim, geo, par, buf, start, stop, *needs)`` (the grouped arguments of
+        :mod:`unsgran.numerics.args`).
+    needs : names of the stepper's per-step values the pass takes after ``stop``, in order.
     keys : ``[boundaries]`` keys a group of this kind takes besides ``kind``, with their
         meaning; all required (a kind with keys is written as an inline table).
     budget : (State counter, sign): the counter that adds sign * dt * (volume flux out of
@@ -45,20 +46,20 @@ class BoundaryKind:
 WALL = BoundaryKind(
     "wall",
     "wall_pass",
-    ("h_dry", "balance", "recon", "second", "fold", "solver"),
+    (),
     "reflective: nothing crosses (the default of groups not named)",
 )
 OPEN = BoundaryKind(
     "open",
     "open_pass",
-    ("fold", "solver"),
+    (),
     "free outflow: material leaves, nothing enters (`outflow_volume`)",
     budget=("outflow_volume", 1.0),
 )
 INFLOW = BoundaryKind(
     "inflow",
     "inflow_pass",
-    ("inflow_state", "fold", "solver"),
+    ("inflow_state",),
     "material enters with the thickness and speed of a hydrograph (`inflow_volume`); a wall "
     "before its first and after its last time and while its thickness is 0",
     keys={

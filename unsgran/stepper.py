@@ -6,7 +6,8 @@ A :class:`Stepper` is thin Python around the Numba passes of
 (:class:`unsgran.numerics.options.Seams`: integers the passes branch on), packs the edges
 and cells once (:mod:`unsgran.numerics.packing`), holds the scratch arrays
 (:class:`unsgran.workspace.Workspace`) and advances a :class:`unsgran.state.State` in place:
-the step only calls kernels and swaps buffers.
+the step only calls kernels and swaps buffers. The passes take the geometry, parameters and
+scratch buffers grouped (:mod:`unsgran.numerics.args`), built here once.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from unsgran.inflow import InflowEdges, hydrographs
 from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import reconstruction_geometry
 from unsgran.numerics import kernels
+from unsgran.numerics.args import Buffers, Geometry, Params
 from unsgran.numerics.options import Numerics
 from unsgran.numerics.packing import boundary_kinds, cell_geometry, edge_order, pack_edges
 from unsgran.physics.earth_pressure import active_passive
@@ -90,11 +92,46 @@ class Stepper:
         start, stop = self.ranges[INFLOW.name]
         if stop > start:
             k_rest = float(active_passive(0.0, model.earth_pressure_params))
+            curves = hydrographs(boundaries, self.boundary_kinds)
             self.inflow = InflowEdges(
-                mesh, packed.perm, start, stop, self.edge_cells, self.cell_edges, self.cgeo, model, k_rest,
-                hydrographs(boundaries, self.boundary_kinds),
-            )  # fmt: skip
+                mesh,
+                packed.perm,
+                start,
+                stop,
+                self.edge_cells,
+                self.cell_edges,
+                self.cgeo,
+                model,
+                k_rest,
+                curves,
+            )
         self.inflow_state = self.inflow.state if self.inflow is not None else np.zeros((0, L.N_INFLOW))
+        # the passes' grouped arguments (unsgran.numerics.args): the arrays above, not copies
+        self.geo = Geometry(
+            cgeo=self.cgeo,
+            egeo=self.egeo,
+            edge_cells=self.edge_cells,
+            cell_edges=self.cell_edges,
+            cell_edge_side=self.cell_edge_side,
+            rgeo=self.rgeo,
+            n_interior=int(self.n_interior),
+            n_wall_end=int(self.n_wall_end),
+        )
+        self.par = Params(
+            h_dry=float(numerics.h_dry),
+            phys=self.phys,
+            rheo_kind=int(self.seams.rheology),
+            rheo=model.rheology_params,
+            epress=model.earth_pressure_params,
+            pore_kind=int(self.seams.pore),
+            pore=model.pore_params,
+            solver=int(self.seams.riemann),
+            second=self.second,
+            fold=float(1.0 - self.phys[L.PH_SOURCE]),  # wave propagation folds gravity into the edges
+            pore_var=bool(model.has_pore_variable),
+        )
+        w = self.work
+        self.buf = Buffers(w.eflux, w.rate, w.balance, w.recon)
 
     @property
     def edge_perm(self) -> np.ndarray:
@@ -104,11 +141,7 @@ class Stepper:
     # -- set-up ---------------------------------------------------------------------------
     def init_primitives(self, state: State) -> None:
         """Compute ``state.prim`` from ``state.q``."""
-        m, s = self.model, self.seams
-        self.kernels.init_primitives(
-            state.q, self.cgeo, self.numerics.h_dry, s.rheology, m.rheology_params, m.earth_pressure_params,
-            s.pore, m.pore_params, state.prim,
-        )  # fmt: skip
+        self.kernels.init_primitives(state.q, self.geo, self.par, state.prim)
 
     def warm_up(self, state: State) -> None:
         """Compile (or load from cache) every kernel by calling each once on ``state`` (an
@@ -130,10 +163,7 @@ class Stepper:
         """Count each cell's quiet steps for the coming step: the passes skip the cells quiet
         long enough (see :mod:`unsgran.numerics.active`)."""
         w = self.work
-        self.n_active = self.kernels.active_sets(
-            q, self.edge_cells, self.cell_edges, self.cell_edge_side, self.n_interior,
-            self.numerics.order, w.quiet, w.held, w.mark,
-        )  # fmt: skip
+        self.n_active = self.kernels.active_sets(q, self.geo, self.numerics.order, w.quiet, w.held, w.mark)
         self.skip = w.quiet if self.n_active < self.mesh.n_cell else w.no_skip
         if self.inflow is not None:  # material enters these cells from outside: never quiet
             w.quiet[self.inflow.wake] = 0
@@ -224,30 +254,18 @@ class Stepper:
     def edges(self, prim: np.ndarray, time: float = 0.0) -> None:
         """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)
         at time ``time`` [s] (that of the inflow edges' outside state)."""
-        k, w, h_dry, solver = self.kernels, self.work, self.numerics.h_dry, self.seams.riemann
-        fold = 1.0 - self.phys[L.PH_SOURCE]  # wave propagation folds gravity into the edges
+        k, w, args = self.kernels, self.work, (prim, self.geo, self.par, self.buf)
         if self.second:
-            k.gradient_pass(
-                prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells, self.egeo, self.rgeo,
-                h_dry, fold, self.model.has_pore_variable, w.recon,
-            )  # fmt: skip
+            k.gradient_pass(*args)
         if self.folds:
-            k.balance_pass(prim, self.cgeo, self.cell_edges, self.cell_edge_side, self.edge_cells,
-                         h_dry, self.skip, w.balance)  # fmt: skip
-        args = (prim, self.cgeo, self.egeo, self.edge_cells)
-        resting_edges = self.edge_kernel(
-            *args, self.n_interior, self.skip, h_dry, self.phys, w.balance, w.recon, self.second, solver,
-            w.eflux, w.rate,
-        )  # fmt: skip
+            k.balance_pass(*args, self.skip)
+        resting_edges = self.edge_kernel(*args, self.skip)
         if self.inflow is not None:
             self.inflow.set(time)
-        needs = {
-            "h_dry": h_dry, "balance": w.balance, "recon": w.recon, "second": self.second, "fold": fold,
-            "inflow_state": self.inflow_state, "solver": solver,
-        }  # fmt: skip
+        needs = {"inflow_state": self.inflow_state}
         for kind, start, stop in self.boundary_passes:  # each kind's pass on its edges
             edge_pass = getattr(k, kind.edge_pass)
-            edge_pass(*args, start, stop, *[needs[n] for n in kind.needs], w.eflux, w.rate)
+            edge_pass(*args, start, stop, *[needs[n] for n in kind.needs])
         self.held_arg = w.no_held
         if resting_edges and self.hold:
             self.release(prim)
@@ -256,12 +274,8 @@ class Stepper:
         """Weigh the resting cells' forces against their static friction and apply the
         outcome (see :mod:`unsgran.numerics.rest`); the cell pass then holds the held ones."""
         k, w = self.kernels, self.work
-        k.rest_pass(
-            prim, self.cgeo, self.egeo, self.edge_cells, self.cell_edges, self.cell_edge_side,
-            self.n_interior, self.n_wall_end, self.numerics.h_dry, self.second, w.recon, w.eflux, w.held,
-            self.skip,
-        )  # fmt: skip
-        k.release_pass(prim, self.edge_cells, self.n_interior, w.held, w.eflux, w.rate, self.skip)
+        k.rest_pass(prim, self.geo, self.par, self.buf, w.held, self.skip)
+        k.release_pass(prim, self.geo, self.buf, w.held, self.skip)
         self.held_arg = w.held
 
     def cell(
@@ -277,12 +291,10 @@ class Stepper:
         """The cell pass over ``dt`` [s] from (q, prim) into (q_new, prim_new), folding the
         start state into the peaks ``h_max`` [m] and ``speed_max`` [m/s] (empty arrays: no
         peaks); returns the number of cells that would go negative."""
-        m, s, w = self.model, self.seams, self.work
+        geo, par, buf, held, skip = self.geo, self.par, self.buf, self.held_arg, self.skip
         return self.kernels.cell_pass(
-            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, w.eflux, w.balance,
-            self.held_arg, dt, self.numerics.h_dry, s.rheology, m.rheology_params, m.earth_pressure_params,
-            s.pore, m.pore_params, self.phys, q_new, prim_new, h_max, speed_max, self.skip,
-        )  # fmt: skip
+            q, prim, geo, par, buf, held, skip, dt, q_new, prim_new, h_max, speed_max
+        )
 
     def drain(
         self, dt: float, q: np.ndarray, prim: np.ndarray, q_new: np.ndarray, prim_new: np.ndarray
@@ -295,34 +307,26 @@ class Stepper:
         the values they have), and the list is made four times as long, up to 8 n_cell +
         16 entries. So the list costs memory only in runs whose drains need it.
         """
-        k, m, s, w = self.kernels, self.model, self.seams, self.work
-        n = k.drain_outflows(
-            q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, self.edge_cells, w.eflux,
-            dt, q_new, w.touched,
-        )  # fmt: skip
+        k, w = self.kernels, self.work
+        n = k.drain_outflows(q, prim, self.geo, w.eflux, dt, q_new, w.touched)
         cells = w.touched[:n]
         if n == len(w.touched):
             cells = np.arange(self.mesh.n_cell, dtype=w.touched.dtype)
             w.touched = np.zeros(min(4 * n, touched_cap(self.mesh.n_cell)), dtype=w.touched.dtype)
-        return k.recompute_cells(
-            cells, q, prim, self.cgeo, self.egeo, self.cell_edges, self.cell_edge_side, w.eflux,
-            w.balance, self.held_arg, dt, self.numerics.h_dry, s.rheology, m.rheology_params,
-            m.earth_pressure_params, s.pore, m.pore_params, self.phys, q_new, prim_new,
-        )  # fmt: skip
+        geo, par, buf = self.geo, self.par, self.buf
+        return k.recompute_cells(cells, q, prim, geo, par, buf, self.held_arg, dt, q_new, prim_new)
 
     def average(self, q: np.ndarray, q2: np.ndarray) -> None:
         """Heun's average of ``q`` and the second stage ``q2`` into the new buffers, which
         hold the first stage (a cell both stages end at rest ends the step at rest)."""
-        m, s, w = self.model, self.seams, self.work
+        w = self.work
         self.kernels.average_states(
-            q, w.q_new, q2, w.div2, self.cgeo, self.numerics.h_dry, s.rheology, m.rheology_params,
-            m.earth_pressure_params, s.pore, m.pore_params, w.q_new, w.prim_new, self.skip,
-        )  # fmt: skip
+            q, w.q_new, q2, w.div2, self.geo, self.par, self.skip, w.q_new, w.prim_new
+        )
 
     def entrain(self, state: State, dt: float) -> None:
         """Erode the bed over ``dt`` [s] (cell-local; entrainment law only)."""
-        m, s = self.model, self.seams
+        ero = self.model.entrainment_params
         self.kernels.entrain_pass(
-            state.q, state.prim, self.cgeo, dt, self.numerics.h_dry, s.rheology, m.rheology_params,
-            m.earth_pressure_params, s.pore, m.pore_params, m.entrainment_params, self.erodible, state.eroded,
-        )  # fmt: skip
+            state.q, state.prim, self.geo, self.par, ero, dt, self.erodible, state.eroded
+        )

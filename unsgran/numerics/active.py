@@ -46,16 +46,19 @@ def quiet_edge(quiet, edge_cells, e):
 
 
 @njit(cache=True, parallel=True)
-def active_sets(q, edge_cells, cell_edges, cell_edge_side, n_interior, rings, quiet, mark, scratch):
+def active_sets(q, geo, rings, quiet, mark, scratch):
     """Update the quiet-step counters for the step about to start from the state ``q``.
 
     q : (n_cell, N_STATE) the state the step starts from.
+    geo : the mesh geometry (:class:`unsgran.numerics.args.Geometry`).
     rings : how far the set reaches out from the material (1 at order 1, 2 at order 2).
     quiet : (n_cell,) uint8, steps each cell has been quiet in a row, capped at
         QUIET_STEPS (set to 0 to force a cell's update, e.g. after its state was set).
     mark, scratch : (n_cell,) uint8 scratch (each ring reads one and writes the other).
     Returns the number of active (not skipped) cells.
     """
+    edge_cells, cell_edges, cell_edge_side = geo.edge_cells, geo.cell_edges, geo.cell_edge_side
+    n_interior = geo.n_interior
     n_cell = q.shape[0]
     n_marked = 0
     for c in prange(n_cell):

@@ -27,8 +27,11 @@ from unsgran.numerics.gradient import ROUND_OFF
 
 
 @njit(cache=True, parallel=True)
-def balance_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, quiet, balance):
-    """Write alpha [-] of every cell but the quiet ones into ``balance`` (n_cell,)."""
+def balance_pass(prim, geo, par, buf, quiet):
+    """Write alpha [-] of every cell but the quiet ones into ``buf.balance`` (n_cell,)."""
+    cgeo, edge_cells, cell_edges = geo.cgeo, geo.edge_cells, geo.cell_edges
+    cell_edge_side = geo.cell_edge_side
+    h_dry, balance = par.h_dry, buf.balance
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)

@@ -90,9 +90,8 @@ def wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un_e, ut_e, p_e, s
 
 
 @njit(cache=True, error_model="numpy")  # few edges: a parallel section would cost more than it saves
-def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, second, fold, solver, eflux,
-              rate):  # fmt: skip
-    """Reflective (wall) boundary edges (:func:`wall_side`).
+def wall_pass(prim, geo, par, buf, start, stop):
+    """Reflective (wall) boundary edges [start, stop) (:func:`wall_side`).
 
     The cell's state at the wall: at second order its reconstructed midpoint state with
     the source of the half cell between the centroid and the wall (``fold`` = 1, wave
@@ -108,6 +107,9 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, 
     feels its whole weight along the bed (without the half cell's share the
     cells along the wall are pushed sideways and the layer takes a thickness pattern).
     """
+    cgeo, egeo, edge_cells = geo.cgeo, geo.egeo, geo.edge_cells
+    h_dry, second, fold, solver = par.h_dry, par.second, par.fold, par.solver
+    balance, recon, eflux, rate = buf.balance, buf.recon, buf.eflux, buf.rate
     for e in range(start, stop):
         c = edge_cells[e, 0]
         h = prim[c, P_H]
@@ -130,8 +132,8 @@ def wall_pass(prim, cgeo, egeo, edge_cells, start, stop, h_dry, balance, recon, 
 
 
 @njit(cache=True, error_model="numpy")  # few edges: a parallel section would cost more than it saves
-def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, solver, eflux, rate):
-    """Open (free outflow) boundary edges: the outside repeats the inside state, so the
+def open_pass(prim, geo, par, buf, start, stop):
+    """Open (free outflow) boundary edges [start, stop): the outside repeats the inside state, so the
     cell's own flux leaves; where the flow points inwards nothing may enter (a wall, with
     the same source).
 
@@ -141,6 +143,8 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, solver, eflux, ra
     without it the outlet cells feel only part of their downslope gravity and the
     flow piles up at the outlet.
     """
+    cgeo, egeo, edge_cells = geo.cgeo, geo.egeo, geo.edge_cells
+    fold, solver, eflux, rate = par.fold, par.solver, buf.eflux, buf.rate
     for e in prange(start, stop):
         c = edge_cells[e, 0]
         h = prim[c, P_H]
@@ -171,8 +175,8 @@ def open_pass(prim, cgeo, egeo, edge_cells, start, stop, fold, solver, eflux, ra
 
 
 @njit(cache=True, error_model="numpy")  # few edges: a parallel section would cost more than it saves
-def inflow_pass(prim, cgeo, egeo, edge_cells, start, stop, inflow_state, fold, solver, eflux, rate):
-    """Inflow boundary edges: the Riemann problem between the cell's state and the state
+def inflow_pass(prim, geo, par, buf, start, stop, inflow_state):
+    """Inflow boundary edges [start, stop): the Riemann problem between the cell's state and the state
     outside, ``inflow_state[e - start]`` (thickness, velocity along the outward normal,
     pore variable, pressure coefficient: ``IN_*`` in :mod:`unsgran.layout`; no velocity
     along the edge), which the stepper sets from the hydrograph at the stage's time.
@@ -192,6 +196,8 @@ def inflow_pass(prim, cgeo, egeo, edge_cells, start, stop, inflow_state, fold, s
     hydrograph runs, also where nothing enters yet: a step from a dry domain is then as
     short as the inflow to come allows, not the whole time to the next output.
     """
+    cgeo, egeo, edge_cells = geo.cgeo, geo.egeo, geo.edge_cells
+    fold, solver, eflux, rate = par.fold, par.solver, buf.eflux, buf.rate
     for e in range(start, stop):
         c = edge_cells[e, 0]
         i = e - start

@@ -58,10 +58,7 @@ DIV_ROUND_OFF = 1e-12
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def cell_pass(
-    q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo_kind, rheo, epress,
-    pore_kind, pore, phys, q_new, prim_new, h_max, speed_max, quiet,
-):  # fmt: skip
+def cell_pass(q, prim, geo, par, buf, held, quiet, dt, q_new, prim_new, h_max, speed_max):
     """Advance every cell but the quiet ones (see :func:`update_cell`,
     :mod:`unsgran.numerics.active`); returns the number of bad cells.
 
@@ -69,6 +66,11 @@ def cell_pass(
     peak thickness and speed ``h_max``, ``speed_max`` (n_cell,); pass empty arrays for a
     stage whose start state is not recorded (the intermediate stage of order 2).
     """
+    cgeo, egeo = geo.cgeo, geo.egeo
+    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
+    h_dry, phys, rheo_kind, rheo, epress = par.h_dry, par.phys, par.rheo_kind, par.rheo, par.epress
+    pore_kind, pore = par.pore_kind, par.pore
+    eflux, balance = buf.eflux, buf.balance
     n_cell = q.shape[0]
     record = h_max.shape[0] == n_cell and speed_max.shape[0] == n_cell
     bad = 0
@@ -91,11 +93,13 @@ def cell_pass(
 
 
 @njit(cache=True, error_model="numpy")
-def recompute_cells(
-    cells, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo_kind, rheo,
-    epress, pore_kind, pore, phys, q_new, prim_new,
-):  # fmt: skip
+def recompute_cells(cells, q, prim, geo, par, buf, held, dt, q_new, prim_new):
     """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
+    cgeo, egeo = geo.cgeo, geo.egeo
+    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
+    h_dry, phys, rheo_kind, rheo, epress = par.h_dry, par.phys, par.rheo_kind, par.rheo, par.epress
+    pore_kind, pore = par.pore_kind, par.pore
+    eflux, balance = buf.eflux, buf.balance
     bad = 0
     for i in range(len(cells)):
         bad += update_cell(
@@ -266,8 +270,7 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epre
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def average_states(q, q1, q2, div2, cgeo, h_dry, rheo_kind, rheo, epress, pore_kind, pore, q_new, prim_new,
-                   quiet):  # fmt: skip
+def average_states(q, q1, q2, div2, geo, par, quiet, q_new, prim_new):
     """Heun's final stage of every cell but the quiet ones: q_new = (q + q2) / 2, with
     primitives; the earth-pressure coefficient from stage 2's velocity divergence ``div2``
     (n_cell, 1) [1/s]. ``q1`` is stage 1's state (it may be the same array as q_new).
@@ -280,6 +283,9 @@ def average_states(q, q1, q2, div2, cgeo, h_dry, rheo_kind, rheo, epress, pore_k
     would carry the moving scheme's mass fluxes: a deposit crept on at millimetres of
     thickness per step with velocities of 1e-36 m/s.
     """
+    cgeo = geo.cgeo
+    h_dry, rheo_kind, rheo, epress = par.h_dry, par.rheo_kind, par.rheo, par.epress
+    pore_kind, pore = par.pore_kind, par.pore
     n_cell = q.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
@@ -306,8 +312,11 @@ def average_states(q, q1, q2, div2, cgeo, h_dry, rheo_kind, rheo, epress, pore_k
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def init_primitives(q, cgeo, h_dry, rheo_kind, rheo, epress, pore_kind, pore, prim):
+def init_primitives(q, geo, par, prim):
     """Primitives of a state (at the start of a run; divergence taken as 0)."""
+    cgeo = geo.cgeo
+    h_dry, rheo_kind, rheo, epress = par.h_dry, par.rheo_kind, par.rheo, par.epress
+    pore_kind, pore = par.pore_kind, par.pore
     for c in prange(q.shape[0]):
         set_primitives(
             prim,
@@ -328,7 +337,7 @@ def init_primitives(q, cgeo, h_dry, rheo_kind, rheo, epress, pore_kind, pore, pr
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def entrain_pass(q, prim, cgeo, dt, h_dry, rheo_kind, rheo, epress, pore_kind, pore, ero, erodible, eroded):
+def entrain_pass(q, prim, geo, par, ero, dt, erodible, eroded):
     """Entrain erodible bed into every wet, moving cell over a step dt [s], in place.
 
     The depth dt * rate (:func:`unsgran.physics.entrainment.erosion_rate`, from the basal
@@ -336,8 +345,12 @@ def entrain_pass(q, prim, cgeo, dt, h_dry, rheo_kind, rheo, epress, pore_kind, p
     cell's erodible depth ``erodible`` [m]; ``eroded`` [m] accumulates it. The entrained
     material joins the flow at rest: h grows, the momentum stays (so the flow slows), the
     pore variable keeps its specific value. The bed itself does not move
-    (docs/entrainment.md). Runs after a whole step, on an accepted state.
+    (docs/entrainment.md). Runs after a whole step, on an accepted state; ``ero`` holds
+    the entrainment law's parameters (:mod:`unsgran.physics.entrainment`).
     """
+    cgeo = geo.cgeo
+    h_dry, rheo_kind, rheo, epress = par.h_dry, par.rheo_kind, par.rheo, par.epress
+    pore_kind, pore = par.pore_kind, par.pore
     n_cell = q.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
@@ -375,7 +388,7 @@ def entrain_pass(q, prim, cgeo, dt, h_dry, rheo_kind, rheo, epress, pore_kind, p
 
 
 @njit(cache=True, error_model="numpy")
-def drain_outflows(q, prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, eflux, dt, q_new, touched):
+def drain_outflows(q, prim, geo, eflux, dt, q_new, touched):
     """Scale down the outflows of every cell that would empty below zero in this step.
 
     Each such cell keeps exactly what it has plus its inflow; the flux it no longer sends
@@ -389,6 +402,9 @@ def drain_outflows(q, prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, 
     whose fluxes changed into ``touched`` (with repeats) and returns how many entries it
     wrote.
     """
+    cgeo, egeo = geo.cgeo, geo.egeo
+    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
+    edge_cells = geo.edge_cells
     n_cell = q.shape[0]
     stack = [c for c in range(n_cell) if not q_new[c, H] >= 0.0]
     n_touched = 0

@@ -24,12 +24,14 @@ from unsgran.numerics.riemann import H_EPS
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, balance, recon, second, solver,
-                 eflux, rate):  # fmt: skip
+def edge_pass_wp(prim, geo, par, buf, quiet):
     """Wave-propagation edge pass over the interior edges but those between two quiet cells
     (see :func:`wp_edge`, :mod:`unsgran.numerics.active`); returns the number of resting
     edges (:func:`unsgran.numerics.rest.is_resting_edge`; 0: the rest and release passes
-    have nothing to do)."""
+    have nothing to do). ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`."""
+    cgeo, egeo, edge_cells, n_interior = geo.cgeo, geo.egeo, geo.edge_cells, geo.n_interior
+    h_dry, phys, second, solver = par.h_dry, par.phys, par.second, par.solver
+    balance, recon, eflux, rate = buf.balance, buf.recon, buf.eflux, buf.rate
     resting = 0
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
@@ -45,11 +47,13 @@ def edge_pass_wp(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, b
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def edge_pass_fs(prim, cgeo, egeo, edge_cells, n_interior, quiet, h_dry, phys, balance, recon, second, solver,
-                 eflux, rate):  # fmt: skip
+def edge_pass_fs(prim, geo, par, buf, quiet):
     """Fractional-step edge pass over the interior edges but those between two quiet cells:
     the homogeneous HLLC/HLL flux (``balance`` is not used). Returns 0 (no edge is weighed
     at rest: the explicit friction of the cell pass holds)."""
+    cgeo, egeo, edge_cells, n_interior = geo.cgeo, geo.egeo, geo.edge_cells, geo.n_interior
+    h_dry, phys, second, solver = par.h_dry, par.phys, par.second, par.solver
+    recon, eflux, rate = buf.recon, buf.eflux, buf.rate
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
         for e in range(start, stop):

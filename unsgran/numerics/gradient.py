@@ -36,7 +36,7 @@ ROUND_OFF = 8 * 2.2e-16
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, pore, recon):
+def gradient_pass(prim, geo, par, buf):
     """Limited linear reconstruction of every wet cell at the midpoints of its edges.
 
     Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell;
@@ -47,13 +47,17 @@ def gradient_pass(prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo
     :mod:`unsgran.layout`): the thickness h_e = eta_e - Phi_e / kg [m] (negative
     where the reconstruction is not admissible; the edge then stays first order), the
     normal (left -> right) and tangential velocity [m/s] and the pore variable. The free-
-    surface head eta = h + Phi/kg is reconstructed (``fold`` = 1, wave propagation; a lake
+    surface head eta = h + Phi/kg is reconstructed (``par.fold`` = 1, wave propagation; a lake
     at rest, eta constant, gives equal states on both sides) where the thickness it gives
     stays within the local range (:func:`hydrostatic_fits`), else h itself, as always at
-    fold = 0 (fractional step). ``pore`` False: the material has no pore variable (it is 0
+    fold = 0 (fractional step). ``par.pore_var`` False: the material has no pore variable (it is 0
     everywhere), which is then not reconstructed. Dry cells write nothing (their edges stay
     first order).
     """
+    cgeo, egeo = geo.cgeo, geo.egeo
+    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
+    edge_cells, rgeo = geo.edge_cells, geo.rgeo
+    h_dry, fold, pore, recon = par.h_dry, par.fold, par.pore_var, buf.recon
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)

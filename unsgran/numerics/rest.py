@@ -83,10 +83,14 @@ def is_resting_edge(prim, edge_cells, n_interior, e):
 
 
 @njit(cache=True, parallel=True)
-def rest_pass(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry, second,
-              recon, eflux, held, quiet):  # fmt: skip
+def rest_pass(prim, geo, par, buf, held, quiet):
     """Which cells their static friction holds (``held`` (n_cell,) uint8: 1 held, 0 not;
-    see :func:`rest_held`); quiet cells are skipped (:mod:`unsgran.numerics.active`)."""
+    see :func:`rest_held`); quiet cells are skipped (:mod:`unsgran.numerics.active`).
+    ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`."""
+    cgeo, egeo = geo.cgeo, geo.egeo
+    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
+    edge_cells, n_interior, n_wall_end = geo.edge_cells, geo.n_interior, geo.n_wall_end
+    h_dry, second, recon, eflux = par.h_dry, par.second, buf.recon, buf.eflux
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
@@ -219,7 +223,7 @@ def rest_fluctuation(prim, egeo, edge_cells, eflux, e, side):
 
 
 @njit(cache=True, parallel=True)
-def release_pass(prim, edge_cells, n_interior, held, eflux, rate, quiet):
+def release_pass(prim, geo, buf, held, quiet):
     """Apply the rest test's outcome to the edges (the cell pass zeroes the momentum of
     the held cells).
 
@@ -227,6 +231,7 @@ def release_pass(prim, edge_cells, n_interior, held, eflux, rate, quiet):
     not creep); where each side is held or dry, the edge carries nothing at all, not even
     a wave speed, so a body at rest does not limit the time step. Boundary edges of held
     cells carry nothing either."""
+    edge_cells, n_interior, eflux, rate = geo.edge_cells, geo.n_interior, buf.eflux, buf.rate
     n_edge = edge_cells.shape[0]
     for b in prange(n_blocks(n_edge)):
         start, stop = block(b, n_edge)

@@ -1,0 +1,88 @@
+"""The grouped arguments of the passes: the static geometry, the parameters and the
+scratch buffers of a run, each one NamedTuple of arrays and numbers.
+
+A pass takes the state it works on (``q``, ``prim``, the new buffers), these three groups
+and the few arguments that change from call to call (the step ``dt``, the quiet counts,
+the held cells, a range of edges). The :class:`unsgran.stepper.Stepper` builds the groups
+once, of its own arrays (no copies). Numba types a NamedTuple by its class and its
+fields' types, so a pass compiles once per run configuration, as with separate
+arguments, and loads from Numba's on-disk cache in a new process.
+
+A pass takes the fields it needs out of the tuples before its parallel loop and hands
+plain arrays to the per-cell and per-edge functions it inlines, which keep their array
+arguments. Two things measured on Numba 0.68 make it so: per-item functions that read
+the fields inside the loop made the first-order step about 15 % slower (50k triangles, one
+thread; benchmarks/results/2026-12-24-grouped-args.md), and a write through a field
+inside a ``prange`` loop (``buf.rate[e] = ...``) was lost (the edge rates stayed 0).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Geometry(NamedTuple):
+    """The static geometry the passes read, in the solver's edge order
+    (:mod:`unsgran.numerics.packing`, :mod:`unsgran.layout`).
+
+    cgeo : (n_cell, N_CGEO) cell geometry; egeo : (n_edge, N_EGEO) edge geometry;
+    edge_cells : (n_edge, 2) left and right cell of each edge (-1: none);
+    cell_edges, cell_edge_side : (n_cell, 3) each cell's edges and its side of them
+    (0 left, 1 right); rgeo : (n_cell, 3, N_RGEO) the order-2 reconstruction geometry
+    (a placeholder row at order 1); n_interior : edges [0, n_interior) are interior;
+    n_wall_end : edges [n_interior, n_wall_end) are walls.
+    """
+
+    cgeo: np.ndarray
+    egeo: np.ndarray
+    edge_cells: np.ndarray
+    cell_edges: np.ndarray
+    cell_edge_side: np.ndarray
+    rgeo: np.ndarray
+    n_interior: int
+    n_wall_end: int
+
+
+class Params(NamedTuple):
+    """The parameters of a run the passes read.
+
+    h_dry : thickness [m] below which a cell carries no momentum; phys : (N_PHYS,) the
+    physical parameters (:mod:`unsgran.layout`, ``PH_*``); rheo_kind, rheo : the basal
+    rheology's kind and parameters (:mod:`unsgran.physics.rheology`); epress : the
+    earth-pressure parameters (:func:`unsgran.physics.earth_pressure.active_passive`);
+    pore_kind, pore : the pore-pressure closure's kind and parameters
+    (:mod:`unsgran.physics.pore`); solver : the Riemann solver's kind
+    (:data:`unsgran.numerics.riemann.SOLVERS`); second : order 2 (the edges read the
+    reconstruction); fold : 1 - phys[PH_SOURCE], the share of gravity the edges carry
+    (1 wave propagation, 0 fractional step); pore_var : the model carries a pore variable.
+    """
+
+    h_dry: float
+    phys: np.ndarray
+    rheo_kind: int
+    rheo: np.ndarray
+    epress: np.ndarray
+    pore_kind: int
+    pore: np.ndarray
+    solver: int
+    second: bool
+    fold: float
+    pore_var: bool
+
+
+class Buffers(NamedTuple):
+    """The scratch arrays the passes write and read back within a step
+    (:class:`unsgran.workspace.Workspace`).
+
+    eflux : (n_edge, N_EFLUX) the edge passes' fluxes; rate : (n_edge,) [1/s] their wave
+    speeds over the cell inradius; balance : (n_cell,) the hydrostatic fraction of each
+    cell; recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at
+    order 1).
+    """
+
+    eflux: np.ndarray
+    rate: np.ndarray
+    balance: np.ndarray
+    recon: np.ndarray
