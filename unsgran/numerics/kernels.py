@@ -1,11 +1,12 @@
 """The passes of one time step, by name: the Numba kernels the stepper calls.
 
 Each pass is an ordinary ``@njit(cache=True)`` function of the module that holds it; this
-module only gathers them. The plug-in seams are integer kinds, chosen once per run by the
-stepper and passed as arguments: ``solver`` (the Riemann solver,
-:data:`unsgran.numerics.riemann.SOLVERS`) to the edge passes, ``rheo_kind`` (the basal
-rheology, :mod:`unsgran.physics.rheology`) and ``pore_kind`` (the pore-pressure closure,
-:mod:`unsgran.physics.pore`) to the cell passes; the earth-pressure law is one function
+module only gathers them. A pass takes the geometry, the parameters and the scratch buffers
+grouped (``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`). The plug-in seams are
+integer kinds in ``par``, chosen once per run by the stepper: ``solver`` (the Riemann
+solver, :data:`unsgran.numerics.riemann.SOLVERS`) for the edge passes, ``rheo_kind`` (the
+basal rheology, :mod:`unsgran.physics.rheology`) and ``pore_kind`` (the pore-pressure
+closure, :mod:`unsgran.physics.pore`) for the cell passes; the earth-pressure law is one function
 (:func:`unsgran.physics.earth_pressure.active_passive`). Inside the passes small
 ``inline="always"`` dispatchers (:func:`~unsgran.numerics.riemann.riemann`,
 :func:`~unsgran.physics.rheology.basal_stress`, :func:`~unsgran.physics.pore.pore_ratio`,
