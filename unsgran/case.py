@@ -60,10 +60,13 @@ def _one_of(*choices: str) -> Callable[[Any], str | None]:
     return check
 
 
-def _registered(names: Callable[[], tuple[str, ...]]) -> Callable[[Any], str | None]:
-    """:func:`_one_of` the names of a plug-in registry, read from it when a case is checked
-    (``names()`` imports it: the physics modules import Numba, which this module does not,
-    so that reading a case stays fast)."""
+def _registered(registry: str) -> Callable[[Any], str | None]:
+    """:func:`_one_of` the names of the physics registry ``registry`` (a key of
+    :func:`_physics_registry`), read from it when a case is checked: the physics modules
+    import Numba, which this module does not, so that reading a case stays fast."""
+
+    def names() -> tuple[str, ...]:
+        return tuple(_physics_registry(registry))
 
     def check(v):
         return None if v in names() else f"one of {list(names())}"
@@ -78,40 +81,19 @@ def choices_of(key: Key) -> tuple:
     return tuple(choices() if callable(choices) else choices)
 
 
-def _material_models() -> tuple[str, ...]:
-    from unsgran.physics.model import MODELS
+def _physics_registry(registry: str):
+    """The plug-in registry of :mod:`unsgran.physics` whose names a [material] or
+    [entrainment] key chooses from."""
+    from unsgran.physics import entrainment, model, rheology
 
-    return tuple(MODELS)
-
-
-def _earth_pressures() -> tuple[str, ...]:
-    from unsgran.physics.model import EARTH_PRESSURES
-
-    return EARTH_PRESSURES
-
-
-def _pore_transports() -> tuple[str, ...]:
-    from unsgran.physics.model import PORE_TRANSPORTS
-
-    return PORE_TRANSPORTS
-
-
-def _presets() -> tuple[str, ...]:
-    from unsgran.physics.model import PRESETS
-
-    return tuple(PRESETS)
-
-
-def _rheologies() -> tuple[str, ...]:
-    from unsgran.physics.rheology import RHEOLOGIES
-
-    return tuple(RHEOLOGIES)
-
-
-def _entrainment_laws() -> tuple[str, ...]:
-    from unsgran.physics.entrainment import LAWS
-
-    return tuple(LAWS)
+    return {
+        "models": model.MODELS,
+        "presets": model.PRESETS,
+        "earth_pressures": model.EARTH_PRESSURES,
+        "pore_transports": model.PORE_TRANSPORTS,
+        "rheologies": rheology.RHEOLOGIES,
+        "entrainment_laws": entrainment.LAWS,
+    }[registry]
 
 
 def _default_density() -> float:
@@ -210,12 +192,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
     },
     "material": {
-        "model": Key((str,), "savage-hutter", "material model", _registered(_material_models)),
-        "preset": Key((str,), None, "fill in the paper's Table 1", _registered(_presets)),
+        "model": Key((str,), "savage-hutter", "material model", _registered("models")),
+        "preset": Key((str,), None, "fill in the paper's Table 1", _registered("presets")),
         "phi_bed": Key(NUM, None, "basal friction angle [deg] (required without a preset)", _angle),
         "phi_int": Key(NUM, None, "internal friction angle [deg] (default: phi_bed)", _angle),
         "earth_pressure": Key(
-            (str,), "hydrostatic", "earth-pressure coefficient", _registered(_earth_pressures)
+            (str,), "hydrostatic", "earth-pressure coefficient", _registered("earth_pressures")
         ),
         "earth_pressure_rate": Key(
             NUM,
@@ -235,7 +217,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             (int, float, str), None, "initial lambda = p_b / (rho g_n h), a number or a raster file"
         ),
         "pore_pressure_transport": Key(
-            (str,), None, "conserved pore variable: h p_b or h lambda", _registered(_pore_transports)
+            (str,), None, "conserved pore variable: h p_b or h lambda", _registered("pore_transports")
         ),
         "max_pore_pressure_ratio": Key(NUM, None, "upper clip of lambda, < 1", _fraction),
         # Basal rheology (docs/rheology.md):
@@ -243,7 +225,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             (str,),
             None,
             "basal rheology (default coulomb, with phi_bed)",
-            _registered(_rheologies),
+            _registered("rheologies"),
         ),
         "voellmy_mu": Key(NUM, None, "Voellmy Coulomb coefficient mu [-]", _non_negative),
         "voellmy_xi": Key(NUM, None, "Voellmy turbulence coefficient xi [m/s^2]", _positive),
@@ -259,7 +241,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "erodible bed depth [m], a number or a raster file sampled at cell centroids",
             _non_negative_depth,
         ),
-        "law": Key((str,), None, "entrainment law", _registered(_entrainment_laws)),
+        "law": Key((str,), None, "entrainment law", _registered("entrainment_laws")),
         "rate": Key(NUM, None, "constant: erosion rate [m/s]", _positive),
         "erosion_energy": Key(NUM, None, "shear-threshold: specific erosion energy e_b [J/kg]", _positive),
         "critical_stress": Key(
