@@ -18,7 +18,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "unsgran"
 #: imports nothing of unsgran when it is imported (checked below).
 LAYERS: list[tuple[str, ...]] = [
     ("errors",),
-    ("layout", "_extras", "argtypes", "progress", "exact", "boundary_kinds", "hydrograph"),
+    ("layout", "_extras", "argtypes", "progress", "exact", "boundary_kinds", "hydrograph", "jit"),
     ("mesh", "physics", "terrain"),
     ("numerics", "case", "initial", "state", "workspace", "diagnose", "inflow"),
     ("stepper", "recorder"),

@@ -23,13 +23,14 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from unsgran.jit import per_item
 from unsgran.layout import H
 
 #: A cell is skipped after this many quiet steps in a row (see the module docstring).
 QUIET_STEPS = 3
 
 
-@njit(cache=True, inline="always")
+@per_item
 def is_quiet(quiet, c):
     """True if cell c has been quiet long enough for the passes to skip it. An empty
     ``quiet`` array: no cell is skipped (a loop-invariant test the compiler takes out of
@@ -37,7 +38,7 @@ def is_quiet(quiet, c):
     return quiet.shape[0] != 0 and quiet[c] >= QUIET_STEPS
 
 
-@njit(cache=True, inline="always")
+@per_item
 def quiet_edge(quiet, edge_cells, e):
     """True if both cells of interior edge e are skipped (its fluxes are zero)."""
     if quiet.shape[0] == 0:

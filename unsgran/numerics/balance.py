@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from unsgran.jit import per_item
 from unsgran.layout import P_H, P_KG
 from unsgran.numerics.active import is_quiet
 from unsgran.numerics.blocks import block, n_blocks
@@ -41,7 +42,7 @@ def balance_pass(prim, geo, par, buf, quiet):
             balance[c] = hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c)
 
 
-@njit(cache=True, inline="always")
+@per_item
 def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c):
     """alpha of cell c (see the module docstring) over its neighbours thicker than h_dry
     [m]; 1 for a cell not thicker than h_dry itself.

@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from unsgran.jit import per_item
 
 # Items (edges or cells) per block, and blocks per group.
 BLOCK = 256
 SPREAD = 16
 
 
-@njit(cache=True, inline="always")
+@per_item
 def n_blocks(n):
     """Iterations of a load-balanced parallel loop over n items: ``for b in prange(n_blocks(n))``,
     each iteration covering the items :func:`block` gives it.
@@ -26,7 +27,7 @@ def n_blocks(n):
     return SPREAD * ((n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK))
 
 
-@njit(cache=True, inline="always")
+@per_item
 def block(b, n):
     """Items [start, stop) of iteration b of a loop over ``n_blocks(n)`` blocks of n items.
 

@@ -8,6 +8,7 @@ import math
 
 from numba import njit, prange
 
+from unsgran.jit import per_item
 from unsgran.layout import (
     C_INRAD,
     E_LEN,
@@ -51,7 +52,7 @@ from unsgran.numerics.frame import from_edge, to_edge, zero_edge
 from unsgran.numerics.riemann import H_EPS, physical_flux, riemann
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def wall_side(eflux, rate, e, c, side, prim, cgeo, egeo, h_e, un_e, ut_e, p_e, source, rate_scale, solver):
     """Cell c, on ``side`` of edge e, against a wall there (mirror ghost state): its
     fluctuation F(q_e, q_e mirrored) - f(q_c) + s_c, with q_e = (h_e, un_e, ut_e, p_e)

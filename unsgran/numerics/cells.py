@@ -8,6 +8,7 @@ import math
 
 from numba import njit, prange
 
+from unsgran.jit import per_item
 from unsgran.layout import (
     C_AREA,
     C_GN,
@@ -109,7 +110,7 @@ def recompute_cells(cells, q, prim, geo, par, buf, held, dt, q_new, prim_new):
     return bad
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def update_cell(
     c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo_kind, rheo,
     epress, pore_kind, pore, phys, q_new, prim_new,
@@ -218,7 +219,7 @@ def update_cell(
     return 1
 
 
-@njit(cache=True, inline="always")
+@per_item
 def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, sin_phi_int):
     """Cross-slope internal friction of eqs. (3)-(4) in the cell frame [m^2/s^2].
 
@@ -252,7 +253,7 @@ def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_ear
     return f1, f2
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore):
     """Velocity, pore variable, pressure coefficient and static friction capacity of a cell
     (``rheo_kind``, ``pore_kind``: the kinds of the rheology and of the pore closure)."""

@@ -10,8 +10,7 @@ between the centroid and the edge; first order takes the balanced edge states of
 
 from __future__ import annotations
 
-from numba import njit
-
+from unsgran.jit import per_item
 from unsgran.layout import (
     C_B,
     C_GN,
@@ -52,7 +51,7 @@ from unsgran.numerics.frame import from_edge, to_edge
 from unsgran.numerics.riemann import physical_flux, riemann
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, solver, eflux, rate):
     """First-order edge of the fractional-step scheme: the homogeneous Riemann problem
     between the two centroid states (``solver``: the Riemann solver's kind,
@@ -83,27 +82,27 @@ def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, solver, eflux, rate
     )  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@per_item
 def cell_potential(cgeo, c):
     """Potential Phi_c = g z_c + g_n b_c [m^2/s^2] of the centroid of cell c."""
     return cgeo[c, C_PHI] + cgeo[c, C_GN] * cgeo[c, C_B]
 
 
-@njit(cache=True, inline="always")
+@per_item
 def edge_potential(cgeo, egeo, c, e):
     """Potential Phi_e = g z_e + g_n b_e [m^2/s^2] of the midpoint of edge e, with the
     normal gravity of cell c."""
     return egeo[e, E_PHI] + cgeo[c, C_GN] * egeo[e, E_B]
 
 
-@njit(cache=True, inline="always")
+@per_item
 def half_cell_source(c, e, h, h_e, cgeo, egeo, fold):
     """Source of the half cell from the centroid of c to the midpoint of edge e, along the
     edge normal: (h_c + h_e)/2 (Phi_e - Phi_c) [m^3/s^2], Phi = g z + g_n b (0 if fold = 0)."""
     return 0.5 * (h + h_e) * fold * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))
 
 
-@njit(cache=True, inline="always")
+@per_item
 def balanced_state(prim, cgeo, egeo, balance, c, e, phi_star):
     """(h_e, s_c): cell c's first-order thickness at edge e [m] and the source of its half
     cell [m^3/s^2] along the outward normal, for the wave-propagation scheme.
@@ -134,7 +133,7 @@ def balanced_state(prim, cgeo, egeo, balance, c, e, phi_star):
     return h_e, source
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def balanced_states(e, prim, cgeo, egeo, edge_cells, balance):
     """First-order wave-propagation edge states: the balanced edge thickness and half-cell
     source of each side (:func:`balanced_state`) with the centroid velocities and pore
@@ -150,14 +149,14 @@ def balanced_states(e, prim, cgeo, egeo, edge_cells, balance):
     return hle, unl, utl, prim[left, P_P], sl, hre, unr, utr, prim[right, P_P], sr
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def admissible(e, recon):
     """True if both sides' reconstructed thickness at edge e is admissible (not negative);
     otherwise the edge falls back to first order."""
     return not (recon[e, 0, RE_H] < 0.0 or recon[e, 1, RE_H] < 0.0)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, fold):
     """Second-order edge states: the reconstructed midpoint states of both sides (from the
     gradient pass, ``recon``, see :func:`gradient_pass`) with the sources of the half cells
@@ -176,7 +175,7 @@ def reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, fold):
     )  # fmt: skip
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def midpoint_edge(
     e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unle, utle, ple, sl, hre, unre, utre, pre, sr,
     solver, eflux, rate,
@@ -223,7 +222,7 @@ def midpoint_edge(
     )  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@per_item
 def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, nl1, nl2, nr1, nr2):
     ml1, ml2 = from_edge(am_n, am_t, nl1, nl2)
     mr1, mr2 = from_edge(ap_n, ap_t, nr1, nr2)
@@ -235,13 +234,13 @@ def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, n
     eflux[e, F_MR2] = length * mr2
 
 
-@njit(cache=True, inline="always")
+@per_item
 def driving_stress(prim, cgeo, c):
     """g_n h (1 - lambda) [m^2/s^2]: the effective normal stress per density without curvature."""
     return cgeo[c, C_GN] * prim[c, P_H] * (1.0 - prim[c, P_LAM])
 
 
-@njit(cache=True, inline="always")
+@per_item
 def finish_edge(
     eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, dist,
     unl, utl, unr, utr, nl1, nl2, nr1, nr2, wave_rate, rate_scale,
@@ -272,7 +271,7 @@ def finish_edge(
     rate[e] = wave_rate
 
 
-@njit(cache=True, inline="always")
+@per_item
 def blocked(h, un, wet, dry, cgeo):
     """True if the wet cell's free-surface head (plus its velocity head towards the dry
     cell) stays below the dry cell's bed, so its material cannot enter it."""

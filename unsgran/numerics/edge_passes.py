@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from unsgran.jit import per_item
 from unsgran.layout import C_INRAD, E_NL1, E_NL2, E_NR1, E_NR2, P_H, P_P, P_U1, P_U2
 from unsgran.numerics.active import quiet_edge
 from unsgran.numerics.blocks import block, n_blocks
@@ -77,7 +78,7 @@ def edge_pass_fs(prim, geo, par, buf, quiet):
     return 0
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, solver, eflux, rate):
     """One interior edge of the wave-propagation scheme; returns 1 for a resting edge
     (:func:`unsgran.numerics.rest.is_resting_edge`), else 0.
@@ -133,7 +134,7 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
     return resting
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@per_item
 def emerged_wall(e, c, side, un, ut, prim, cgeo, egeo, balance, second, rate_scale, solver, eflux, rate):
     """Interior edge e as a wall to the wet cell c on ``side`` (un, ut [m/s]: its velocity
     along its outward normal and the tangent), its dry neighbour's bed out of reach."""

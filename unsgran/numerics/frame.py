@@ -2,22 +2,22 @@
 
 from __future__ import annotations
 
-from numba import njit
+from unsgran.jit import per_item
 
 
-@njit(cache=True, inline="always")
+@per_item
 def to_edge(u1, u2, n1, n2):
     """Cell-frame velocity -> (normal, tangential) components for edge normal (n1, n2)."""
     return u1 * n1 + u2 * n2, -u1 * n2 + u2 * n1
 
 
-@njit(cache=True, inline="always")
+@per_item
 def from_edge(vn, vt, n1, n2):
     """(normal, tangential) components -> cell-frame components."""
     return vn * n1 - vt * n2, vn * n2 + vt * n1
 
 
-@njit(cache=True, inline="always")
+@per_item
 def zero_edge(eflux, rate, e):
     """Edge e carries nothing: every flux and its rate are 0."""
     for j in range(eflux.shape[1]):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from unsgran.jit import per_item
 from unsgran.layout import (
     E_NL1,
     E_NL2,
@@ -69,7 +70,7 @@ def gradient_pass(prim, geo, par, buf):
                 )  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@per_item
 def reconstruct_cell(
     c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, pore, recon
 ):
@@ -181,7 +182,7 @@ def reconstruct_cell(
         recon[e, side, RE_P] = own3 + g30 * d1 + g31 * d2
 
 
-@njit(cache=True, inline="always")
+@per_item
 def hydrostatic_fits(c, rgeo, own0, ge1, ge2, pe0, pe1, pe2, lo_h, hi_h, lo_phi, hi_phi, dry):
     """True if the head reconstruction (own0 [m] at the centroid, limited gradient (ge1,
     ge2), Phi_e/kg [m] pe0..pe2 at the midpoints) keeps the thickness at every edge
@@ -219,7 +220,7 @@ def hydrostatic_fits(c, rgeo, own0, ge1, ge2, pe0, pe1, pe2, lo_h, hi_h, lo_phi,
     return True
 
 
-@njit(cache=True, inline="always")
+@per_item
 def barth_jespersen(c, rgeo, g1, g2, own, lo, hi):
     """Largest factor in [0, 1] keeping own + factor * g.d_k within [lo, hi] at every edge k.
 

@@ -33,6 +33,7 @@ import math
 
 from numba import njit, prange
 
+from unsgran.jit import per_item
 from unsgran.layout import (
     C_AREA,
     E_LEN,
@@ -62,7 +63,7 @@ from unsgran.numerics.frame import from_edge, zero_edge
 from unsgran.numerics.riemann import H_EPS
 
 
-@njit(cache=True, inline="always")
+@per_item
 def both_at_rest(prim, left, right):
     return (
         prim[left, P_U1] == 0.0
@@ -72,7 +73,7 @@ def both_at_rest(prim, left, right):
     )
 
 
-@njit(cache=True, inline="always")
+@per_item
 def is_resting_edge(prim, edge_cells, n_interior, e):
     """True for an interior edge whose two cells are at rest, at least one of them wet."""
     if e >= n_interior:
@@ -101,7 +102,7 @@ def rest_pass(prim, geo, par, buf, held, quiet):
                                 n_wall_end, h_dry, second, recon, eflux, c)  # fmt: skip
 
 
-@njit(cache=True, inline="always")
+@per_item
 def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry, second,
               recon, eflux, c):  # fmt: skip
     """1 if cell c is wet, at rest, and its static friction holds the force of its edges.
@@ -152,7 +153,7 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
     return 0
 
 
-@njit(cache=True, inline="always")
+@per_item
 def reconstructed_all(prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, h_dry, recon, c):
     """True if every interior and wall edge of cell c used its reconstructed midpoint
     state at order 2 (both sides thicker than h_dry, both reconstructions admissible)."""
@@ -171,7 +172,7 @@ def reconstructed_all(prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, 
     return True
 
 
-@njit(cache=True, inline="always")
+@per_item
 def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side):
     """The fluctuation of edge e into the resting cell on ``side`` (its frame) with the
     edge states h_e = h: the gravity of its half cell, h (Phi_e - Phi_c), plus, towards a
@@ -196,7 +197,7 @@ def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side):
     return from_edge(z, 0.0, egeo[e, E_NR1], egeo[e, E_NR2])
 
 
-@njit(cache=True, inline="always")
+@per_item
 def friction_share(prim, edge_cells, e, side):
     """The share of the cell on ``side`` of edge e in the pair's static friction capacity
     (half if both are 0): how a resting edge's interface pressure jump is divided."""
@@ -204,7 +205,7 @@ def friction_share(prim, edge_cells, e, side):
     return prim[edge_cells[e, side], P_TAUS] / capacity if capacity > 0.0 else 0.5
 
 
-@njit(cache=True, inline="always")
+@per_item
 def rest_fluctuation(prim, egeo, edge_cells, eflux, e, side):
     """The fluctuation of resting edge e into the cell on ``side`` (in its frame) as the
     rest test weighs it: the edge pass's own, with the jump of the interface pressure

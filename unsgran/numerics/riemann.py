@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from unsgran.jit import per_item, per_item_callable
 
 # Thickness [m] below which a side counts as dry in the solvers: far below any physical
 # layer, it only keeps round-off residues of drained cells out of the wave speeds.
@@ -42,7 +42,7 @@ HLL = 1
 SOLVERS = {"hllc": HLLC, "hll": HLL}
 
 
-@njit(cache=True, inline="always")
+@per_item_callable
 def wave_speeds(hl, unl, kgl, hr, unr, kgr):
     """(s1, s2, s3): slowest, contact and fastest wave speed [m/s]; all 0 if both sides are dry."""
     if hl <= H_EPS and hr <= H_EPS:
@@ -72,14 +72,14 @@ def wave_speeds(hl, unl, kgl, hr, unr, kgr):
     return s1, s2, s3
 
 
-@njit(cache=True, inline="always")
+@per_item_callable
 def physical_flux(h, un, ut, p, kg):
     """Normal flux (mass, normal momentum, tangential momentum, pore) of one state."""
     q = h * un
     return q, q * un + 0.5 * kg * h * h, q * ut, q * p
 
 
-@njit(cache=True, inline="always")
+@per_item
 def hll_normal(hl, unl, hr, unr, fl0, fl1, fr0, fr1, s1, s3):
     """Mass and normal-momentum fluctuations (am_h, am_n, ap_h, ap_n) of the HLL waves."""
     z0 = fr0 - fl0
@@ -96,7 +96,7 @@ def hll_normal(hl, unl, hr, unr, fl0, fl1, fr0, fr1, s1, s3):
     return am_h, am_n, z0 - am_h, z1 - am_n
 
 
-@njit(cache=True, inline="always")
+@per_item
 def hll_scalar(s1, s3, ql, qr, fl, fr):
     """HLL flux of one transported component."""
     if s1 >= 0.0:
@@ -106,7 +106,7 @@ def hll_scalar(s1, s3, ql, qr, fl, fr):
     return (s3 * fl - s1 * fr + s1 * s3 * (qr - ql)) / (s3 - s1)
 
 
-@njit(cache=True, inline="always")
+@per_item_callable
 def hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
     """HLLC (paper sec. 3.3, eq. 27)."""
     s1, s2, s3 = wave_speeds(hl, unl, kgl, hr, unr, kgr)
@@ -124,7 +124,7 @@ def hllc(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
     return am_h, am_n, f_t - fl2, f_p - fl3, ap_h, ap_n, fr2 - f_t, fr3 - f_p, max(abs(s1), abs(s3))
 
 
-@njit(cache=True, inline="always")
+@per_item_callable
 def hll(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
     """HLL (two waves, paper sec. 3.2, eq. 23)."""
     s1, s2, s3 = wave_speeds(hl, unl, kgl, hr, unr, kgr)
@@ -136,7 +136,7 @@ def hll(hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
     return am_h, am_n, f_t - fl2, f_p - fl3, ap_h, ap_n, fr2 - f_t, fr3 - f_p, max(abs(s1), abs(s3))
 
 
-@njit(cache=True, inline="always")
+@per_item
 def riemann(kind, hl, unl, utl, pl, kgl, hr, unr, utr, pr, kgr):
     """The solver of ``kind`` (:data:`SOLVERS`) on the edge problem (see :func:`hllc`)."""
     if kind == HLL:

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from unsgran.jit import per_item_callable
 
 
-@njit(cache=True, inline="always")
+@per_item_callable
 def active_passive(div, params):
     """k_act where the flow extends (div > 0), k_pass where it is compressed (div < 0);
     params = [k_act, k_pass, rate]. The hydrostatic law (Mangeney, D-Claw, most codes) is

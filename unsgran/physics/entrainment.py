@@ -26,12 +26,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from unsgran.errors import CaseError
+from unsgran.jit import per_item
 
 
-@njit(cache=True, inline="always")
+@per_item
 def erosion_rate(tau, speed, params):
     """Erosion rate [m/s] for the rheology's tau [m^2/s^2] (per unit density) and speed
     [m/s]; params = [E_0, 1 / (rho e_b), tau_c, rho] (see the module docstring)."""

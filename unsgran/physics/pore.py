@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from unsgran.jit import per_item
 
 # Kinds of closure, the ``kind`` argument of :func:`pore_ratio` and :func:`pore_relax`.
 DRY = 0
@@ -31,18 +31,18 @@ RATIO = 2
 TRANSPORTS = {"pressure": PRESSURE, "ratio": RATIO}
 
 
-@njit(cache=True, inline="always")
+@per_item
 def dry(h, hp, gn, params):
     """No pore fluid: lambda = 0 (Savage-Hutter)."""
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@per_item
 def dry_relax(h, hp, gn, dt, params):
     return hp
 
 
-@njit(cache=True, inline="always")
+@per_item
 def pressure_ratio(h, hp, gn, params):
     """lambda = p_b / (rho g_n h) with p_b = hp / h."""
     if h <= 0.0 or gn <= 0.0:
@@ -51,7 +51,7 @@ def pressure_ratio(h, hp, gn, params):
     return min(max(lam, 0.0), params[2])
 
 
-@njit(cache=True, inline="always")
+@per_item
 def pressure_relax(h, hp, gn, dt, params):
     """p_b -> rho_f g_n h + (p_b - rho_f g_n h) exp(-pi^2 D dt / (4 h^2))."""
     if params[3] == 0.0 or h <= 0.0:
@@ -60,7 +60,7 @@ def pressure_relax(h, hp, gn, dt, params):
     return h * (p_eq + (hp / h - p_eq) * math.exp(-params[3] * dt / (h * h)))
 
 
-@njit(cache=True, inline="always")
+@per_item
 def ratio_ratio(h, hp, gn, params):
     """lambda = hp / h."""
     if h <= 0.0:
@@ -68,7 +68,7 @@ def ratio_ratio(h, hp, gn, params):
     return min(max(hp / h, 0.0), params[1])
 
 
-@njit(cache=True, inline="always")
+@per_item
 def ratio_relax(h, hp, gn, dt, params):
     """lambda -> rho_f / rho + (lambda - rho_f / rho) exp(-pi^2 D dt / (4 h^2))."""
     if params[2] == 0.0 or h <= 0.0:
@@ -76,7 +76,7 @@ def ratio_relax(h, hp, gn, dt, params):
     return h * (params[0] + (hp / h - params[0]) * math.exp(-params[2] * dt / (h * h)))
 
 
-@njit(cache=True, inline="always")
+@per_item
 def pore_ratio(kind, h, hp, gn, params):
     """lambda of the closure of ``kind``."""
     if kind == PRESSURE:
@@ -86,7 +86,7 @@ def pore_ratio(kind, h, hp, gn, params):
     return dry(h, hp, gn, params)
 
 
-@njit(cache=True, inline="always")
+@per_item
 def pore_relax(kind, h, hp, gn, dt, params):
     """hp after the drainage of a step dt [s] under the closure of ``kind``."""
     if kind == PRESSURE:

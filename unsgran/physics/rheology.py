@@ -18,9 +18,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from unsgran.errors import CaseError
+from unsgran.jit import per_item, per_item_callable
 
 # Kinds of law, the ``kind`` argument of :func:`basal_stress`.
 COULOMB = 0
@@ -28,13 +28,13 @@ VOELLMY = 1
 MU_I = 2
 
 
-@njit(cache=True, inline="always")
+@per_item
 def coulomb(h, speed, sigma, params):
     """Coulomb friction: tau = tan(phi_bed) sigma; params = [tan(phi_bed)] (0: frictionless)."""
     return params[0] * sigma
 
 
-@njit(cache=True, inline="always")
+@per_item_callable
 def voellmy(h, speed, sigma, params):
     """Voellmy: tau = mu sigma + g |u|^2 / xi; params = [mu, g / xi [1/m]] (g = |gravity|).
 
@@ -44,7 +44,7 @@ def voellmy(h, speed, sigma, params):
     return params[0] * sigma + params[1] * speed * speed
 
 
-@njit(cache=True, inline="always")
+@per_item_callable
 def mu_i(h, speed, sigma, params):
     """mu(I) (Jop, Forterre & Pouliquen 2006, depth-averaged): tau = mu(I) sigma with
     mu(I) = mu_s + (mu_2 - mu_s) I / (I_0 + I) and I = 5 |u| d / (2 h sqrt(sigma)).
@@ -60,7 +60,7 @@ def mu_i(h, speed, sigma, params):
     return (params[0] + (params[1] - params[0]) * inertial / (params[2] + inertial)) * sigma
 
 
-@njit(cache=True, inline="always")
+@per_item
 def basal_stress(kind, h, speed, sigma, params):
     """tau [m^2/s^2] of the law of ``kind`` (:data:`COULOMB`, :data:`VOELLMY`, :data:`MU_I`)."""
     if kind == VOELLMY:
