@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from unsgran.jit import per_item
@@ -103,8 +104,9 @@ def recompute_cells(cells, q, prim, geo, par, buf, held, dt, q_new, prim_new):
     eflux, balance = buf.eflux, buf.balance
     bad = 0
     for i in range(len(cells)):
+        c = np.uint64(cells[i])  # unsigned, as in cell_pass: the same compiled update_cell
         bad += update_cell(
-            cells[i], q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry,
+            c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry,
             rheo_kind, rheo, epress, pore_kind, pore, phys, q_new, prim_new,
         )  # fmt: skip
     return bad
@@ -312,13 +314,16 @@ def average_states(q, q1, q2, div2, geo, par, quiet, q_new, prim_new):
             )
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def init_primitives(q, geo, par, prim):
-    """Primitives of a state (at the start of a run; divergence taken as 0)."""
+    """Primitives of a state (at the start of a run; divergence taken as 0). Serial: it
+    runs once per state set from outside, and a parallel loop would add its compile time
+    to every cold start; the cell index is unsigned, as in the passes, so that it shares
+    their compiled :func:`set_primitives`."""
     cgeo = geo.cgeo
     h_dry, rheo_kind, rheo, epress = par.h_dry, par.rheo_kind, par.rheo, par.epress
     pore_kind, pore = par.pore_kind, par.pore
-    for c in prange(q.shape[0]):
+    for c in range(np.uint64(q.shape[0])):
         set_primitives(
             prim,
             c,
