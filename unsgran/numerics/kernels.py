@@ -8,9 +8,11 @@ solver, :data:`unsgran.numerics.riemann.SOLVERS`) for the edge passes, ``rheo_ki
 basal rheology, :mod:`unsgran.physics.rheology`) and ``pore_kind`` (the pore-pressure
 closure, :mod:`unsgran.physics.pore`) for the cell passes; the earth-pressure law is one function
 (:func:`unsgran.physics.earth_pressure.active_passive`). Inside the passes small
-``inline="always"`` dispatchers (:func:`~unsgran.numerics.riemann.riemann`,
+dispatchers (:func:`~unsgran.numerics.riemann.riemann`,
 :func:`~unsgran.physics.rheology.basal_stress`, :func:`~unsgran.physics.pore.pore_ratio`,
-:func:`~unsgran.physics.pore.pore_relax`) branch on the kind. So one compiled pass serves
+:func:`~unsgran.physics.pore.pore_relax`) branch on the kind; they and every other
+per-edge and per-cell function are compiled once each and inlined by LLVM
+(:func:`unsgran.jit.per_item`). So one compiled pass serves
 every combination of seams, and Numba's on-disk cache (``NUMBA_CACHE_DIR``, by default
 ``__pycache__`` next to the modules) holds it for the next process.
 
