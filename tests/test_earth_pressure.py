@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from unsgran.geometry import structured_rectangle
-from unsgran.layout import P_DIV, P_KG, P_U1, P_U2
+from unsgran.layout import C_GN, P_DIV, P_H, P_KG, P_U1, P_U2
 from unsgran.mesh import build_mesh
 from unsgran.physics.earth_pressure import savage_hutter_coefficients
 from unsgran.physics.model import Model, SavageHutter, Switches
@@ -17,10 +17,11 @@ RATE = 0.2  # [1/s]: u = RATE (x - 0.5, y - 0.5), so div u = 2 RATE
 
 @pytest.mark.parametrize("n", [10, 40])
 def test_a_uniformly_spreading_layer_has_the_divergence_of_its_velocity(n):
-    """A layer on a flat bed spreading as u = r (x - x0, y - y0): after a step every cell
-    away from the walls has div u = 2 r [1/s] within 1e-9 (the edge means of a linear
-    field), whatever its size (16x smaller cells at n = 40). Sharp Savage-Hutter law:
-    the cells are active."""
+    """A layer on a flat bed spreading as u = r (x - x0, y - y0): the state's primitives,
+    which its first step's edges take their earth pressure from, give every cell away from
+    the walls div u = 2 r [1/s] within 1e-9 (the edge means of a linear field), whatever
+    its size (16x smaller cells at n = 40), and the active coefficient (sharp
+    Savage-Hutter law); after a step they give the divergence of the new velocities."""
     mesh = build_mesh(structured_rectangle(n, n, 1.0, 1.0, pattern="alternating"))
     material = SavageHutter(phi_bed_deg=20.0, phi_int_deg=30.0, earth_pressure="savage-hutter")
     sim = Simulation(mesh, Model(material, switches=Switches(basal_friction=False)), Numerics(), {})
@@ -29,9 +30,16 @@ def test_a_uniformly_spreading_layer_has_the_divergence_of_its_velocity(n):
     t1, t2 = mesh.cell_t1, mesh.cell_t2
     velocity = np.column_stack([ux * t1[:, 0] + uy * t1[:, 1], ux * t2[:, 0] + uy * t2[:, 1]])
     sim.set_state(np.full(mesh.n_cell, 0.05), velocity=velocity)
-    sim.step(1e-4)
     inner = (x > 0.15) & (x < 0.85) & (y > 0.15) & (y < 0.85)
     np.testing.assert_allclose(sim.prim[inner, P_DIV], 2 * RATE, rtol=1e-9)
+    k_act, _ = savage_hutter_coefficients(30.0, 20.0)
+    np.testing.assert_allclose(sim.prim[inner, P_KG], k_act * sim.cgeo[inner, C_GN], rtol=1e-12)
+    sim.step(1e-4)
+    after = sim.prim.copy()
+    assert np.abs(after[:, P_U1] - velocity[:, 0]).max() > 0.0  # the velocities did change
+    sim.set_state(after[:, P_H], velocity=after[:, [P_U1, P_U2]])  # the same state, set afresh
+    np.testing.assert_array_equal(after[:, P_DIV], sim.prim[:, P_DIV])
+    np.testing.assert_array_equal(after[:, P_KG], sim.prim[:, P_KG])
 
 
 @pytest.mark.parametrize("rate", [0.0, 5.0])

@@ -139,9 +139,16 @@ def test_release_and_rest_do_not_depend_on_the_earth_pressure_law(earth_pressure
     phi_int 35, phi_bed 20), a uniform layer released above its angle of repose moves at
     g (sin - cos tan phi_bed) t in every inner cell (the released cells' forces are the
     moving scheme's, and a uniform layer has no pressure gradient), and a pile below it
-    stays exactly at rest."""
+    stays exactly at rest.
+
+    The layer fills a box twice the usual size (26 cells from the inner cells to the
+    walls): where the material is compressed against the downslope wall or pulls away
+    from the upslope one, k changes with the velocity gradient, and with the sharp switch
+    or a small blend rate that change spreads by one cell per step (docs/physics.md,
+    "Earth pressure"), so in the usual box (11 cells to the walls) it reaches the inner
+    cells after about 11 of the 20 steps."""
     theta = math.radians(SLOPE)
-    mesh = plane_mesh("gmsh")
+    mesh = plane_mesh("gmsh", scale=2.0)
     sim = sh_simulation(mesh, earth_pressure, rate, 20.0)
     sim.set_state(np.full(mesh.n_cell, 0.01))
     for _ in range(20):
@@ -153,6 +160,8 @@ def test_release_and_rest_do_not_depend_on_the_earth_pressure_law(earth_pressure
     speed = np.hypot(sim.q[:, HU], sim.q[:, HV]) / sim.q[:, H]
     np.testing.assert_allclose(speed[inner], accel * t, rtol=1e-3)
 
+    mesh = plane_mesh("gmsh")
+    c = mesh.cell_centroid
     pile = sh_simulation(mesh, earth_pressure, rate, 32.0)  # tan 32 = 0.62 > tan 25 + 0.1
     r = np.hypot(c[:, 0], c[:, 1])
     h0 = np.clip(0.04 - 0.1 * (r - 0.15), 0.0, 0.04)

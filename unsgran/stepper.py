@@ -106,6 +106,9 @@ class Stepper:
                 curves,
             )
         self.inflow_state = self.inflow.state if self.inflow is not None else np.zeros((0, L.N_INFLOW))
+        # the first inflow edge: they run to the end of the edge list (unsgran.boundary_kinds)
+        assert stop == start or stop == mesh.topology.n_edge
+        self.inflow_start = start if stop > start else mesh.topology.n_edge
         # the passes' grouped arguments (unsgran.numerics.args): the arrays above, not copies
         self.geo = Geometry(
             cgeo=self.cgeo,
@@ -142,6 +145,7 @@ class Stepper:
     def init_primitives(self, state: State) -> None:
         """Compute ``state.prim`` from ``state.q``."""
         self.kernels.init_primitives(state.q, self.geo, self.par, state.prim)
+        self.deform(state.prim, state.time, self.work.no_skip)
 
     def warm_up(self, state: State) -> None:
         """Compile (or load from cache) every kernel by calling each once on ``state`` (an
@@ -149,6 +153,7 @@ class Stepper:
         w = self.work
         self.find_active(state.q)
         self.state_changed()  # the warm-up counted a quiet step that no step took
+        self.deform(state.prim, state.time, self.skip)
         self.edges(state.prim, state.time)
         if self.hold:
             self.release(state.prim)
@@ -210,16 +215,18 @@ class Stepper:
         self.stage(state, dt, state.q, state.prim, w.q_new, w.prim_new, state.h_max, state.speed_max)
         volumes = self.boundary_fluxes()  # after any draining
         if self.second:
+            self.deform(w.prim_new, state.time + dt, self.skip)
             self.edges(w.prim_new, state.time + dt)
             second = self.boundary_fluxes()
             # the start of stage 2 is an intermediate state: not a peak
-            self.stage(state, dt, w.q_new, w.prim_new, w.q2, w.div2, w.no_peaks, w.no_peaks)
+            self.stage(state, dt, w.q_new, w.prim_new, w.q2, w.no_prim, w.no_peaks, w.no_peaks)
             self.average(state.q, w.q2)
             volumes = [0.5 * (a + b) for a, b in zip(volumes, second, strict=True)]
         state.q, w.q_new = w.q_new, state.q
         state.prim, w.prim_new = w.prim_new, state.prim
         if self.entraining:  # cell-local, on the accepted state of the whole step
             self.entrain(state, dt)
+        self.deform(state.prim, state.time + dt, self.skip)
         for (counter, *_), flux in zip(self.budget, volumes, strict=True):
             setattr(state, counter, getattr(state, counter) + dt * flux)
         state.time += dt
@@ -250,6 +257,17 @@ class Stepper:
         kind's edges in the last edge passes [m^3/s] (the cell pass adds exactly these)."""
         mass = self.work.eflux[:, L.F_MASS]
         return [sign * float(mass[start:stop].sum()) for _, start, stop, sign in self.budget]
+
+    def deform(self, prim: np.ndarray, time: float, skip: np.ndarray) -> None:
+        """The velocity divergence and pressure coefficient of every cell of ``prim`` but
+        those ``skip`` marks quiet, from its velocities (and the inflow edges' outside state
+        at ``time`` [s]): what the edge passes of a state take its earth pressure from
+        (:mod:`unsgran.numerics.deformation`). Every state's primitives get it once they
+        are complete: the start state, the intermediate stage of order 2 and the state
+        a step ends with."""
+        if self.inflow is not None:
+            self.inflow.set(time)
+        self.kernels.deformation_pass(prim, self.geo, self.par, skip, self.inflow_start, self.inflow_state)
 
     def edges(self, prim: np.ndarray, time: float = 0.0) -> None:
         """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)
@@ -320,9 +338,7 @@ class Stepper:
         """Heun's average of ``q`` and the second stage ``q2`` into the new buffers, which
         hold the first stage (a cell both stages end at rest ends the step at rest)."""
         w = self.work
-        self.kernels.average_states(
-            q, w.q_new, q2, w.div2, self.geo, self.par, self.skip, w.q_new, w.prim_new
-        )
+        self.kernels.average_states(q, w.q_new, q2, self.geo, self.par, self.skip, w.q_new, w.prim_new)
 
     def entrain(self, state: State, dt: float) -> None:
         """Erode the bed over ``dt`` [s] (cell-local; entrainment law only)."""

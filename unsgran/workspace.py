@@ -33,7 +33,6 @@ class Workspace:
     eflux: np.ndarray
     rate: np.ndarray
     q2: np.ndarray
-    div2: np.ndarray
     touched: np.ndarray
     held: np.ndarray
     mark: np.ndarray
@@ -43,6 +42,7 @@ class Workspace:
     no_peaks: np.ndarray
     no_held: np.ndarray
     no_skip: np.ndarray
+    no_prim: np.ndarray
 
     @classmethod
     def allocate(
@@ -52,17 +52,16 @@ class Workspace:
 
         q_new, prim_new : the other buffer of the state, swapped with it every step.
         eflux (n_edge, N_EFLUX), rate (n_edge,) [1/s] : the edge passes' results.
-        q2, div2 : Heun's second stage (order 2 only; a placeholder row at order 1 saves
-            40 B per cell): its state, and of its primitives only the velocity divergence
-            [1/s] the average takes its earth pressure from.
+        q2 : Heun's second stage's state (order 2 only; a placeholder row at order 1 saves
+            32 B per cell).
         touched : the draining work list (``touched_start`` entries at first).
         held : resting cells their static friction holds (rest pass); mark : scratch of
             the active set, with held; quiet : steps each cell has been quiet (empty among
             empty neighbours), uint8.
         balance : (n_cell,) the hydrostatic fraction alpha of each cell (wave propagation).
         recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at order 1).
-        no_peaks, no_held, no_skip : the empty arrays passed where a pass records no
-            peaks, holds no cell or skips none.
+        no_peaks, no_held, no_skip, no_prim : the empty arrays passed where a pass records
+            no peaks, holds no cell, skips none or writes no primitives.
         """
         n2 = n_cell if second_order else 1
         return cls(
@@ -71,7 +70,6 @@ class Workspace:
             eflux=np.zeros((n_edge, L.N_EFLUX)),
             rate=np.zeros(n_edge),
             q2=np.zeros((n2, L.N_STATE)),
-            div2=np.zeros((n2, 1)),
             touched=np.zeros(min(touched_start, touched_cap(n_cell)), dtype=np.int64),
             held=np.zeros(n_cell, dtype=np.uint8),
             mark=np.zeros(n_cell, dtype=np.uint8),
@@ -81,4 +79,5 @@ class Workspace:
             no_peaks=np.zeros(0),
             no_held=np.zeros(0, dtype=np.uint8),
             no_skip=np.zeros(0, dtype=np.uint8),
+            no_prim=np.zeros((0, L.N_PRIM)),
         )

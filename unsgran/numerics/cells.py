@@ -34,7 +34,6 @@ from unsgran.layout import (
     HV,
     P_DIV,
     P_H,
-    P_KG,
     P_LAM,
     P_P,
     P_TAUS,
@@ -53,10 +52,6 @@ from unsgran.physics.entrainment import erosion_rate
 from unsgran.physics.pore import pore_ratio, pore_relax
 from unsgran.physics.rheology import basal_stress
 from unsgran.physics.sources import gravity_source
-
-# Relative size below which a cell's velocity divergence is taken as round-off (of the
-# sum of |u_n| |e| over its edges).
-DIV_ROUND_OFF = 1e-12
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -142,8 +137,6 @@ def update_cell(
     dp = 0.0
     dm1 = 0.0
     dm2 = 0.0
-    div = 0.0
-    div_scale = 0.0  # sum of |u_n| |e| [m^2/s]: the size of the divergence's round-off
     for k in range(3):
         e = cell_edges[c, k]
         if cell_edge_side[c, k] == 0:
@@ -151,20 +144,12 @@ def update_cell(
             dp -= eflux[e, F_PORE]
             dm1 -= eflux[e, F_ML1]
             dm2 -= eflux[e, F_ML2]
-            div += eflux[e, F_DIV]
-            div_scale += abs(eflux[e, F_DIV])
         else:
             dh += eflux[e, F_MASS]
             dp += eflux[e, F_PORE]
             dm1 -= eflux[e, F_MR1]
             dm2 -= eflux[e, F_MR2]
-            div -= eflux[e, F_DIV]
-            div_scale += abs(eflux[e, F_DIV])
     area = cgeo[c, C_AREA]
-    # the Green-Gauss velocity divergence [1/s]; exactly 0 where it is round-off of a field
-    # without divergence (a uniform flow, a body at rest), so that k is that of no
-    # deformation
-    div = div / area if abs(div) > DIV_ROUND_OFF * div_scale else 0.0
     k_dt = dt / area
     h = q[c, H] + k_dt * dh
     hp = q[c, HP] + k_dt * dp
@@ -181,7 +166,7 @@ def update_cell(
         m1 += dt * (1.0 - balance[c]) * s1
         m2 += dt * (1.0 - balance[c]) * s2
     gn = cgeo[c, C_GN]
-    k_earth = active_passive(div, epress)
+    k_earth = active_passive(prim[c, P_DIV], epress)
     u1 = prim[c, P_U1]
     u2 = prim[c, P_U2]
     if phys[PH_INT] > 0.0 and h > h_dry and (u1 != 0.0 or u2 != 0.0):
@@ -202,8 +187,6 @@ def update_cell(
     if h <= h_dry or (held.shape[0] != 0 and held[c] == 1):
         m1 = 0.0
         m2 = 0.0
-    if m1 == 0.0 and m2 == 0.0:
-        div = 0.0  # a cell at rest does not deform, whatever its neighbours do
     if h > h_dry and phys[PH_DRAG] > 0.0:  # -3 v_f mu u / (rho h), integrated exactly over the step
         decay = math.exp(-dt * phys[PH_DRAG] / (h * h))
         m1 *= decay
@@ -212,10 +195,8 @@ def update_cell(
     q_new[c, HU] = m1
     q_new[c, HV] = m2
     q_new[c, HP] = hp
-    if prim_new.shape[1] == 1:  # Heun's second stage: only the divergence its average needs
-        prim_new[c, 0] = div
-    else:
-        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore)
+    if prim_new.shape[0] != 0:  # Heun's second stage takes its primitives from the average
+        set_primitives(prim_new, c, h, m1, m2, hp, h_dry, gn, rheo_kind, rheo, pore_kind, pore)
     if h >= 0.0 and math.isfinite(h) and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
         return 0
     return 1
@@ -256,27 +237,25 @@ def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_ear
 
 
 @per_item
-def set_primitives(prim, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore):
-    """Velocity, pore variable, pressure coefficient and static friction capacity of a cell
-    (``rheo_kind``, ``pore_kind``: the kinds of the rheology and of the pore closure)."""
+def set_primitives(prim, c, h, m1, m2, hp, h_dry, gn, rheo_kind, rheo, pore_kind, pore):
+    """Velocity, pore variable, pore-pressure ratio and static friction capacity of a cell
+    (``rheo_kind``, ``pore_kind``: the kinds of the rheology and of the pore closure). The
+    velocity divergence and the pressure coefficient come from the velocities, before the
+    edges use them (:mod:`unsgran.numerics.deformation`)."""
     wet = h > h_dry
     prim[c, P_H] = h
     prim[c, P_U1] = m1 / h if wet else 0.0
     prim[c, P_U2] = m2 / h if wet else 0.0
     prim[c, P_P] = hp / h if h > 0.0 else 0.0
     lam = pore_ratio(pore_kind, h, hp, gn, pore)
-    k = active_passive(div, epress)
     prim[c, P_LAM] = lam
-    prim[c, P_DIV] = div
-    prim[c, P_KG] = ((1.0 - lam) * k + lam) * gn
     prim[c, P_TAUS] = basal_stress(rheo_kind, h, 0.0, (1.0 - lam) * h * gn, rheo)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def average_states(q, q1, q2, div2, geo, par, quiet, q_new, prim_new):
+def average_states(q, q1, q2, geo, par, quiet, q_new, prim_new):
     """Heun's final stage of every cell but the quiet ones: q_new = (q + q2) / 2, with
-    primitives; the earth-pressure coefficient from stage 2's velocity divergence ``div2``
-    (n_cell, 1) [1/s]. ``q1`` is stage 1's state (it may be the same array as q_new).
+    primitives. ``q1`` is stage 1's state (it may be the same array as q_new).
 
     A cell that both stages end at rest (momentum exactly 0: stopped by friction, held,
     or dry) ends the step at rest: stage 1 found that friction stops the start state's
@@ -287,7 +266,7 @@ def average_states(q, q1, q2, div2, geo, par, quiet, q_new, prim_new):
     thickness per step with velocities of 1e-36 m/s.
     """
     cgeo = geo.cgeo
-    h_dry, rheo_kind, rheo, epress = par.h_dry, par.rheo_kind, par.rheo, par.epress
+    h_dry, rheo_kind, rheo = par.h_dry, par.rheo_kind, par.rheo
     pore_kind, pore = par.pore_kind, par.pore
     n_cell = q.shape[0]
     for b in prange(n_blocks(n_cell)):
@@ -307,39 +286,22 @@ def average_states(q, q1, q2, div2, geo, par, quiet, q_new, prim_new):
             q_new[c, HU] = m1
             q_new[c, HV] = m2
             q_new[c, HP] = hp
-            div = div2[c, 0]
             gn = cgeo[c, C_GN]
-            set_primitives(
-                prim_new, c, h, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore
-            )
+            set_primitives(prim_new, c, h, m1, m2, hp, h_dry, gn, rheo_kind, rheo, pore_kind, pore)
 
 
 @njit(cache=True, error_model="numpy")
 def init_primitives(q, geo, par, prim):
-    """Primitives of a state (at the start of a run; divergence taken as 0). Serial: it
-    runs once per state set from outside, and a parallel loop would add its compile time
-    to every cold start; the cell index is unsigned, as in the passes, so that it shares
-    their compiled :func:`set_primitives`."""
+    """Primitives of a state (at the start of a run). Serial: it runs once per state set
+    from outside, and a parallel loop would add its compile time to every cold start; the
+    cell index is unsigned, as in the passes, so that it shares their compiled
+    :func:`set_primitives`."""
     cgeo = geo.cgeo
-    h_dry, rheo_kind, rheo, epress = par.h_dry, par.rheo_kind, par.rheo, par.epress
+    h_dry, rheo_kind, rheo = par.h_dry, par.rheo_kind, par.rheo
     pore_kind, pore = par.pore_kind, par.pore
     for c in range(np.uint64(q.shape[0])):
-        set_primitives(
-            prim,
-            c,
-            q[c, H],
-            q[c, HU],
-            q[c, HV],
-            q[c, HP],
-            h_dry,
-            0.0,
-            cgeo[c, C_GN],
-            rheo_kind,
-            rheo,
-            epress,
-            pore_kind,
-            pore,
-        )
+        h, m1, m2, hp = q[c, H], q[c, HU], q[c, HV], q[c, HP]
+        set_primitives(prim, c, h, m1, m2, hp, h_dry, cgeo[c, C_GN], rheo_kind, rheo, pore_kind, pore)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -355,7 +317,7 @@ def entrain_pass(q, prim, geo, par, ero, dt, erodible, eroded):
     the entrainment law's parameters (:mod:`unsgran.physics.entrainment`).
     """
     cgeo = geo.cgeo
-    h_dry, rheo_kind, rheo, epress = par.h_dry, par.rheo_kind, par.rheo, par.epress
+    h_dry, rheo_kind, rheo = par.h_dry, par.rheo_kind, par.rheo
     pore_kind, pore = par.pore_kind, par.pore
     n_cell = q.shape[0]
     for b in prange(n_blocks(n_cell)):
@@ -385,12 +347,9 @@ def entrain_pass(q, prim, geo, par, ero, dt, erodible, eroded):
             hp = q[c, HP] * (h_new / h)
             q[c, H] = h_new
             q[c, HP] = hp
-            div = prim[c, P_DIV]
             m1 = q[c, HU]
             m2 = q[c, HV]
-            set_primitives(
-                prim, c, h_new, m1, m2, hp, h_dry, div, gn, rheo_kind, rheo, epress, pore_kind, pore
-            )
+            set_primitives(prim, c, h_new, m1, m2, hp, h_dry, gn, rheo_kind, rheo, pore_kind, pore)
 
 
 @njit(cache=True, error_model="numpy")

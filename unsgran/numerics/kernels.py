@@ -26,7 +26,9 @@ gravity into the edge flux differences).
 
 Passes of a step (all race-free; the parallel ones split their items into blocks that
 are spread over the threads, see :func:`unsgran.numerics.blocks.n_blocks`):
-0. at order 2, the gradient pass (parallel over cells): the limited linear reconstruction
+0. the deformation pass (parallel over cells): the velocity divergence and the pressure
+   coefficient of every cell from its current velocities;
+   at order 2, the gradient pass (parallel over cells): the limited linear reconstruction
    of every wet cell, written as midpoint states per edge and side (``recon``);
 1. edge passes (interior, wall, open; parallel over edges): per edge the mass and pore
    fluxes left -> right and the momentum fluctuations into each side, from the states
@@ -42,6 +44,8 @@ Where they live (one responsibility each):
 - :mod:`~unsgran.numerics.frame`: edge-frame rotations and the empty edge;
 - :mod:`~unsgran.numerics.blocks`: the load-balanced parallel blocks;
 - :mod:`~unsgran.numerics.active`: the quiet (empty) cells the passes skip;
+- :mod:`~unsgran.numerics.deformation`: each cell's velocity divergence and earth
+  pressure;
 - :mod:`~unsgran.numerics.edge_flux`: the flux of one interior edge (first order and
   reconstructed);
 - :mod:`~unsgran.numerics.rest`: static friction of resting material (rest and release
@@ -67,6 +71,7 @@ from unsgran.numerics.cells import (
     init_primitives,
     recompute_cells,
 )
+from unsgran.numerics.deformation import deformation_pass
 from unsgran.numerics.edge_passes import edge_pass_fs, edge_pass_wp
 from unsgran.numerics.gradient import gradient_pass
 from unsgran.numerics.rest import release_pass, rest_pass
@@ -76,6 +81,7 @@ __all__ = [
     "average_states",
     "balance_pass",
     "cell_pass",
+    "deformation_pass",
     "drain_outflows",
     "edge_pass_fs",
     "edge_pass_wp",

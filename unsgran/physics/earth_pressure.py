@@ -2,10 +2,9 @@
 
 One law, :func:`active_passive` ``(div, params) -> k``, which the cell passes call
 directly (its coefficients give the hydrostatic and the Savage-Hutter pressure); div is
-the cell's Green-Gauss velocity divergence [1/s] from the previous step's edge velocities
-(lagged by one step), exactly 0 in a cell at rest or in uniform flow
-(:func:`unsgran.numerics.cells.update_cell`). A cell has one k on all its edges; at rest
-that of div = 0.
+the Green-Gauss divergence [1/s] of the cell's current velocities, exactly 0 in a cell at
+rest or in uniform flow (:mod:`unsgran.numerics.deformation`). A cell has one k on all
+its edges; at rest that of div = 0.
 """
 
 from __future__ import annotations
@@ -23,9 +22,9 @@ def active_passive(div, params):
 
     With rate > 0 [1/s], k reaches its limit only once |div| >= rate and blends linearly
     from k = 1 at div = 0 (no deformation) towards it. The sharp switch (rate = 0, Savage
-    & Hutter 1989) flips k by a factor k_pass / k_act (5.7 for the paper's angles) on the
-    sign of a lagged divergence: nearly resting deposits then oscillate cell by cell
-    between the two limits and never stop.
+    & Hutter 1989) flips k by a factor k_pass / k_act (5.3 for the paper's angles) on the
+    sign of the divergence, however small: nearly resting deposits then oscillate cell by
+    cell between the two limits and never stop.
     """
     limit = params[0] if div >= 0.0 else params[1]
     rate = params[2]

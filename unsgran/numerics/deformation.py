@@ -1,0 +1,115 @@
+"""The velocity divergence of every cell and its earth-pressure coefficient, from the
+state the edge passes of the same stage are about to see.
+
+The earth-pressure coefficient k of the Savage-Hutter law depends on the sign (and, with
+a blend rate, the size) of the velocity divergence (:mod:`unsgran.physics.earth_pressure`).
+This pass gives each cell the Green-Gauss divergence of its current velocities,
+
+    div u = sum_e |e| (u_n,c + u_n,o) / 2 / A,
+
+the edge means of the normal velocities of the cell and its neighbour, as the edge passes
+take them for the gradients (a wall, or an open edge whose flow points inwards: 0; an
+open edge: the cell's own; an inflow edge: the mean with the hydrograph's while it
+delivers, else 0), and from it
+k and the pressure coefficient kg = ((1 - lambda) k + lambda) g_n, before the edges of
+the stage use them. A cell at rest (velocity exactly 0: stopped by its friction, held,
+or dry) does not deform: div = 0, whatever its neighbours do. The sum is exactly 0 where
+it is round-off of a field without divergence (a uniform flow), so that k is that of no
+deformation.
+
+The divergence is that of the state whose edges take k, not of the step before: a
+pressure that lags the deformation by a step is passive (high) in a cell that already
+extends, and nearly resting deposits then churn (docs/physics.md, "Earth pressure").
+"""
+
+from __future__ import annotations
+
+from numba import njit, prange
+
+from unsgran.jit import per_item
+from unsgran.layout import (
+    C_AREA,
+    C_GN,
+    E_LEN,
+    E_NL1,
+    E_NL2,
+    E_NR1,
+    E_NR2,
+    IN_H,
+    IN_UN,
+    P_DIV,
+    P_H,
+    P_KG,
+    P_LAM,
+    P_U1,
+    P_U2,
+)
+from unsgran.numerics.active import is_quiet
+from unsgran.numerics.blocks import block, n_blocks
+from unsgran.numerics.riemann import H_EPS
+from unsgran.physics.earth_pressure import active_passive
+
+# Relative size below which a cell's velocity divergence is taken as round-off (of the
+# sum of |u_n| |e| over its edges).
+DIV_ROUND_OFF = 1e-12
+
+
+@njit(cache=True, parallel=True)
+def deformation_pass(prim, geo, par, quiet, inflow_start, inflow_state):
+    """Write the velocity divergence [1/s] (``P_DIV``) and the pressure coefficient kg
+    [m/s^2] (``P_KG``) of every cell but the quiet ones into ``prim``, from its
+    velocities. ``inflow_start``: the first inflow edge (the inflow edges run to the end
+    of the edge list), ``inflow_state``: their outside states (:mod:`unsgran.inflow`)."""
+    cgeo, egeo = geo.cgeo, geo.egeo
+    cell_edges, cell_edge_side, edge_cells = geo.cell_edges, geo.cell_edge_side, geo.edge_cells
+    n_interior, n_wall_end, epress = geo.n_interior, geo.n_wall_end, par.epress
+    n_cell = prim.shape[0]
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if is_quiet(quiet, c):
+                continue
+            div = divergence(
+                prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, n_interior, n_wall_end,
+                inflow_start, inflow_state, c,
+            )  # fmt: skip
+            lam = prim[c, P_LAM]
+            prim[c, P_DIV] = div
+            prim[c, P_KG] = ((1.0 - lam) * active_passive(div, epress) + lam) * cgeo[c, C_GN]
+
+
+@per_item
+def divergence(
+    prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, n_interior, n_wall_end, inflow_start,
+    inflow_state, c,
+):  # fmt: skip
+    """The Green-Gauss velocity divergence [1/s] of cell c (see the module docstring)."""
+    u1 = prim[c, P_U1]
+    u2 = prim[c, P_U2]
+    if u1 == 0.0 and u2 == 0.0:
+        return 0.0
+    div = 0.0
+    scale = 0.0  # sum of |u_n| |e| [m^2/s]: the size of the divergence's round-off
+    for k in range(3):
+        e = cell_edges[c, k]
+        length = egeo[e, E_LEN]
+        if e < n_interior:
+            left = edge_cells[e, 0]
+            right = edge_cells[e, 1]
+            unl = prim[left, P_U1] * egeo[e, E_NL1] + prim[left, P_U2] * egeo[e, E_NL2]
+            unr = prim[right, P_U1] * egeo[e, E_NR1] + prim[right, P_U2] * egeo[e, E_NR2]
+            flux = 0.5 * length * (unl + unr)
+            if cell_edge_side[c, k] == 1:
+                flux = -flux
+        elif e < n_wall_end:
+            flux = 0.0  # a wall reflects the normal velocity: its mean is 0
+        else:
+            un = u1 * egeo[e, E_NL1] + u2 * egeo[e, E_NL2]
+            if e >= inflow_start:
+                i = e - inflow_start
+                flux = 0.5 * length * (un + inflow_state[i, IN_UN]) if inflow_state[i, IN_H] > H_EPS else 0.0
+            else:
+                flux = length * un if un >= 0.0 and prim[c, P_H] > H_EPS else 0.0
+        div += flux
+        scale += abs(flux)
+    return div / cgeo[c, C_AREA] if abs(div) > DIV_ROUND_OFF * scale else 0.0
