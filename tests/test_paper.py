@@ -296,11 +296,11 @@ def test_quick_run_problem_V_runs_or_is_reported_skipped(quick_run):
 # Wave propagation on the quick meshes (unsgran paper --quick, first order): runout s [m]
 # and time to rest [s] (None: not at rest by the end), to one cell and 0.25 s.
 QUICK_WP = {
-    "I": (1.106, 2.15),
-    "II": (1.142, 1.10),
-    "III": (1.074, None),
-    "IV": (1.090, 4.15),
-    "IV-bump": (1.088, 3.50),
+    "I": (1.104, 2.15),
+    "II": (1.151, 1.15),
+    "III": (1.074, 2.55),
+    "IV": (1.076, 4.30),
+    "IV-bump": (1.084, 3.80),
     "V": (1.178, None),
 }
 
@@ -332,7 +332,7 @@ def test_quick_run_wave_propagation_numbers_are_pinned(quick_run):
 _FS_CREEPS = (
     "the fractional-step reference does not come to rest on the slopes (its homogeneous flux moves "
     "mass between resting cells of different thickness), so its front creeps on past wave "
-    "propagation's: quick mode I 1.201 vs 1.106 m at 8 s, III 1.204 vs 1.074 m, IV 1.241 vs 1.090 m "
+    "propagation's: quick mode I 1.207 vs 1.104 m at 8 s, III 1.221 vs 1.074 m, IV 1.255 vs 1.076 m "
     "(docs/paper-reproduction.md). Remove once the reference comes to rest."
 )
 
@@ -371,10 +371,7 @@ def _moving(out, runs, scheme):
 
 
 _CREEPS = {
-    "III": "problem III under wave propagation keeps a film (0.9 % of the volume) on the 31.4 deg "
-    "slope just above the transition moving at up to 3 cm/s against held deposit cells, without "
-    "draining (docs/paper-reproduction.md, known limitation). Remove once it comes to rest.",
-    "V": "problem V (saturated) under wave propagation creeps: on the quick mesh 43 % of its volume "
+    "V": "problem V (saturated) under wave propagation creeps: on the quick mesh 44 % of its volume "
     "still moves at up to 3 cm/s at 12 s (docs/paper-reproduction.md, known limitation). Remove "
     "once it comes to rest.",
 }
@@ -397,10 +394,8 @@ def test_quick_run_what_still_moves_under_wave_propagation_cannot_rest_on_its_be
     """At the end of every wave-propagation run (the obelisk-as-bump run aside: its bump
     tilts the bed), what still moves faster than 1 mm/s lies on a bed steeper than its
     basal friction, tan(theta) > (1 - lambda) tan(phi_bed), where no static stress state
-    holds it by itself (III's film on the 31.4 deg slope, V's drained saturated layer with
-    lambda = 0.6 on slopes down to 15 deg), but for films fed from such a bed (at most
-    0.01 % of the volume; measured: 4 faces of IV, 1e-6 to 7e-5 m thick, at the top of
-    the transition)."""
+    holds it by itself (V's drained saturated layer with lambda = 0.6 on slopes down to
+    15 deg), but for films fed from such a bed (at most 0.01 % of the volume)."""
     import xarray as xr
 
     from unsgran.geometry import profile_for

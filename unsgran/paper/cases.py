@@ -46,10 +46,10 @@ def _cap(h0: float, sc: float) -> str:
 
 
 # Not in the paper: k blends from 1 at no deformation to its active/passive limit at
-# |div u| = 30/s; with the sharp switch or a rate of 1/s the deposits of the quick runs do
-# not come to rest, and at 10/s 40-66 % of quick problem II still creeps
+# |div u| = 100/s; with the sharp switch or a rate of 1/s the deposits do not come to
+# rest, and at 30/s problem II at the paper's resolution still creeps
 # (docs/paper-reproduction.md, "Earth pressure: the blend rate").
-EARTH_PRESSURE_RATE = 30.0
+EARTH_PRESSURE_RATE = 100.0
 # At rest: at most 0.1 % of the volume moves faster than 1 mm/s, thin films included
 # (pore-fluid drag slows a saturated deposit exponentially, never to exactly 0).
 REST_SPEED = 1e-3
