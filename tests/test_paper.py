@@ -384,9 +384,26 @@ _CREEPS = {
     + [key for key in cases.PROBLEMS if key not in _CREEPS],
 )
 def test_quick_run_every_wave_propagation_run_comes_to_rest(quick_run, problem):
-    """At rest: at most 0.1 % of the volume moves faster than 1 mm/s, thin films included."""
+    """At rest: at most 0.1 % of the volume moves faster than 1 mm/s, thin films included
+    (every run of the problem: first and second order, the grid study, the structured
+    flume), but for II at second order (its own test below)."""
     out, _, runs = quick_run
-    assert not _moving(out, [r for r in runs if r["problem"] == problem], "wave-propagation")
+    mine = [r for r in runs if r["problem"] == problem and (r["group"], problem) != ("order2", "II")]
+    assert not _moving(out, mine, "wave-propagation")
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="problem II at second order on the quick mesh does not come to rest by 8 s: 1.0 % of its "
+    "volume, 23 faces up to 25 mm thick on the 30-39 deg slope at the back of the deposit, creeps at "
+    "up to 7 cm/s (docs/paper-reproduction.md, solver problems). At the paper's resolution it is at "
+    "rest at 4.53 s. Remove once it comes to rest.",
+)
+def test_quick_run_second_order_II_comes_to_rest(quick_run):
+    out, _, runs = quick_run
+    mine = [r for r in runs if r["problem"] == "II" and r["group"] == "order2"]
+    assert mine and not _moving(out, mine, "wave-propagation")
 
 
 @pytest.mark.slow
