@@ -145,7 +145,7 @@ def test_release_and_rest_do_not_depend_on_the_earth_pressure_law(earth_pressure
     walls): where the material is compressed against the downslope wall or pulls away
     from the upslope one, k changes with the velocity gradient, and with the sharp switch
     or a small blend rate that change spreads by one cell per step (docs/physics.md,
-    "Earth pressure"), so in the usual box (11 cells to the walls) it reaches the inner
+    "Earth-pressure coefficient k"), so in the usual box (11 cells to the walls) it reaches the inner
     cells after about 11 of the 20 steps."""
     theta = math.radians(SLOPE)
     mesh = plane_mesh("gmsh", scale=2.0)

@@ -1,25 +1,26 @@
 """The velocity divergence of every cell and its earth-pressure coefficient, from the
-state the edge passes of the same stage are about to see.
+cell's own velocities and its neighbours'.
 
 The earth-pressure coefficient k of the Savage-Hutter law depends on the sign (and, with
 a blend rate, the size) of the velocity divergence (:mod:`unsgran.physics.earth_pressure`).
-This pass gives each cell the Green-Gauss divergence of its current velocities,
+This pass gives each cell the Green-Gauss divergence of the state's velocities,
 
     div u = sum_e |e| (u_n,c + u_n,o) / 2 / A,
 
-the edge means of the normal velocities of the cell and its neighbour, as the edge passes
-take them for the gradients (a wall, or an open edge whose flow points inwards: 0; an
-open edge: the cell's own; an inflow edge: the mean with the hydrograph's while it
-delivers, else 0), and from it
-k and the pressure coefficient kg = ((1 - lambda) k + lambda) g_n, before the edges of
-the stage use them. A cell at rest (velocity exactly 0: stopped by its friction, held,
-or dry) does not deform: div = 0, whatever its neighbours do. The sum is exactly 0 where
-it is round-off of a field without divergence (a uniform flow), so that k is that of no
-deformation.
+with the edge means of the normal velocities of the cell and its neighbour, as the edge
+passes take them for the gradients (a wall, or an open edge whose flow points inwards: 0;
+an open edge: the cell's own; an inflow edge: the mean with the hydrograph's while it
+delivers, else 0), and from it k and the pressure coefficient
+kg = ((1 - lambda) k + lambda) g_n. The stepper runs it on every state once its
+velocities are complete (the start of a run, the end of every step, order 2's
+intermediate stage), so the edges of a state take k from that state. A cell at rest
+(velocity exactly 0: stopped by its friction, held, or dry) does not deform: div = 0,
+whatever its neighbours do. The sum is exactly 0 where it is round-off of a field
+without divergence (a uniform flow), so that k is that of no deformation.
 
 The divergence is that of the state whose edges take k, not of the step before: a
 pressure that lags the deformation by a step is passive (high) in a cell that already
-extends, and nearly resting deposits then churn (docs/physics.md, "Earth pressure").
+extends, and nearly resting deposits then churn (docs/physics.md, "Earth-pressure coefficient k").
 """
 
 from __future__ import annotations
