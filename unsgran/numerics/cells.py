@@ -125,13 +125,12 @@ def update_cell(
     friction (Coulomb or any rheology) may only reduce the momentum, never reverse it: a
     cell whose driving force is below the yield stress stops within the step and has
     velocity exactly 0; a cell the rest pass holds (``held[c]`` = 1; an empty ``held``:
-    none) keeps zero momentum. A cell that ends the step at rest gets the divergence 0,
-    and with it the earth-pressure coefficient of no deformation: its material does not
-    deform, whatever the velocities of its neighbours (which the Green-Gauss divergence
-    of the edge means would give it). Writes q_new and the primitives prim_new
-    (n_cell, N_PRIM), or, where prim_new has one column, only the velocity divergence (Heun's second stage,
-    whose primitives :func:`average_states` computes from the average). Returns 1 if the
-    new state is negative or non-finite, else 0.
+    none) keeps zero momentum. The internal friction takes the earth-pressure coefficient
+    of the start state's divergence (``prim``, :mod:`unsgran.numerics.deformation`).
+    Writes q_new and the primitives prim_new (n_cell, N_PRIM) but their divergence and
+    pressure coefficient, which the deformation pass adds; with an empty prim_new (Heun's
+    second stage, whose primitives :func:`average_states` computes from the average) only
+    q_new. Returns 1 if the new state is negative or non-finite, else 0.
     """
     dh = 0.0
     dp = 0.0

@@ -47,6 +47,7 @@ from unsgran.layout import (
 )
 from unsgran.numerics.active import is_quiet
 from unsgran.numerics.blocks import block, n_blocks
+from unsgran.numerics.frame import to_edge
 from unsgran.numerics.riemann import H_EPS
 from unsgran.physics.earth_pressure import active_passive
 
@@ -97,15 +98,15 @@ def divergence(
         if e < n_interior:
             left = edge_cells[e, 0]
             right = edge_cells[e, 1]
-            unl = prim[left, P_U1] * egeo[e, E_NL1] + prim[left, P_U2] * egeo[e, E_NL2]
-            unr = prim[right, P_U1] * egeo[e, E_NR1] + prim[right, P_U2] * egeo[e, E_NR2]
+            unl, _ = to_edge(prim[left, P_U1], prim[left, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
+            unr, _ = to_edge(prim[right, P_U1], prim[right, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
             flux = 0.5 * length * (unl + unr)
             if cell_edge_side[c, k] == 1:
                 flux = -flux
         elif e < n_wall_end:
             flux = 0.0  # a wall reflects the normal velocity: its mean is 0
         else:
-            un = u1 * egeo[e, E_NL1] + u2 * egeo[e, E_NL2]
+            un, _ = to_edge(u1, u2, egeo[e, E_NL1], egeo[e, E_NL2])
             if e >= inflow_start:
                 i = e - inflow_start
                 flux = 0.5 * length * (un + inflow_state[i, IN_UN]) if inflow_state[i, IN_H] > H_EPS else 0.0
