@@ -10,9 +10,9 @@ Primitive/derived cell values ``prim`` (n_cell, 8), recomputed after every step:
     H, U1, U2 [m/s], P (the specific pore variable), KG [m/s^2] the pressure coefficient
     ((1-lambda) k + lambda) g_n, so that the wave speed is sqrt(KG h), TAU_S [m^2/s^2]
     the static friction capacity per unit area (yield stress / density), LAM the pore
-    pressure ratio lambda = p_b / (rho g_n h) and DIV the velocity divergence times the
-    cell area [m^2/s] that chose the earth-pressure coefficient (docs/physics.md, "Known
-    limitation").
+    pressure ratio lambda = p_b / (rho g_n h) and DIV the velocity divergence [1/s]
+    that chose the earth-pressure coefficient (docs/physics.md, "Earth-pressure
+    coefficient k").
 
 Physics coefficients ``phys`` (float64 array, 0 switches a term off):
     PH_DRAG  3 v_f mu / rho [m^2/s]: basal pore-fluid drag  -PH_DRAG u / h
@@ -69,11 +69,11 @@ N_EGEO = 8
 #   R_D1, R_D2  offset of the edge midpoint from the centroid, in the cell frame [m]
 #   R_PHI_NBR   potential Phi = g z + g_n b [m^2/s^2] of the neighbour across edge k
 # (the potential of the edge midpoint, g z_e + g_n b_e with the cell's own g_n, comes from
-# egeo's E_PHI, E_B and cgeo's C_GN: the gradient pass reads those rows anyway)
+# egeo's E_PHI, E_B and cgeo's C_GN: the reconstruction reads those rows anyway)
 R_C1, R_C2, R_D1, R_D2, R_PHI_NBR = 0, 1, 2, 3, 4
 N_RGEO = 5
 # Reconstructed edge-midpoint states ``recon`` (n_edge, 2, 4) of the second-order scheme,
-# written by the gradient pass for side 0 (the edge's left cell) and 1 (its right cell),
+# written by the prepare pass for side 0 (the edge's left cell) and 1 (its right cell),
 # in the edge frame (normal left -> right):
 #   RE_H   thickness h_e [m] (negative: not admissible, the edge stays first order)
 #   RE_UN, RE_UT  normal and tangential velocity [m/s], RE_P the pore variable

@@ -88,6 +88,8 @@ class Stepper:
         self.budget = [
             (k.budget[0], start, stop, k.budget[1]) for k, start, stop in self.boundary_passes if k.budget
         ]
+        # the state whose values the prepare pass's buffers (balance, recon) hold
+        self.prepared: np.ndarray | None = None
         self.inflow = None  # the inflow edges (unsgran.inflow), if the mesh has any
         start, stop = self.ranges[INFLOW.name]
         if stop > start:
@@ -145,7 +147,7 @@ class Stepper:
     def init_primitives(self, state: State) -> None:
         """Compute ``state.prim`` from ``state.q``."""
         self.kernels.init_primitives(state.q, self.geo, self.par, state.prim)
-        self.deform(state.prim, state.time, self.work.no_skip)
+        self.prepare(state.prim, state.time, self.work.no_skip)
 
     def warm_up(self, state: State) -> None:
         """Compile (or load from cache) every kernel by calling each once on ``state`` (an
@@ -153,7 +155,7 @@ class Stepper:
         w = self.work
         self.find_active(state.q)
         self.state_changed()  # the warm-up counted a quiet step that no step took
-        self.deform(state.prim, state.time, self.skip)
+        self.prepare(state.prim, state.time, self.skip)
         self.edges(state.prim, state.time)
         if self.hold:
             self.release(state.prim)
@@ -175,8 +177,10 @@ class Stepper:
 
     def state_changed(self) -> None:
         """Compute every cell in the next steps: after the state was set from outside, since
-        the passes skip the cells that have been quiet for the last steps."""
+        the passes skip the cells that have been quiet for the last steps, and the
+        buffers of the prepare pass may hold another state's values."""
         self.work.quiet[:] = 0
+        self.prepared = None
 
     # -- one step -------------------------------------------------------------------------
     def step(self, state: State, dt_limit: float) -> float:
@@ -215,7 +219,7 @@ class Stepper:
         self.stage(state, dt, state.q, state.prim, w.q_new, w.prim_new, state.h_max, state.speed_max)
         volumes = self.boundary_fluxes()  # after any draining
         if self.second:
-            self.deform(w.prim_new, state.time + dt, self.skip)
+            self.prepare(w.prim_new, state.time + dt, self.skip)
             self.edges(w.prim_new, state.time + dt)
             second = self.boundary_fluxes()
             # the start of stage 2 is an intermediate state: not a peak
@@ -226,7 +230,7 @@ class Stepper:
         state.prim, w.prim_new = w.prim_new, state.prim
         if self.entraining:  # cell-local, on the accepted state of the whole step
             self.entrain(state, dt)
-        self.deform(state.prim, state.time + dt, self.skip)
+        self.prepare(state.prim, state.time + dt, self.skip)
         for (counter, *_), flux in zip(self.budget, volumes, strict=True):
             setattr(state, counter, getattr(state, counter) + dt * flux)
         state.time += dt
@@ -258,25 +262,26 @@ class Stepper:
         mass = self.work.eflux[:, L.F_MASS]
         return [sign * float(mass[start:stop].sum()) for _, start, stop, sign in self.budget]
 
-    def deform(self, prim: np.ndarray, time: float, skip: np.ndarray) -> None:
-        """The velocity divergence and pressure coefficient of every cell of ``prim`` but
-        those ``skip`` marks quiet, from its velocities (and the inflow edges' outside state
-        at ``time`` [s]): what the edge passes of a state take its earth pressure from
-        (:mod:`unsgran.numerics.deformation`). Every state's primitives get it once they
-        are complete: the start state, the intermediate stage of order 2 and the state
-        a step ends with."""
+    def prepare(self, prim: np.ndarray, time: float, skip: np.ndarray) -> None:
+        """The prepare pass on ``prim`` (all cells but those ``skip`` marks quiet; the
+        inflow edges' outside state at ``time`` [s]): its cells' divergence and pressure
+        coefficient, with wave propagation their hydrostatic fraction, at order 2 their
+        reconstruction (:mod:`unsgran.numerics.prepare`), what the edge passes of the
+        state read. Every state gets it once its velocities are complete: the start
+        state, the intermediate stage of order 2 and the state a step ends with."""
         if self.inflow is not None:
             self.inflow.set(time)
-        self.kernels.deformation_pass(prim, self.geo, self.par, skip, self.inflow_start, self.inflow_state)
+        self.kernels.prepare_pass(
+            prim, self.geo, self.par, self.buf, skip, self.inflow_start, self.inflow_state
+        )
+        self.prepared = prim
 
     def edges(self, prim: np.ndarray, time: float = 0.0) -> None:
         """All edge passes on the state ``prim`` (at order 2 from its limited reconstruction)
         at time ``time`` [s] (that of the inflow edges' outside state)."""
+        if self.prepared is not prim:  # the buffers hold another state's (a retry, a restore)
+            self.prepare(prim, time, self.skip)
         k, w, args = self.kernels, self.work, (prim, self.geo, self.par, self.buf)
-        if self.second:
-            k.gradient_pass(*args)
-        if self.folds:
-            k.balance_pass(*args, self.skip)
         resting_edges = self.edge_kernel(*args, self.skip)
         if self.inflow is not None:
             self.inflow.set(time)

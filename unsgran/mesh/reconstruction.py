@@ -19,7 +19,7 @@ def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = N
     to a boundary zero. The weights W_k solve the 2 x 2 normal equations once, so that the
     gradient of any field is ``sum_k W_k (f_k - f_c)`` — exact for linear fields on flat
     patches. The potential Phi = g z + g_n b [m^2/s^2] of the neighbour across edge k (0
-    across a boundary edge, where it is not used) is stored so that the gradient pass need
+    across a boundary edge, where it is not used) is stored so that the reconstruction need
     not gather the neighbour's cell geometry (the same expression as from the solver's
     cell geometry, to the last bit). ``edges``: the mesh's :meth:`Mesh.edge_geometry`, if
     the caller has it. Columns: ``R_*`` in :mod:`unsgran.layout`.

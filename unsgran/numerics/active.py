@@ -3,9 +3,9 @@
 A cell that is empty (h = 0 exactly) and whose neighbours are all empty gets zero fluxes
 on every edge (both sides at most ``H_EPS``: :func:`~unsgran.numerics.frame.zero_edge`),
 and its update then writes back the state and primitives it has: it is *quiet*. The
-interior edge, rest, release and cell passes and Heun's average skip the cells that
-have been quiet for the last ``QUIET_STEPS`` steps and the edges between two of them (the
-gradient pass skips empty cells anyway). Results are bit-identical to the full passes;
+prepare, interior edge, rest, release and cell passes and Heun's average skip the cells
+that have been quiet for the last ``QUIET_STEPS`` steps and the edges between two of them
+(the reconstruction skips empty cells anyway). Results are bit-identical to the full passes;
 what is skipped is the dry part of the domain, most of it in a typical run (the paper's
 problem IV-bump: 62 % of its faces at 1.5 s, 98 % at the release). It costs two bytes per
 cell and one parallel scan per step.

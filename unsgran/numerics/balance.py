@@ -17,35 +17,17 @@ only the hydrostatic one keeps the cell's thickness non-negative at its edges.
 
 from __future__ import annotations
 
-from numba import njit, prange
-
 from unsgran.jit import per_item
-from unsgran.layout import P_H, P_KG
-from unsgran.numerics.active import is_quiet
-from unsgran.numerics.blocks import block, n_blocks
+from unsgran.layout import P_H
 from unsgran.numerics.edge_flux import cell_potential
 from unsgran.numerics.gradient import ROUND_OFF
 
 
-@njit(cache=True, parallel=True)
-def balance_pass(prim, geo, par, buf, quiet):
-    """Write alpha [-] of every cell but the quiet ones into ``buf.balance`` (n_cell,)."""
-    cgeo, edge_cells, cell_edges = geo.cgeo, geo.edge_cells, geo.cell_edges
-    cell_edge_side = geo.cell_edge_side
-    h_dry, balance = par.h_dry, buf.balance
-    n_cell = prim.shape[0]
-    for b in prange(n_blocks(n_cell)):
-        start, stop = block(b, n_cell)
-        for c in range(start, stop):
-            if is_quiet(quiet, c):
-                continue
-            balance[c] = hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c)
-
-
 @per_item
-def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c):
-    """alpha of cell c (see the module docstring) over its neighbours thicker than h_dry
-    [m]; 1 for a cell not thicker than h_dry itself.
+def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c, kg):
+    """alpha of cell c (see the module docstring) with its pressure coefficient kg
+    [m/s^2], over its neighbours thicker than h_dry [m]; 1 for a cell not thicker than
+    h_dry itself.
 
     The dry threshold is h_dry, as for the momentum, not 0: a neighbour's weight in the
     fit does not fade with its thickness, so a round-off residue (1e-17 m in one run, 0 in
@@ -54,7 +36,6 @@ def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_d
     size: two centroids at the same height) counts as none: its sign is noise, and with
     it the sign of that neighbour's term."""
     h = prim[c, P_H]
-    kg = prim[c, P_KG]
     if h <= h_dry or kg <= 0.0:
         return 1.0
     phi_c = cell_potential(cgeo, c)

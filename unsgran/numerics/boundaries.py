@@ -119,7 +119,7 @@ def wall_pass(prim, geo, par, buf, start, stop):
             continue
         un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
         scale = 1.0 / cgeo[c, C_INRAD]
-        h_e = recon[e, 0, RE_H] if second and h > h_dry else -1.0  # the gradient pass wrote it
+        h_e = recon[e, 0, RE_H] if second and h > h_dry else -1.0  # the prepare pass wrote it
         p_e = prim[c, P_P]
         if h_e >= 0.0:
             source = half_cell_source(c, e, h, h_e, cgeo, egeo, fold)

@@ -128,7 +128,7 @@ def update_cell(
     none) keeps zero momentum. The internal friction takes the earth-pressure coefficient
     of the start state's divergence (``prim``, :mod:`unsgran.numerics.deformation`).
     Writes q_new and the primitives prim_new (n_cell, N_PRIM) but their divergence and
-    pressure coefficient, which the deformation pass adds; with an empty prim_new (Heun's
+    pressure coefficient, which the prepare pass adds; with an empty prim_new (Heun's
     second stage, whose primitives :func:`average_states` computes from the average) only
     q_new. Returns 1 if the new state is negative or non-finite, else 0.
     """

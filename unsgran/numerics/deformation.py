@@ -1,9 +1,10 @@
-"""The velocity divergence of every cell and its earth-pressure coefficient, from the
-cell's own velocities and its neighbours'.
+"""The velocity divergence of a cell and its pressure coefficient, from the cell's own
+velocities and its neighbours' (:func:`divergence`, :func:`pressure_coefficient`, which
+the prepare pass of :mod:`unsgran.numerics.prepare` calls for every cell).
 
 The earth-pressure coefficient k of the Savage-Hutter law depends on the sign (and, with
 a blend rate, the size) of the velocity divergence (:mod:`unsgran.physics.earth_pressure`).
-This pass gives each cell the Green-Gauss divergence of the state's velocities,
+Each cell gets the Green-Gauss divergence of the state's velocities,
 
     div u = sum_e |e| (u_n,c + u_n,o) / 2 / A,
 
@@ -11,8 +12,8 @@ with the edge means of the normal velocities of the cell and its neighbour, as t
 passes take them for the gradients (a wall, or an open edge whose flow points inwards: 0;
 an open edge: the cell's own; an inflow edge: the mean with the hydrograph's while it
 delivers, else 0), and from it k and the pressure coefficient
-kg = ((1 - lambda) k + lambda) g_n. The stepper runs it on every state once its
-velocities are complete (the start of a run, the end of every step, order 2's
+kg = ((1 - lambda) k + lambda) g_n. The prepare pass computes them for every state once
+its velocities are complete (the start of a run, the end of every step, order 2's
 intermediate stage), so the edges of a state take k from that state. A cell at rest
 (velocity exactly 0: stopped by its friction, held, or dry) does not deform: div = 0,
 whatever its neighbours do. The sum is exactly 0 where it is round-off of a field
@@ -25,8 +26,6 @@ extends, and nearly resting deposits then churn (docs/physics.md, "Earth-pressur
 
 from __future__ import annotations
 
-from numba import njit, prange
-
 from unsgran.jit import per_item
 from unsgran.layout import (
     C_AREA,
@@ -38,15 +37,11 @@ from unsgran.layout import (
     E_NR2,
     IN_H,
     IN_UN,
-    P_DIV,
     P_H,
-    P_KG,
     P_LAM,
     P_U1,
     P_U2,
 )
-from unsgran.numerics.active import is_quiet
-from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.frame import to_edge
 from unsgran.numerics.riemann import H_EPS
 from unsgran.physics.earth_pressure import active_passive
@@ -56,36 +51,21 @@ from unsgran.physics.earth_pressure import active_passive
 DIV_ROUND_OFF = 1e-12
 
 
-@njit(cache=True, parallel=True)
-def deformation_pass(prim, geo, par, quiet, inflow_start, inflow_state):
-    """Write the velocity divergence [1/s] (``P_DIV``) and the pressure coefficient kg
-    [m/s^2] (``P_KG``) of every cell but the quiet ones into ``prim``, from its
-    velocities. ``inflow_start``: the first inflow edge (the inflow edges run to the end
-    of the edge list), ``inflow_state``: their outside states (:mod:`unsgran.inflow`)."""
-    cgeo, egeo = geo.cgeo, geo.egeo
-    cell_edges, cell_edge_side, edge_cells = geo.cell_edges, geo.cell_edge_side, geo.edge_cells
-    n_interior, n_wall_end, epress = geo.n_interior, geo.n_wall_end, par.epress
-    n_cell = prim.shape[0]
-    for b in prange(n_blocks(n_cell)):
-        start, stop = block(b, n_cell)
-        for c in range(start, stop):
-            if is_quiet(quiet, c):
-                continue
-            div = divergence(
-                prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, n_interior, n_wall_end,
-                inflow_start, inflow_state, c,
-            )  # fmt: skip
-            lam = prim[c, P_LAM]
-            prim[c, P_DIV] = div
-            prim[c, P_KG] = ((1.0 - lam) * active_passive(div, epress) + lam) * cgeo[c, C_GN]
+@per_item
+def pressure_coefficient(prim, cgeo, epress, c, div):
+    """kg = ((1 - lambda) k + lambda) g_n [m/s^2] of cell c with the earth-pressure
+    coefficient k of its velocity divergence div [1/s]."""
+    lam = prim[c, P_LAM]
+    return ((1.0 - lam) * active_passive(div, epress) + lam) * cgeo[c, C_GN]
 
 
 @per_item
-def divergence(
-    prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, n_interior, n_wall_end, inflow_start,
-    inflow_state, c,
-):  # fmt: skip
-    """The Green-Gauss velocity divergence [1/s] of cell c (see the module docstring)."""
+def divergence(prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, bounds, inflow_state, c):
+    """The Green-Gauss velocity divergence [1/s] of cell c (see the module docstring).
+    ``bounds``: the edge ranges (n_interior, n_wall_end, inflow_start): edges below
+    n_interior are interior, below n_wall_end walls, from inflow_start on inflow edges,
+    the rest open."""
+    n_interior, n_wall_end, inflow_start = bounds
     u1 = prim[c, P_U1]
     u2 = prim[c, P_U2]
     if u1 == 0.0 and u2 == 0.0:

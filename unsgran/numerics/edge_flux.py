@@ -159,7 +159,7 @@ def admissible(e, recon):
 @per_item
 def reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, fold):
     """Second-order edge states: the reconstructed midpoint states of both sides (from the
-    gradient pass, ``recon``, see :func:`gradient_pass`) with the sources of the half cells
+    prepare pass, ``recon``, see :mod:`unsgran.numerics.gradient`) with the sources of the half cells
     between centroid and edge midpoint, (h_c + h_e)/2 (Phi_e - Phi_c) (times ``fold``: 0
     for the fractional-step scheme), as :func:`balanced_states` returns them. A lake at
     rest gives zero on every edge (see :func:`midpoint_edge`)."""

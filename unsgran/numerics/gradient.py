@@ -1,10 +1,24 @@
-"""The second-order gradient pass: limited linear reconstruction of every wet cell at
-the midpoints of its edges.
+"""The second-order reconstruction: limited linear reconstruction of every wet cell at
+the midpoints of its edges (:func:`reconstruct_cell`, which the prepare pass of
+:mod:`unsgran.numerics.prepare` calls for every wet cell).
+
+Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell;
+neighbour velocities are carried into the cell's frame through the shared edge frame.
+The limiter keeps every edge-midpoint value within the range of the cell and its
+neighbours (no new extrema). Writes, per edge and side (0: the edge's left cell, 1:
+its right cell), the midpoint state in the edge frame (``recon``, see ``RE_*`` in
+:mod:`unsgran.layout`): the thickness h_e = eta_e - Phi_e / kg [m] (negative
+where the reconstruction is not admissible; the edge then stays first order), the
+normal (left -> right) and tangential velocity [m/s] and the pore variable. The free-
+surface head eta = h + Phi/kg is reconstructed (``fold`` = 1, wave propagation; a lake
+at rest, eta constant, gives equal states on both sides) where the thickness it gives
+stays within the local range (:func:`hydrostatic_fits`), else h itself, as always at
+fold = 0 (fractional step). ``pore`` False: the material has no pore variable (it is 0
+everywhere), which is then not reconstructed. Dry cells write nothing (their edges stay
+first order).
 """
 
 from __future__ import annotations
-
-from numba import njit, prange
 
 from unsgran.jit import per_item
 from unsgran.layout import (
@@ -13,7 +27,6 @@ from unsgran.layout import (
     E_NR1,
     E_NR2,
     P_H,
-    P_KG,
     P_P,
     P_U1,
     P_U2,
@@ -27,7 +40,6 @@ from unsgran.layout import (
     RE_UN,
     RE_UT,
 )
-from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.edge_flux import cell_potential, edge_potential
 from unsgran.numerics.frame import from_edge, to_edge
 
@@ -36,52 +48,20 @@ from unsgran.numerics.frame import from_edge, to_edge
 ROUND_OFF = 8 * 2.2e-16
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def gradient_pass(prim, geo, par, buf):
-    """Limited linear reconstruction of every wet cell at the midpoints of its edges.
-
-    Barth-Jespersen-limited least-squares gradients of eta (or h), u1, u2 and p per cell;
-    neighbour velocities are carried into the cell's frame through the shared edge frame.
-    The limiter keeps every edge-midpoint value within the range of the cell and its
-    neighbours (no new extrema). Writes, per edge and side (0: the edge's left cell, 1:
-    its right cell), the midpoint state in the edge frame (``recon``, see ``RE_*`` in
-    :mod:`unsgran.layout`): the thickness h_e = eta_e - Phi_e / kg [m] (negative
-    where the reconstruction is not admissible; the edge then stays first order), the
-    normal (left -> right) and tangential velocity [m/s] and the pore variable. The free-
-    surface head eta = h + Phi/kg is reconstructed (``par.fold`` = 1, wave propagation; a lake
-    at rest, eta constant, gives equal states on both sides) where the thickness it gives
-    stays within the local range (:func:`hydrostatic_fits`), else h itself, as always at
-    fold = 0 (fractional step). ``par.pore_var`` False: the material has no pore variable (it is 0
-    everywhere), which is then not reconstructed. Dry cells write nothing (their edges stay
-    first order).
-    """
-    cgeo, egeo = geo.cgeo, geo.egeo
-    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
-    edge_cells, rgeo = geo.edge_cells, geo.rgeo
-    h_dry, fold, pore, recon = par.h_dry, par.fold, par.pore_var, buf.recon
-    n_cell = prim.shape[0]
-    for b in prange(n_blocks(n_cell)):
-        start, stop = block(b, n_cell)
-        for c in range(start, stop):
-            if prim[c, P_H] > h_dry:
-                reconstruct_cell(
-                    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, pore,
-                    recon,
-                )  # fmt: skip
-
-
 @per_item
-def reconstruct_cell(
-    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, h_dry, fold, pore, recon
-):
-    """The limited reconstruction of one wet cell c at its three edges (see :func:`gradient_pass`).
+def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, how, kg, recon):
+    """The limited reconstruction of one wet cell c, of pressure coefficient kg [m/s^2], at
+    its three edges (see the module docstring). ``how`` = (h_dry, fold, pore): the dry
+    thickness [m], 1 to reconstruct the head (wave propagation) or 0 for h, and whether
+    the material has a pore variable.
 
     One kg, the cell's own, serves for its neighbours' heads too: with each cell's own kg
     the potential term Phi/kg (metres, against millimetres of h) would differ between
     cells whose earth-pressure coefficients differ, and the limited gradient would carry
     that difference into h at the edges.
     """
-    inv_kg = fold / prim[c, P_KG]  # 1/kg [s^2/m] for the head; 0: h itself
+    h_dry, fold, pore = how
+    inv_kg = fold / kg  # 1/kg [s^2/m] for the head; 0: h itself
     own_h = prim[c, P_H]
     own0 = own_h + cell_potential(cgeo, c) * inv_kg  # the head eta_c = h_c + Phi_c / kg
     own1 = prim[c, P_U1]

@@ -26,10 +26,11 @@ gravity into the edge flux differences).
 
 Passes of a step (all race-free; the parallel ones split their items into blocks that
 are spread over the threads, see :func:`unsgran.numerics.blocks.n_blocks`):
-0. the deformation pass (parallel over cells): the velocity divergence and the pressure
-   coefficient of every cell from its current velocities;
-   at order 2, the gradient pass (parallel over cells): the limited linear reconstruction
-   of every wet cell, written as midpoint states per edge and side (``recon``);
+0. the prepare pass (parallel over cells): per cell the velocity divergence and the
+   pressure coefficient from its current velocities, with wave propagation the
+   hydrostatic fraction, at order 2 the limited linear reconstruction of every wet cell,
+   written as midpoint states per edge and side (``recon``); the stepper runs it on
+   every state once its velocities are complete, so it ends a step;
 1. edge passes (interior, wall, open; parallel over edges): per edge the mass and pore
    fluxes left -> right and the momentum fluctuations into each side, from the states
    rotated into the edge frame;
@@ -44,16 +45,16 @@ Where they live (one responsibility each):
 - :mod:`~unsgran.numerics.frame`: edge-frame rotations and the empty edge;
 - :mod:`~unsgran.numerics.blocks`: the load-balanced parallel blocks;
 - :mod:`~unsgran.numerics.active`: the quiet (empty) cells the passes skip;
-- :mod:`~unsgran.numerics.deformation`: each cell's velocity divergence and earth
-  pressure;
+- :mod:`~unsgran.numerics.prepare`: the prepare pass, of the per-cell functions of
+  :mod:`~unsgran.numerics.deformation` (a cell's velocity divergence and earth
+  pressure), :mod:`~unsgran.numerics.balance` (its hydrostatic fraction) and
+  :mod:`~unsgran.numerics.gradient` (its second-order reconstruction);
 - :mod:`~unsgran.numerics.edge_flux`: the flux of one interior edge (first order and
   reconstructed);
 - :mod:`~unsgran.numerics.rest`: static friction of resting material (rest and release
   passes);
-- :mod:`~unsgran.numerics.balance`: the hydrostatic fraction of each cell;
 - :mod:`~unsgran.numerics.edge_passes`: the interior edge passes of the two schemes;
 - :mod:`~unsgran.numerics.boundaries`: the wall and open edge passes;
-- :mod:`~unsgran.numerics.gradient`: the second-order gradient pass;
 - :mod:`~unsgran.numerics.cells`: the cell passes, Heun's average, entrainment and the
   positivity drain.
 """
@@ -61,7 +62,6 @@ Where they live (one responsibility each):
 from __future__ import annotations
 
 from unsgran.numerics.active import active_sets
-from unsgran.numerics.balance import balance_pass
 from unsgran.numerics.boundaries import inflow_pass, open_pass, wall_pass
 from unsgran.numerics.cells import (
     average_states,
@@ -71,25 +71,22 @@ from unsgran.numerics.cells import (
     init_primitives,
     recompute_cells,
 )
-from unsgran.numerics.deformation import deformation_pass
 from unsgran.numerics.edge_passes import edge_pass_fs, edge_pass_wp
-from unsgran.numerics.gradient import gradient_pass
+from unsgran.numerics.prepare import prepare_pass
 from unsgran.numerics.rest import release_pass, rest_pass
 
 __all__ = [
     "active_sets",
     "average_states",
-    "balance_pass",
     "cell_pass",
-    "deformation_pass",
     "drain_outflows",
     "edge_pass_fs",
     "edge_pass_wp",
     "entrain_pass",
-    "gradient_pass",
     "inflow_pass",
     "init_primitives",
     "open_pass",
+    "prepare_pass",
     "recompute_cells",
     "release_pass",
     "rest_pass",
