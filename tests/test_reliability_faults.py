@@ -216,3 +216,31 @@ def test_a_failed_step_leaves_the_state_untouched():
     assert (sim.time, sim.steps, sim.outflow_volume, sim.drain_events) == counters
     sim.cgeo[c, L.C_AREA] = area
     assert sim.step(1.0) > 0 and sim.steps == counters[1] + 1
+
+
+@pytest.mark.parametrize("scheme", ["wave-propagation", "fractional-step"])
+def test_a_step_retried_after_a_fault_in_heuns_second_stage_is_the_step_that_never_failed(scheme):
+    """Order 2: a step that fails after its first stage has prepared that stage's state
+    (its kg, hydrostatic fractions and reconstruction in the shared buffers) and is then
+    retried computes what a twin run that never failed computes, to the bit: the retry
+    prepares its start state again."""
+    mesh = build_mesh(strip(2.0, 0.1, 40, n_across=2, jitter=0.2, seed=1))
+    model = Model(SavageHutter(20.0, 30.0, earth_pressure="savage-hutter"))
+    sims = [Simulation(mesh, model, Numerics(scheme=scheme, order=2), boundaries={}) for _ in range(2)]
+    for sim in sims:
+        sim.set_state(np.where(mesh.cell_centroid[:, 0] < 1.0, 0.2, 0.0))
+        for _ in range(5):
+            sim.step(1.0)
+    twin, failing = sims
+    average = failing.stepper.average
+
+    def fault(*args):
+        raise NumericalError("injected in Heun's second stage")
+
+    failing.stepper.average = fault
+    with pytest.raises(NumericalError, match="injected"):
+        failing.step(1.0)
+    failing.stepper.average = average
+    for _ in range(3):
+        assert twin.step(1.0) == failing.step(1.0)
+    assert np.array_equal(twin.q, failing.q) and np.array_equal(twin.prim, failing.prim)
