@@ -1,9 +1,12 @@
 """Case files: TOML in, a validated and fully resolved :class:`Case` out.
 
-Every key is declared once in :data:`SCHEMA` with its type, default and meaning; unknown
-keys, wrong types and out-of-range values raise :class:`CaseError` naming the file, the
-key, what was expected and how to fix it. ``Case.to_toml()`` gives the resolved case
-(defaults filled in), which every result file carries.
+Every key is declared once in :data:`SCHEMA` with its type, default and meaning; a key
+that chooses among the names of a plug-in registry (rheologies, Riemann solvers, ...)
+takes them from the registry, and a key whose default a solver dataclass declares
+(:class:`~unsgran.numerics.options.Numerics`, the materials, ...) takes it from the
+dataclass. Unknown keys, wrong types and out-of-range values raise :class:`CaseError`
+naming the file, the key, what was expected and how to fix it. ``Case.to_toml()`` gives
+the resolved case (defaults filled in), which every result file carries.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import math
 import re
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -24,16 +27,43 @@ REQUIRED = object()  # marker: the key has no default
 
 
 @dataclass(frozen=True)
+class Declared:
+    """The default of a key that a field of a solver dataclass declares: ``owner`` names
+    the dataclass (a key of :func:`_dataclasses`), ``field`` its field."""
+
+    owner: str
+    field: str
+
+    def value(self) -> Any:
+        return next(f.default for f in fields(_dataclasses()[self.owner]) if f.name == self.field)
+
+
+@dataclass(frozen=True)
 class Key:
-    """One case-file key: accepted types, default and a check returning an error or None."""
+    """One case-file key: accepted types, default and a check returning an error or None.
+
+    ``default`` is a value, None (no default: the key is left out unless given),
+    :data:`REQUIRED`, or :class:`Declared` (read from its dataclass when a case is
+    resolved)."""
 
     types: tuple[type, ...]
     default: Any = REQUIRED
     doc: str = ""
     check: Callable[[Any], str | None] | None = None
-    #: the default applied after the presets (``default`` is then None): read from where
-    #: it is declared when the case is resolved
-    later: Callable[[], Any] | None = None
+    #: non-empty for a [material] key whose default is applied after the presets (by
+    #: :func:`_resolve_material`, not with the section): when, in the reference's words
+    later: str = ""
+
+
+def _default(key: Key) -> Any:
+    """The default of ``key`` (its :class:`Declared` default read from its dataclass)."""
+    return key.default.value() if isinstance(key.default, Declared) else key.default
+
+
+def default_of(section: str, key: str) -> Any:
+    """The default of ``[section] key`` (None if it has none)."""
+    default = _default(SCHEMA[section][key])
+    return None if default is REQUIRED else default
 
 
 def _positive(v) -> str | None:
@@ -61,12 +91,11 @@ def _one_of(*choices: str) -> Callable[[Any], str | None]:
 
 
 def _registered(registry: str) -> Callable[[Any], str | None]:
-    """:func:`_one_of` the names of the physics registry ``registry`` (a key of
-    :func:`_physics_registry`), read from it when a case is checked: the physics modules
-    import Numba, which this module does not, so that reading a case stays fast."""
+    """:func:`_one_of` the names of the plug-in registry ``registry`` (a key of
+    :func:`_registry`), read from it when a case is checked."""
 
     def names() -> tuple[str, ...]:
-        return tuple(_physics_registry(registry))
+        return tuple(_registry(registry))
 
     def check(v):
         return None if v in names() else f"one of {list(names())}"
@@ -81,9 +110,13 @@ def choices_of(key: Key) -> tuple:
     return tuple(choices() if callable(choices) else choices)
 
 
-def _physics_registry(registry: str):
-    """The plug-in registry of :mod:`unsgran.physics` whose names a [material] or
-    [entrainment] key chooses from."""
+# The registries and dataclasses below are imported when a case is checked or resolved,
+# not with this module: their modules import Numba, and importing this one stays light.
+
+
+def _registry(registry: str):
+    """The plug-in registry whose names a key chooses from."""
+    from unsgran.numerics.options import RIEMANN_SOLVERS, SCHEMES
     from unsgran.physics import entrainment, model, rheology
 
     return {
@@ -93,17 +126,18 @@ def _physics_registry(registry: str):
         "pore_transports": model.PORE_TRANSPORTS,
         "rheologies": rheology.RHEOLOGIES,
         "entrainment_laws": entrainment.LAWS,
+        "schemes": SCHEMES,
+        "riemann_solvers": RIEMANN_SOLVERS,
     }[registry]
 
 
-def _default_density() -> float:
-    """The bulk density [kg/m^3] of a material that sets none (nor a preset): the
-    material dataclass's default."""
-    from dataclasses import fields
+def _dataclasses() -> dict[str, type]:
+    """The solver dataclasses whose field defaults are the defaults of case keys
+    (:class:`Declared`), by class name."""
+    from unsgran.numerics.options import Numerics
+    from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
 
-    from unsgran.physics.model import SavageHutter
-
-    return next(f.default for f in fields(SavageHutter) if f.name == "density")
+    return {c.__name__: c for c in (Numerics, SavageHutter, IversonDenlinger, Switches, Model)}
 
 
 def _fraction(v) -> str | None:
@@ -141,6 +175,12 @@ def _iso_time(v) -> str | None:
 
 #: Names ``[output] variables`` chooses from: the fields on (time, face) of result.nc.
 OUTPUT_VARIABLES = ("h", "velocity", "speed", "pore_pressure_ratio", "pore_pressure", "erosion_depth")
+
+
+#: Grids ``[output] raster_grid`` (and ``unsgran export --raster-grid``) chooses from.
+RASTER_GRIDS = ("mesh", "dem")
+#: Animations ``[output] animation`` (and ``unsgran render --animation``) chooses from.
+ANIMATIONS = ("mp4", "gif", "none")
 
 
 def _variables(v) -> str | None:
@@ -197,16 +237,25 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "phi_bed": Key(NUM, None, "basal friction angle [deg] (required without a preset)", _angle),
         "phi_int": Key(NUM, None, "internal friction angle [deg] (default: phi_bed)", _angle),
         "earth_pressure": Key(
-            (str,), "hydrostatic", "earth-pressure coefficient", _registered("earth_pressures")
+            (str,),
+            Declared("SavageHutter", "earth_pressure"),
+            "earth-pressure coefficient",
+            _registered("earth_pressures"),
         ),
         "earth_pressure_rate": Key(
             NUM,
-            0.0,
+            Declared("SavageHutter", "earth_pressure_rate"),
             "velocity divergence [1/s] at which the savage-hutter k reaches its active or "
             "passive limit, blending from k = 1 at no deformation (0: sharp switch)",
             _non_negative,
         ),
-        "density": Key(NUM, None, "bulk density [kg/m^3]", _positive, later=_default_density),
+        "density": Key(
+            NUM,
+            Declared("SavageHutter", "density"),
+            "bulk density [kg/m^3]",
+            _positive,
+            later="or the preset's",
+        ),
         # Iverson-Denlinger only:
         "fluid_fraction": Key(NUM, None, "pore-fluid volume fraction v_f [-]", _fraction),
         "fluid_viscosity": Key(NUM, None, "pore-fluid viscosity mu [Pa s]", _non_negative),
@@ -217,9 +266,19 @@ SCHEMA: dict[str, dict[str, Key]] = {
             (int, float, str), None, "initial lambda = p_b / (rho g_n h), a number or a raster file"
         ),
         "pore_pressure_transport": Key(
-            (str,), None, "conserved pore variable: h p_b or h lambda", _registered("pore_transports")
+            (str,),
+            Declared("IversonDenlinger", "pore_pressure_transport"),
+            "conserved pore variable: h p_b or h lambda",
+            _registered("pore_transports"),
+            later="for iverson-denlinger",
         ),
-        "max_pore_pressure_ratio": Key(NUM, None, "upper clip of lambda, < 1", _fraction),
+        "max_pore_pressure_ratio": Key(
+            NUM,
+            Declared("IversonDenlinger", "max_pore_pressure_ratio"),
+            "upper clip of lambda, < 1",
+            _fraction,
+            later="for iverson-denlinger",
+        ),
         # Basal rheology (docs/rheology.md):
         "rheology": Key(
             (str,),
@@ -252,32 +311,47 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
     },
     "physics": {
-        "gravity": Key(NUM, 9.81, "gravitational acceleration [m/s^2]", _positive),
-        "basal_friction": Key((bool,), True, "Coulomb basal friction"),
-        "basal_drag": Key((bool,), True, "pore-fluid basal drag -3 v_f mu u / (rho h)"),
-        "viscous_diffusion": Key((bool,), True, "viscous diffusion v_f mu h lap(u) / rho"),
+        "gravity": Key(NUM, Declared("Model", "gravity"), "gravitational acceleration [m/s^2]", _positive),
+        "basal_friction": Key((bool,), Declared("Switches", "basal_friction"), "Coulomb basal friction"),
+        "basal_drag": Key(
+            (bool,), Declared("Switches", "basal_drag"), "pore-fluid basal drag -3 v_f mu u / (rho h)"
+        ),
+        "viscous_diffusion": Key(
+            (bool,), Declared("Switches", "viscous_diffusion"), "viscous diffusion v_f mu h lap(u) / rho"
+        ),
         "internal_friction": Key(
             (bool,),
-            None,
+            Declared("Switches", "internal_friction"),
             "cross-slope internal friction of eqs. (3)-(4) (with lambda = 0 for a dry material); "
             "default: on for iverson-denlinger, off for savage-hutter (Savage & Hutter's theory "
             "neglects the cross-slope stress gradients)",
         ),
-        "pore_pressure_diffusion": Key((bool,), True, "basal pore-pressure drainage (eq. 5)"),
-        "curvature": Key((bool,), True, "bed curvature in the basal normal stress"),
+        "pore_pressure_diffusion": Key(
+            (bool,), Declared("Switches", "pore_pressure_diffusion"), "basal pore-pressure drainage (eq. 5)"
+        ),
+        "curvature": Key(
+            (bool,), Declared("Switches", "curvature"), "bed curvature in the basal normal stress"
+        ),
     },
     "numerics": {
-        "scheme": Key((str,), "wave-propagation", "", _one_of("wave-propagation", "fractional-step")),
-        "order": Key((int,), 1, "order of accuracy", _one_of(1, 2)),
-        "riemann": Key((str,), "hllc", "Riemann solver", _one_of("hllc", "hll")),
-        "cfl": Key(NUM, 0.9, "Courant number on the cell inradius", _cfl),
-        "h_dry": Key(
-            NUM, 1e-6, "thickness [m] below which cells carry no momentum, in (0, 1]", _small_thickness
+        "scheme": Key((str,), Declared("Numerics", "scheme"), "", _registered("schemes")),
+        "order": Key((int,), Declared("Numerics", "order"), "order of accuracy", _one_of(1, 2)),
+        "riemann": Key(
+            (str,), Declared("Numerics", "riemann"), "Riemann solver", _registered("riemann_solvers")
         ),
-        "rest_speed": Key(NUM, 0.0, "speed [m/s] counted as at rest", _non_negative),
+        "cfl": Key(NUM, Declared("Numerics", "cfl"), "Courant number on the cell inradius", _cfl),
+        "h_dry": Key(
+            NUM,
+            Declared("Numerics", "h_dry"),
+            "thickness [m] below which cells carry no momentum, in (0, 1]",
+            _small_thickness,
+        ),
+        "rest_speed": Key(
+            NUM, Declared("Numerics", "rest_speed"), "speed [m/s] counted as at rest", _non_negative
+        ),
         "rest_fraction": Key(
             NUM,
-            0.0,
+            Declared("Numerics", "rest_fraction"),
             "at rest when the volume moving faster than rest_speed is at most this fraction of "
             "the volume in the domain (0: nothing may move; 0.001 is a physical choice for "
             "terrain, where films on slopes steeper than the friction angle slide on)",
@@ -285,7 +359,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "rest_thickness": Key(
             NUM,
-            0.0,
+            Declared("Numerics", "rest_thickness"),
             "thickness [m] below which a cell is left out of the at-rest test (a thin residue "
             "that goes on sliding on slopes steeper than the friction angle)",
             _non_negative,
@@ -331,12 +405,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "mesh",
             "grid of the hazard rasters: at the mesh's resolution (aligned to the DEM's cells "
             "when there is a DEM) or the DEM's own cells",
-            _one_of("mesh", "dem"),
+            _one_of(*RASTER_GRIDS),
         ),
         "render_times": Key(
             (list,), None, "times [s] of the 3-D images, in [0, end] (default: 4 spread over the run)", _times
         ),
-        "animation": Key((str,), "mp4", "animation of the rendered flow", _one_of("mp4", "gif", "none")),
+        "animation": Key((str,), "mp4", "animation of the rendered flow", _one_of(*ANIMATIONS)),
         "exaggeration": Key(NUM, 1.0, "vertical exaggeration of the 3-D pictures", _positive),
         "checkpoint_interval": Key(
             NUM,
@@ -439,10 +513,11 @@ def _resolve_section(
     out = {}
     for key, spec in keys.items():
         if key not in given:
-            if spec.default is REQUIRED:
+            default = None if spec.later else _default(spec)
+            if default is REQUIRED:
                 raise CaseError(f"{source}: [{name}] {key} is required ({spec.doc})")
-            if spec.default is not None:
-                out[key] = spec.default
+            if default is not None:
+                out[key] = default
             continue
         value = given[key]
         if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**63:
@@ -556,17 +631,34 @@ def _check_build(source: str, build: dict | None) -> None:
             )
 
 
+#: [material] keys of the iverson-denlinger model only
 ID_KEYS = (
-    "fluid_fraction", "fluid_viscosity", "solid_density", "fluid_density", "diffusivity",
-    "pore_pressure_ratio", "pore_pressure_transport", "max_pore_pressure_ratio",
-)  # fmt: skip
-ID_DEFAULTS = {"pore_pressure_transport": "pressure", "max_pore_pressure_ratio": 0.99}
-PRESET_KEYS = {  # case key -> material field
-    "phi_bed": "phi_bed_deg", "phi_int": "phi_int_deg", "density": "density",
-    "fluid_fraction": "fluid_fraction", "fluid_viscosity": "fluid_viscosity",
-    "solid_density": "solid_density", "fluid_density": "fluid_density",
-    "diffusivity": "diffusivity", "pore_pressure_ratio": "pore_pressure_ratio",
-}  # fmt: skip
+    "fluid_fraction",
+    "fluid_viscosity",
+    "solid_density",
+    "fluid_density",
+    "diffusivity",
+    "pore_pressure_ratio",
+    "pore_pressure_transport",
+    "max_pore_pressure_ratio",
+)
+#: [material] key -> field of the material dataclasses (and of the presets, which set
+#: the first nine)
+MATERIAL_FIELDS = {
+    "phi_bed": "phi_bed_deg",
+    "phi_int": "phi_int_deg",
+    "density": "density",
+    "fluid_fraction": "fluid_fraction",
+    "fluid_viscosity": "fluid_viscosity",
+    "solid_density": "solid_density",
+    "fluid_density": "fluid_density",
+    "diffusivity": "diffusivity",
+    "pore_pressure_ratio": "pore_pressure_ratio",
+    "earth_pressure": "earth_pressure",
+    "earth_pressure_rate": "earth_pressure_rate",
+    "pore_pressure_transport": "pore_pressure_transport",
+    "max_pore_pressure_ratio": "max_pore_pressure_ratio",
+}
 DRY_PRESET_KEYS = ("phi_bed", "phi_int", "density")
 
 
@@ -576,19 +668,21 @@ def _resolve_material(source: str, mat: dict[str, Any]) -> None:
 
     saturated = mat["model"] == "iverson-denlinger"
     if "preset" in mat:
-        for key, name in PRESET_KEYS.items():
-            if key not in mat and (saturated or key in DRY_PRESET_KEYS):
-                mat[key] = PRESETS[mat["preset"]][name]
+        preset = PRESETS[mat["preset"]]
+        for key, name in MATERIAL_FIELDS.items():
+            if name in preset and key not in mat and (saturated or key in DRY_PRESET_KEYS):
+                mat[key] = preset[name]
     _resolve_rheology(source, mat)
     if "phi_bed" not in mat:
         raise CaseError(
             f"{source}: [material] phi_bed is required (basal friction angle [deg]) unless a preset is given"
         )
     mat.setdefault("phi_int", mat["phi_bed"])
-    mat.setdefault("density", SCHEMA["material"]["density"].later())
+    mat.setdefault("density", default_of("material", "density"))
     if saturated:
-        for key, value in ID_DEFAULTS.items():
-            mat.setdefault(key, value)
+        for key in ID_KEYS:
+            if SCHEMA["material"][key].later:
+                mat.setdefault(key, default_of("material", key))
         missing = [k for k in ID_KEYS if k not in mat]
         if missing:
             raise CaseError(
@@ -604,9 +698,9 @@ def _resolve_material(source: str, mat: dict[str, Any]) -> None:
 
 def _resolve_rheology(source: str, mat: dict[str, Any]) -> None:
     """Check the rheology's keys; phi_bed defaults to the angle of its static friction."""
-    from unsgran.physics.rheology import RHEOLOGIES, rheology_from_keys, rheology_keys
+    from unsgran.physics.rheology import DEFAULT_RHEOLOGY, RHEOLOGIES, rheology_from_keys, rheology_keys
 
-    name = mat.get("rheology", "coulomb")
+    name = mat.get("rheology", DEFAULT_RHEOLOGY)
     own = RHEOLOGIES[name][1]
     if foreign := sorted(k for k in rheology_keys() if k in mat and k not in own):
         raise CaseError(
@@ -696,12 +790,13 @@ def schema_markdown(schema: dict[str, dict[str, Key]] | None = None) -> str:
         lines += ["| key | type | default | meaning |", "|---|---|---|---|"]
         for key, spec in keys.items():
             types = " or ".join(t.__name__ for t in spec.types)
-            if spec.later is not None:
-                default = f"{spec.later()!r} (or the preset's)"
-            elif spec.default is REQUIRED:
+            value = _default(spec)
+            if spec.later:
+                default = f"{value!r} ({spec.later})"
+            elif value is REQUIRED:
                 default = "required"
             else:
-                default = "—" if spec.default is None else repr(spec.default)
+                default = "—" if value is None else repr(value)
             doc = spec.doc
             if choices := choices_of(spec):
                 doc += (": " if doc else "") + " / ".join(f"`{c}`" for c in choices)

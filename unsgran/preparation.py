@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from unsgran import geometry
-from unsgran.case import Case
+from unsgran.case import MATERIAL_FIELDS, Case
 from unsgran.errors import CaseError, CheckpointError
 from unsgran.geometry.limits import check_build
 from unsgran.hydrograph import read_hydrograph
@@ -19,8 +19,8 @@ from unsgran.io.meshfile import read_mesh, write_mesh
 from unsgran.mesh import Mesh, RawMesh, build_mesh
 from unsgran.paths import check_mesh_target
 from unsgran.physics.entrainment import law_from_keys
-from unsgran.physics.model import IversonDenlinger, Model, SavageHutter, Switches
-from unsgran.physics.rheology import rheology_from_keys
+from unsgran.physics.model import MODELS, Model, Switches
+from unsgran.physics.rheology import DEFAULT_RHEOLOGY, rheology_from_keys
 from unsgran.solver import Numerics, Simulation
 from unsgran.terrain import read_raster
 from unsgran.terrain.dem import case_crs_wkt, case_dem
@@ -118,22 +118,13 @@ def initial_thickness(case: Case, mesh: Mesh) -> np.ndarray:
 def model_of(case: Case) -> Model:
     """The physics of a case: material (with its preset resolved), switches and gravity."""
     mat = case["material"]
-    rheology = rheology_from_keys(mat.get("rheology", "coulomb"), mat, mat["phi_bed"])
-    common = dict(
-        phi_bed_deg=mat["phi_bed"], phi_int_deg=mat["phi_int"], earth_pressure=mat["earth_pressure"],
-        density=mat["density"], earth_pressure_rate=mat["earth_pressure_rate"], rheology=rheology,
-    )  # fmt: skip
-    if mat["model"] == "iverson-denlinger":
-        ratio = mat["pore_pressure_ratio"]
-        material = IversonDenlinger(
-            **common, fluid_fraction=mat["fluid_fraction"], fluid_viscosity=mat["fluid_viscosity"],
-            solid_density=mat["solid_density"], fluid_density=mat["fluid_density"],
-            diffusivity=mat["diffusivity"], pore_pressure_ratio=0.0 if isinstance(ratio, str) else ratio,
-            pore_pressure_transport=mat["pore_pressure_transport"],
-            max_pore_pressure_ratio=mat["max_pore_pressure_ratio"],
-        )  # fmt: skip
-    else:
-        material = SavageHutter(**common)
+    cls = MODELS[mat["model"]]
+    own = {f.name for f in fields(cls)}
+    values = {name: mat[key] for key, name in MATERIAL_FIELDS.items() if name in own}
+    if isinstance(values.get("pore_pressure_ratio"), str):  # a raster: set per cell (set_state)
+        values["pore_pressure_ratio"] = 0.0
+    rheology = rheology_from_keys(mat.get("rheology", DEFAULT_RHEOLOGY), mat, mat["phi_bed"])
+    material = cls(**values, rheology=rheology)
     phys = case["physics"]
     switches = Switches(**{f.name: phys.get(f.name, f.default) for f in fields(Switches)})
     ent = case["entrainment"]
@@ -154,12 +145,8 @@ def boundaries_of(case: Case) -> dict[str, object]:
 
 
 def numerics_of(case: Case) -> Numerics:
-    n = case["numerics"]
-    return Numerics(
-        scheme=n["scheme"], riemann=n["riemann"], order=n["order"], cfl=n["cfl"],
-        h_dry=n["h_dry"], rest_speed=n["rest_speed"], rest_fraction=n["rest_fraction"],
-        rest_thickness=n["rest_thickness"],
-    )  # fmt: skip
+    """``[numerics]``: its keys are the fields of :class:`Numerics`."""
+    return Numerics(**case["numerics"])
 
 
 def output_times(case: Case) -> np.ndarray:

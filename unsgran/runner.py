@@ -142,7 +142,7 @@ def _run(case, folder: Path, progress, write: bool, resume: bool, allow_outside:
     )
     if write and saved is None and (folder / CHECKPOINT_NAME).exists():
         log.warning("unsgran: %s holds an unfinished run; starting afresh (--resume continues it)", folder)
-    interval = float(p.case["output"].get("checkpoint_interval", 60.0))
+    interval = float(p.case["output"]["checkpoint_interval"])
     stop_at_rest = p.case["time"]["stop_at_rest"]
     last_checkpoint, write_cost = time.perf_counter(), 0.0
     # Peaks as of the last output: a failing step may have folded a bad state into them.

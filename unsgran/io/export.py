@@ -33,6 +33,7 @@ import numpy as np
 import xarray as xr
 
 from unsgran._extras import require_extra
+from unsgran.case import RASTER_GRIDS, default_of
 from unsgran.errors import CaseError
 from unsgran.io.export_files import atomic_with_suffix
 from unsgran.io.export_raster import NODATA, check_grid_size, write_geotiff
@@ -40,7 +41,6 @@ from unsgran.io.result_file import RESULT_VARIABLES as RESULT_VARIABLES  # re-ex
 from unsgran.io.result_file import read_result_file
 from unsgran.terrain.raster import Raster
 
-DEFAULT_DENSITY = 1600.0  # [kg/m^3], the case default
 THRESHOLD_FRACTION = 0.01  # default threshold: this fraction of the largest initial thickness
 RASTERS = ("peak_thickness", "peak_speed", "peak_pressure", "deposit_thickness", "arrival_time")
 
@@ -54,11 +54,11 @@ class HazardField:
 
 
 def density_of(ds: xr.Dataset) -> float:
-    """Bulk density [kg/m^3] from the resolved case stored in the result (default 1600)."""
+    """Bulk density [kg/m^3] from the resolved case stored in the result (else the case default)."""
     try:
         return float(tomllib.loads(ds.attrs["case"])["material"]["density"])
     except (KeyError, tomllib.TOMLDecodeError, TypeError, ValueError):
-        return DEFAULT_DENSITY
+        return default_of("material", "density")
 
 
 def default_threshold(ds: xr.Dataset) -> float:
@@ -134,7 +134,10 @@ def mesh_cell_size(ds: xr.Dataset) -> float:
 
 
 def export_grid(
-    ds: xr.Dataset, dem: str | Path | None = None, cell_size: float | None = None, grid: str = "mesh"
+    ds: xr.Dataset,
+    dem: str | Path | None = None,
+    cell_size: float | None = None,
+    grid: str = default_of("output", "raster_grid"),
 ) -> Raster:
     """An empty raster (NaN) with the CRS of ``ds`` covering its mesh.
 
@@ -145,8 +148,8 @@ def export_grid(
     :func:`mesh_cell_size`) whose corners lie on the run's DEM cell corners (or on
     multiples of the cell size without a DEM).
     """
-    if grid not in ("mesh", "dem"):
-        raise CaseError(f"raster grid {grid!r}: choose 'mesh' or 'dem'")
+    if grid not in RASTER_GRIDS:
+        raise CaseError(f"raster grid {grid!r}: choose from {list(RASTER_GRIDS)}")
     crs = crs_of(ds)
     x = ds["mesh2d_node_x"].values
     y = ds["mesh2d_node_y"].values
@@ -297,7 +300,7 @@ def export_result(
     dem: str | Path | None = None,
     cell_size: float | None = None,
     threshold: float | None = None,
-    grid: str = "mesh",
+    grid: str = default_of("output", "raster_grid"),
 ) -> list[Path]:
     """``unsgran export``: hazard rasters + runout polygon and/or the ParaView series
     (``dem``, ``cell_size``, ``grid``: see :func:`export_grid`).

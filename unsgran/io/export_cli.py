@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from unsgran.case import RASTER_GRIDS, default_of
+
 
 def register_cli(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
@@ -27,8 +29,8 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--raster-grid",
-        choices=("mesh", "dem"),
-        default="mesh",
+        choices=RASTER_GRIDS,
+        default=default_of("output", "raster_grid"),
         help="mesh: cells at the mesh's resolution (default); dem: the run's DEM cells",
     )
     p.add_argument("--threshold", type=float, help="thickness [m] that counts as reached (runout, arrival)")

@@ -71,6 +71,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from unsgran.case import default_of
 from unsgran.io.atomic import atomic_path
 
 MESH = "mesh2d"
@@ -81,7 +82,7 @@ TIME_DIM = "time"
 CRS_VAR = "projected_coordinate_system"
 CONVENTIONS = "CF-1.11 UGRID-1.0"
 #: Reference of the time axis when the case gives none ([time] reference): the Unix epoch.
-DEFAULT_REFERENCE = "1970-01-01T00:00:00Z"
+DEFAULT_REFERENCE: str = default_of("time", "reference")
 #: (time, face) fields stored as float32 with precision="single" (plus extra face variables).
 SINGLE_FIELDS = ("h", "velocity_x", "velocity_y", "velocity_z", "speed")
 PRECISIONS = {"single": np.float32, "double": np.float64}

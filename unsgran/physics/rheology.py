@@ -163,6 +163,9 @@ RHEOLOGIES: dict[str, tuple[type, dict[str, str]]] = {
     "voellmy": (Voellmy, {"voellmy_mu": "mu", "voellmy_xi": "xi"}),
     "mu-i": (MuI, {"mu_s": "mu_s", "mu_2": "mu_2", "i_0": "i_0", "grain_diameter": "grain_diameter"}),
 }
+#: the rheology of a material that names none (a material's ``rheology`` None: Coulomb
+#: with phi_bed)
+DEFAULT_RHEOLOGY = "coulomb"
 
 
 def rheology_keys() -> set[str]:

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from unsgran.argtypes import number_list
+from unsgran.case import ANIMATIONS, default_of
 
 _times = number_list("seconds", "0,10,30")
 
@@ -23,10 +24,13 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
     p.add_argument("result", type=Path, help="result.nc of a run")
     p.add_argument("--out", type=Path, help="output folder (default: RESULT's folder/render)")
     p.add_argument("--times", type=_times, help="output times of the images [s], e.g. 0,20,60")
-    p.add_argument("--animation", choices=("mp4", "gif", "none"), default="mp4")
+    p.add_argument("--animation", choices=ANIMATIONS, default=default_of("output", "animation"))
     p.add_argument("--threshold", type=float, help="thickness [m] drawn as flow")
     p.add_argument(
-        "--exaggeration", type=float, default=1.0, help="vertical exaggeration of terrain and flow"
+        "--exaggeration",
+        type=float,
+        default=default_of("output", "exaggeration"),
+        help="vertical exaggeration of terrain and flow",
     )
     p.add_argument(
         "--azimuth", type=float, help="camera direction seen from, degrees from east (default: auto)"

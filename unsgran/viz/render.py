@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
+from unsgran.case import ANIMATIONS, default_of
 from unsgran.errors import CaseError
 from unsgran.io.export import default_threshold
 from unsgran.viz.files import atomic_with_suffix
@@ -197,9 +198,9 @@ def render_result(
     result: str | Path | xr.Dataset,
     out_dir: str | Path,
     times: list[float] | None = None,
-    animation: str = "mp4",
+    animation: str = default_of("output", "animation"),
     threshold: float | None = None,
-    exaggeration: float = 1.0,
+    exaggeration: float = default_of("output", "exaggeration"),
     azimuth_deg: float | None = None,
     elevation_deg: float = 35.0,
     maps: bool = True,
@@ -218,8 +219,8 @@ def render_result(
         raise CaseError(
             f"--threshold / [output] threshold = {threshold!r}; expected a finite thickness > 0 [m]"
         )
-    if animation not in ("mp4", "gif", "none"):
-        raise ValueError(f"animation must be 'mp4', 'gif' or 'none', not {animation!r}")
+    if animation not in ANIMATIONS:
+        raise ValueError(f"animation must be one of {list(ANIMATIONS)}, not {animation!r}")
     folder = Path(out_dir)
     folder.mkdir(parents=True, exist_ok=True)
     thr = default_threshold(ds) if threshold is None else threshold
