@@ -31,9 +31,12 @@ def _run(args: argparse.Namespace) -> int:
         raise UnsgranError(f"--resume {args.resume} writes into {args.resume}; leave out --out {args.out}")
     out = args.resume or (args.out if args.out is not None else Path("out") / Path(args.case).stem)
     ds = run(
-        args.case, out_dir=out, progress=progress_choice(args), resume=args.resume is not None,
+        args.case,
+        out_dir=out,
+        progress=progress_choice(args),
+        resume=args.resume is not None,
         allow_outside=args.allow_outside,
-    )  # fmt: skip
+    )
     a = ds.attrs
     print(
         f"{args.case or a['case_file']}: {a['steps']} steps to t = {a['end_time_s']:.4g} s "

@@ -10,19 +10,31 @@ import numpy as np
 from unsgran.errors import CaseError
 from unsgran.mesh import Mesh
 
+#: the numpy functions a release formula may call, by name
 FUNCTIONS = {
     name: getattr(np, name)
     for name in (
-        "sin", "cos", "tan", "arcsin", "arccos", "arctan", "arctan2", "sinh", "cosh", "tanh",
-        "exp", "log", "log10", "sqrt", "abs", "where", "minimum", "maximum", "clip", "hypot",
-        "floor", "ceil", "radians", "degrees", "sign", "heaviside",
-    )
-}  # fmt: skip
+        "sin cos tan arcsin arccos arctan arctan2 sinh cosh tanh exp log log10 sqrt abs where "
+        "minimum maximum clip hypot floor ceil radians degrees sign heaviside"
+    ).split()
+}
 CONSTANTS = {"pi": np.pi, "e": np.e}
 _ALLOWED_NODES = (
-    ast.Expression, ast.BinOp, ast.UnaryOp, ast.BoolOp, ast.Compare, ast.Call, ast.Name,
-    ast.Load, ast.Constant, ast.IfExp, ast.operator, ast.unaryop, ast.cmpop, ast.boolop,
-)  # fmt: skip
+    ast.Expression,
+    ast.BinOp,
+    ast.UnaryOp,
+    ast.BoolOp,
+    ast.Compare,
+    ast.Call,
+    ast.Name,
+    ast.Load,
+    ast.Constant,
+    ast.IfExp,
+    ast.operator,
+    ast.unaryop,
+    ast.cmpop,
+    ast.boolop,
+)
 
 
 def _sub_barycentric(level: int = 4) -> np.ndarray:

@@ -23,14 +23,23 @@ def write_outputs(case: Case, ds: xr.Dataset, folder: str | Path) -> list[Path]:
         from unsgran.io.export import export_result
 
         written += export_result(
-            ds, folder, rasters=out["rasters"], vtu=out["vtu"], cell_size=out.get("raster_cell_size"),
-            threshold=threshold, grid=out["raster_grid"],
-        )  # fmt: skip
+            ds,
+            folder,
+            rasters=out["rasters"],
+            vtu=out["vtu"],
+            cell_size=out.get("raster_cell_size"),
+            threshold=threshold,
+            grid=out["raster_grid"],
+        )
     if out["render"]:
         from unsgran.viz.render import render_result
 
         written += render_result(
-            ds, Path(folder) / "render", times=out.get("render_times"), animation=out["animation"],
-            threshold=threshold, exaggeration=out["exaggeration"],
-        )  # fmt: skip
+            ds,
+            Path(folder) / "render",
+            times=out.get("render_times"),
+            animation=out["animation"],
+            threshold=threshold,
+            exaggeration=out["exaggeration"],
+        )
     return written

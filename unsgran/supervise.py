@@ -256,8 +256,14 @@ class StepGuard(Policy):
                 log.warning(
                     "unsgran: step %d at t = %.6g s failed with dt = %.3g s (%s); retried with dt = %.3g s "
                     "(%g of it): recovered%s",
-                    saved[1] + 1, saved[0], dt_failed, _first_clause(err), dt, factor, more,
-                )  # fmt: skip
+                    saved[1] + 1,
+                    saved[0],
+                    dt_failed,
+                    _first_clause(err),
+                    dt,
+                    factor,
+                    more,
+                )
             return dt
         _restore_counters(state, saved)
         raise NumericalError(

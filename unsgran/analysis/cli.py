@@ -22,17 +22,23 @@ def register_cli(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("result", type=Path, help="result.nc of a run")
     p.add_argument(
-        "--path", type=Path,
+        "--path",
+        type=Path,
         help="path line drawn downhill (GeoJSON, shapefile, GeoPackage); default: the centre-of-mass track",
-    )  # fmt: skip
+    )
     p.add_argument(
-        "--threshold", type=float,
+        "--threshold",
+        type=float,
         help="peak thickness [m] that counts as reached (default: the run's hazard threshold)",
-    )  # fmt: skip
+    )
     p.add_argument(
-        "--compare", type=Path, nargs="+", default=[], metavar="RESULT",
+        "--compare",
+        type=Path,
+        nargs="+",
+        default=[],
+        metavar="RESULT",
         help="more result.nc files, analysed along the same path, side by side",
-    )  # fmt: skip
+    )
     p.add_argument("--out", type=Path, help="output folder (default: RESULT's folder/analysis)")
     p.set_defaults(func=_analyse)
     return p

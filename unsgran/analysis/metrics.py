@@ -185,19 +185,32 @@ def analyse(
     v_peak = peak_speed(run.h, run.speed, thr)
     pressure = 1e-3 * run.density * v_peak**2
     return Analysis(
-        name=run.name, threshold_m=thr, path=path, path_source=path_source or "line",
-        runout_s_m=s_run, runout_xyz=(float(run_xy[0, 0]), float(run_xy[0, 1]), z_run),
-        top_s_m=s_top, top_xyz=top_xyz, runout_length_m=s_run - s_top,
+        name=run.name,
+        threshold_m=thr,
+        path=path,
+        path_source=path_source or "line",
+        runout_s_m=s_run,
+        runout_xyz=(float(run_xy[0, 0]), float(run_xy[0, 1]), z_run),
+        top_s_m=s_top,
+        top_xyz=top_xyz,
+        runout_length_m=s_run - s_top,
         alpha_deg=travel_angle_deg(top_xyz[2] - z_run, s_run - s_top),
-        com_start_xyz=tuple(float(v) for v in track[0]), com_end_xyz=tuple(float(v) for v in track[1]),
-        com_start_s_m=float(s_com[0]), com_end_s_m=float(s_com[1]),
+        com_start_xyz=tuple(float(v) for v in track[0]),
+        com_end_xyz=tuple(float(v) for v in track[1]),
+        com_start_s_m=float(s_com[0]),
+        com_end_s_m=float(s_com[1]),
         com_angle_deg=travel_angle_deg(float(track[0, 2] - track[1, 2]), float(s_com[1] - s_com[0])),
-        affected_area_m2=float(plan[affected].sum()), release_volume_m3=float(volumes[0]),
-        deposit_volume_m3=float(volumes[1]), outflow_volume_m3=run.outflow,
-        max_thickness_m=float(run.h_max.max()), max_speed_ms=float(v_peak.max()),
-        max_pressure_kpa=float(pressure.max()), inflow_volume_m3=run.inflow,
-        profile=profile_along(run, path, v_peak, pressure, affected), notes=notes,
-    )  # fmt: skip
+        affected_area_m2=float(plan[affected].sum()),
+        release_volume_m3=float(volumes[0]),
+        deposit_volume_m3=float(volumes[1]),
+        outflow_volume_m3=run.outflow,
+        max_thickness_m=float(run.h_max.max()),
+        max_speed_ms=float(v_peak.max()),
+        max_pressure_kpa=float(pressure.max()),
+        inflow_volume_m3=run.inflow,
+        profile=profile_along(run, path, v_peak, pressure, affected),
+        notes=notes,
+    )
 
 
 def path_notes(name: str, path: LineString, s_run: float, s_top: float) -> tuple[str, ...]:

@@ -89,10 +89,14 @@ def write_path(analysis: Analysis, path: Path, crs_wkt: str | None) -> Path:
     top = shapely.Point(analysis.top_xyz[:2])
     with atomic_with_suffix(path) as temporary:
         pyogrio.raw.write(
-            temporary, geometry=np.array(shapely.to_wkb([analysis.path, runout, top]), dtype=object),
-            field_data=[np.array(["path", "runout point", "release top"], dtype=object)], fields=["what"],
-            crs=crs_wkt, driver="GeoJSON", geometry_type="Unknown",
-        )  # fmt: skip
+            temporary,
+            geometry=np.array(shapely.to_wkb([analysis.path, runout, top]), dtype=object),
+            field_data=[np.array(["path", "runout point", "release top"], dtype=object)],
+            fields=["what"],
+            crs=crs_wkt,
+            driver="GeoJSON",
+            geometry_type="Unknown",
+        )
     return path
 
 
@@ -115,9 +119,13 @@ def profile_figure(analyses: list[Analysis], path: Path) -> Path:
         energy = np.where(np.isfinite(p.thickness) & (p.thickness >= a.threshold_m), energy, np.nan)
         axes[0].plot(p.s, energy, color=colour, lw=1.0, ls=":", label=f"{tag}z + v²/2g (peak speed)")
         axes[0].plot(
-            [a.top_s_m, a.runout_s_m], [a.top_xyz[2], a.runout_xyz[2]], color=colour, lw=1.2, ls="--",
+            [a.top_s_m, a.runout_s_m],
+            [a.top_xyz[2], a.runout_xyz[2]],
+            color=colour,
+            lw=1.2,
+            ls="--",
             label=f"{tag}energy line, α = {a.alpha_deg:.1f}°",
-        )  # fmt: skip
+        )
         axes[0].plot([a.runout_s_m], [a.runout_xyz[2]], "v", color=colour, ms=8)
         axes[0].plot([a.top_s_m], [a.top_xyz[2]], "^", color=colour, ms=7)
         for ax, values in zip(axes[1:], (p.thickness, p.speed, p.pressure), strict=True):

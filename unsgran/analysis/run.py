@@ -83,9 +83,16 @@ def read_run(path: str | Path, name: str | None = None) -> RunData:
         outflow = float(ds["outflow_volume"].values[-1]) if "outflow_volume" in ds else 0.0
         inflow = float(ds["inflow_volume"].values[-1]) if "inflow_volume" in ds else 0.0
         return RunData(
-            name=name or run_name(path), nodes=nodes, faces=ds["mesh2d_face_nodes"].values.astype(np.int64),
-            times=ds["time"].values.astype(float), h=ds["h"].values.astype(float),
-            speed=np.asarray(speed, dtype=float), h_max=ds["h_max"].values.astype(float),
-            density=density_of(ds), outflow=outflow, threshold=default_threshold(ds), crs_wkt=crs_of(ds),
+            name=name or run_name(path),
+            nodes=nodes,
+            faces=ds["mesh2d_face_nodes"].values.astype(np.int64),
+            times=ds["time"].values.astype(float),
+            h=ds["h"].values.astype(float),
+            speed=np.asarray(speed, dtype=float),
+            h_max=ds["h_max"].values.astype(float),
+            density=density_of(ds),
+            outflow=outflow,
+            threshold=default_threshold(ds),
+            crs_wkt=crs_of(ds),
             inflow=inflow,
-        )  # fmt: skip
+        )

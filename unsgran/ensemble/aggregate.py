@@ -35,9 +35,16 @@ from unsgran.io.ugrid import CRS_VAR, FACE_DIM, MESH, read_result, write_result
 
 #: Variables copied from a member's result.nc: the mesh and its coordinates.
 TOPOLOGY = (
-    MESH, "mesh2d_face_nodes", "mesh2d_node_x", "mesh2d_node_y", "mesh2d_node_z", "mesh2d_face_x",
-    "mesh2d_face_y", "mesh2d_face_z", "bed_elevation",
-)  # fmt: skip
+    MESH,
+    "mesh2d_face_nodes",
+    "mesh2d_node_x",
+    "mesh2d_node_y",
+    "mesh2d_node_z",
+    "mesh2d_face_x",
+    "mesh2d_face_y",
+    "mesh2d_face_z",
+    "bed_elevation",
+)
 ENSEMBLE_FILE = "ensemble.nc"
 TABLE_FILE = "members.csv"
 

@@ -79,9 +79,15 @@ def _ensemble(args: argparse.Namespace) -> int:
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler)
     ensemble = load_ensemble(
-        args.case, vary=args.vary, sample=args.sample, members=args.members, seed=args.seed,
-        thresholds=args.thresholds, percentiles=args.percentiles, retries=args.retries,
-    )  # fmt: skip
+        args.case,
+        vary=args.vary,
+        sample=args.sample,
+        members=args.members,
+        seed=args.seed,
+        thresholds=args.thresholds,
+        percentiles=args.percentiles,
+        retries=args.retries,
+    )
     out = args.out if args.out is not None else Path("out") / f"{args.case.stem}-ensemble"
     check_mesh_target(ensemble.base_case, out, args.allow_outside)  # before anything is built
     if args.dry_run:
@@ -91,10 +97,15 @@ def _ensemble(args: argparse.Namespace) -> int:
         return 0
     start = time.perf_counter()
     result = run_ensemble(
-        ensemble, out, scheduler=args.scheduler, workers=args.workers,
-        progress=progress_choice(args), rasters=not args.no_rasters, cell_size=args.cell_size,
+        ensemble,
+        out,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        progress=progress_choice(args),
+        rasters=not args.no_rasters,
+        cell_size=args.cell_size,
         log=lambda text: print(f"unsgran ensemble: {text}", file=sys.stderr),
-    )  # fmt: skip
+    )
     wall = time.perf_counter() - start
     ran = sum(not o.reused for o in result.outcomes)
     complete = sum(o.status == "complete" for o in result.outcomes)

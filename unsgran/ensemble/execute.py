@@ -121,9 +121,12 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, timeou
         return
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
         env={"NUMBA_NUM_THREADS": "1"},
-    )  # fmt: skip
+    )
     with cluster, Client(cluster) as client:
         yield client
 

@@ -248,9 +248,13 @@ def ensemble_spec(
     """
     given = dict(section or {})
     overrides = dict(
-        sample=sample, members=members, seed=seed, thresholds=thresholds, percentiles=percentiles,
+        sample=sample,
+        members=members,
+        seed=seed,
+        thresholds=thresholds,
+        percentiles=percentiles,
         retries=retries,
-    )  # fmt: skip
+    )
     given.update({k: v for k, v in overrides.items() if v is not None})
     resolved = _resolve_section(source, "ensemble", given, ENSEMBLE_SCHEMA["ensemble"])
     variations: dict[str, Variation] = {}

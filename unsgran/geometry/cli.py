@@ -120,10 +120,12 @@ TERRAIN_OPTIONS = {
     ),
     "--crs": dict(help="CRS of a DEM whose file has none, e.g. EPSG:32632, or 'local' (metres, no CRS)"),
     "--reproject": dict(
-        nargs="?", const=True, default=False,
+        nargs="?",
+        const=True,
+        default=False,
         help="warp a geographic DEM to its UTM zone (or to the CRS given, e.g. EPSG:32616)",
     ),
-}  # fmt: skip
+}
 
 
 def _add_terrain_options(parser: argparse.ArgumentParser) -> None:
@@ -159,32 +161,51 @@ def _build_terrain(args: argparse.Namespace):
     if args.refine_release is not None and args.release is None:
         raise ValueError("--refine-release needs --release")
     spec = SizeSpec(
-        size=args.size, refine_release=args.refine_release, refine_distance=args.refine_distance,
-        steep_angle_deg=args.steep_angle, steep_size=args.steep_size, max_turn_deg=args.max_turn,
-    )  # fmt: skip
+        size=args.size,
+        refine_release=args.refine_release,
+        refine_distance=args.refine_distance,
+        steep_angle_deg=args.steep_angle,
+        steep_size=args.steep_size,
+        max_turn_deg=args.max_turn,
+    )
     refinements = Refinements(
-        path=args.path, path_size=args.refine_path, path_margin=args.path_margin, footprint=args.footprint,
-        footprint_size=args.refine_footprint, footprint_margin=args.footprint_margin,
+        path=args.path,
+        path_size=args.refine_path,
+        path_margin=args.path_margin,
+        footprint=args.footprint,
+        footprint_size=args.refine_footprint,
+        footprint_margin=args.footprint_margin,
         footprint_threshold=args.footprint_threshold,
-    )  # fmt: skip
+    )
     refinements.check({field: "--" + field for field in ("path", "footprint")} | CLI_NAMES)
     if args.max_elements is not None and args.max_elements < 1:
         raise ValueError(f"--max-elements must be >= 1, got {args.max_elements}")
     return terrain_mesh_from_files(
-        args.dem, args.outline, spec, release=args.release, obstacles=args.obstacle or (),
-        open_boundary=args.open, inflow_boundary=args.inflow, crs=args.crs, reproject=args.reproject,
+        args.dem,
+        args.outline,
+        spec,
+        release=args.release,
+        obstacles=args.obstacle or (),
+        open_boundary=args.open,
+        inflow_boundary=args.inflow,
+        crs=args.crs,
+        reproject=args.reproject,
         verbose=args.verbose,
-        outline_margin=args.outline_margin, refinements=refinements,
+        outline_margin=args.outline_margin,
+        refinements=refinements,
         max_elements=args.max_elements or DEFAULT_MAX_ELEMENTS,
         log=lambda text: print(f"unsgran mesh: {text}", flush=True),
-    )  # fmt: skip
+    )
 
 
 #: Refinements fields -> command-line options, for messages.
 CLI_NAMES = {
-    "path_size": "--refine-path", "path_margin": "--path-margin", "footprint_size": "--refine-footprint",
-    "footprint_margin": "--footprint-margin", "footprint_threshold": "--footprint-threshold",
-}  # fmt: skip
+    "path_size": "--refine-path",
+    "path_margin": "--path-margin",
+    "footprint_size": "--refine-footprint",
+    "footprint_margin": "--footprint-margin",
+    "footprint_threshold": "--footprint-threshold",
+}
 
 
 def run_mesh(args: argparse.Namespace) -> int:

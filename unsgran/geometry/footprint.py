@@ -57,9 +57,12 @@ def read_footprint(path: str | Path, crs_wkt: str | None, threshold: float | Non
         if not used > 0:
             raise CaseError(f"{path}: the footprint threshold must be > 0 m, got {used}")
         area = footprint_of(
-            ds["mesh2d_node_x"].values, ds["mesh2d_node_y"].values, ds["mesh2d_face_nodes"].values,
-            ds["h_max"].values, used,
-        )  # fmt: skip
+            ds["mesh2d_node_x"].values,
+            ds["mesh2d_node_y"].values,
+            ds["mesh2d_face_nodes"].values,
+            ds["h_max"].values,
+            used,
+        )
         peak = float(ds["h_max"].max())
     if area.is_empty:
         raise CaseError(

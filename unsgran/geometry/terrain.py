@@ -434,9 +434,12 @@ def _with_quality(raw: RawMesh, crs_wkt: str | None) -> TerrainMesh:
 
 # The file-level builders live in terrain_files (they import this module).
 _FILE_LEVEL = (
-    "terrain_mesh_from_files", "write_terrain_mesh", "build_case_terrain_mesh", "CASE_SIZE_KEYS",
+    "terrain_mesh_from_files",
+    "write_terrain_mesh",
+    "build_case_terrain_mesh",
+    "CASE_SIZE_KEYS",
     "CASE_FILE_KEYS",
-)  # fmt: skip
+)
 
 
 def __getattr__(name: str):

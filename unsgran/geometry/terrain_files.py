@@ -152,9 +152,17 @@ def terrain_mesh_from_files(
         zones = refinements.zones(run_crs, spec.refine_distance, log)
         spec = dataclasses.replace(spec, zones=spec.zones + zones)
     return dem_mesh(
-        raster, outline_polygon, spec, release_area, obstacle_polygons, open_geometry, verbose,
-        max_elements=max_elements, log=log, inflow_boundary=inflow_geometry,
-    )  # fmt: skip
+        raster,
+        outline_polygon,
+        spec,
+        release_area,
+        obstacle_polygons,
+        open_geometry,
+        verbose,
+        max_elements=max_elements,
+        log=log,
+        inflow_boundary=inflow_geometry,
+    )
 
 
 def _check_release_in_valid_data(release_area, outline_polygon, release) -> None:
@@ -194,21 +202,32 @@ def write_terrain_mesh(mesh: TerrainMesh, path: str | Path) -> Path:
 # ``[mesh] build = { kind = "dem", ... }`` keys -> SizeSpec fields (sizes), Refinements
 # fields, or other arguments of terrain_mesh_from_files.
 CASE_SIZE_KEYS = {
-    "size": "size", "refine_release": "refine_release", "refine_distance": "refine_distance",
-    "steep_angle": "steep_angle_deg", "steep_size": "steep_size", "max_turn": "max_turn_deg",
-}  # fmt: skip
+    "size": "size",
+    "refine_release": "refine_release",
+    "refine_distance": "refine_distance",
+    "steep_angle": "steep_angle_deg",
+    "steep_size": "steep_size",
+    "max_turn": "max_turn_deg",
+}
 CASE_REFINEMENT_KEYS = {
-    "refine_path": "path_size", "path_margin": "path_margin", "refine_footprint": "footprint_size",
-    "footprint_margin": "footprint_margin", "footprint_threshold": "footprint_threshold",
-}  # fmt: skip
+    "refine_path": "path_size",
+    "path_margin": "path_margin",
+    "refine_footprint": "footprint_size",
+    "footprint_margin": "footprint_margin",
+    "footprint_threshold": "footprint_threshold",
+}
 CASE_FILE_KEYS = ("outline", "release", "obstacles", "open", "inflow", "path", "footprint")
 CASE_OTHER_KEYS = ("outline_margin", "max_elements")
 #: How the case spells the Refinements fields, for messages.
 CASE_NAMES = {
-    "path": "path", "path_size": "refine_path", "path_margin": "path_margin", "footprint": "footprint",
-    "footprint_size": "refine_footprint", "footprint_margin": "footprint_margin",
+    "path": "path",
+    "path_size": "refine_path",
+    "path_margin": "path_margin",
+    "footprint": "footprint",
+    "footprint_size": "refine_footprint",
+    "footprint_margin": "footprint_margin",
     "footprint_threshold": "footprint_threshold",
-}  # fmt: skip
+}
 
 
 def build_case_terrain_mesh(case, build: dict, path: Path) -> Path:
@@ -256,15 +275,21 @@ def build_case_terrain_mesh(case, build: dict, path: Path) -> Path:
     obstacles = build.get("obstacles", [])
     obstacles = [obstacles] if isinstance(obstacles, str) else list(obstacles)
     mesh = terrain_mesh_from_files(
-        case.path(terrain["dem"]), outline if outline == VALID_DATA else case.path(outline), spec,
+        case.path(terrain["dem"]),
+        outline if outline == VALID_DATA else case.path(outline),
+        spec,
         release=case.path(release) if release else None,
         obstacles=[case.path(o) for o in obstacles],
         open_boundary=case.path(build["open"]) if "open" in build else None,
         inflow_boundary=case.path(build["inflow"]) if "inflow" in build else None,
-        crs=terrain.get("crs"), reproject=terrain.get("reproject", False), option="[terrain] reproject",
-        outline_margin=margin, refinements=refinements, max_elements=max_elements,
+        crs=terrain.get("crs"),
+        reproject=terrain.get("reproject", False),
+        option="[terrain] reproject",
+        outline_margin=margin,
+        refinements=refinements,
+        max_elements=max_elements,
         log=_log_line,
-    )  # fmt: skip
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_terrain_mesh(mesh, path)
 

@@ -163,10 +163,8 @@ def check_against_run(ckpt, sim, output_times: np.ndarray, where: str) -> None:
             where, "counter.next_output", f"= {k}, expected an output index in [0, {len(output_times) - 1}]"
         )
     if not t <= output_times[k] * (1 + 1e-12) or (k > 0 and t < output_times[k - 1]):
-        raise _fail(
-            where, "counter.time", f"= {t:g} s is not between output {k - 1} and output {k} (t = "
-            f"{output_times[k]:g} s) of this case",
-        )  # fmt: skip
+        between = f"output {k - 1} and output {k} (t = {output_times[k]:g} s)"
+        raise _fail(where, "counter.time", f"= {t:g} s is not between {between} of this case")
     recorded = np.asarray(ckpt.record.times, dtype=float)
     if not np.allclose(recorded, output_times[:k], rtol=1e-12, atol=0.0):
         raise _fail(where, "record.times", "are not this case's output times")

@@ -282,9 +282,15 @@ def write_runout(ds: xr.Dataset, path: str | Path, threshold: float, source: str
     ]
     with atomic_with_suffix(final) as temporary:
         pyogrio.raw.write(
-            temporary, geometry=np.array([shapely.to_wkb(area)], dtype=object), field_data=data,
-            fields=fields, crs=crs_of(ds), driver="GPKG", layer="runout", geometry_type="MultiPolygon",
-        )  # fmt: skip
+            temporary,
+            geometry=np.array([shapely.to_wkb(area)], dtype=object),
+            field_data=data,
+            fields=fields,
+            crs=crs_of(ds),
+            driver="GPKG",
+            layer="runout",
+            geometry_type="MultiPolygon",
+        )
     return final
 
 

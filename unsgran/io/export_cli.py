@@ -49,9 +49,15 @@ def _export(args: argparse.Namespace) -> int:
 
     out = args.out if args.out is not None else args.result.parent
     written = export_result(
-        args.result, out, rasters=not args.no_rasters, vtu=not args.no_vtu, dem=args.dem,
-        cell_size=args.cell_size, threshold=args.threshold, grid=args.raster_grid,
-    )  # fmt: skip
+        args.result,
+        out,
+        rasters=not args.no_rasters,
+        vtu=not args.no_vtu,
+        dem=args.dem,
+        cell_size=args.cell_size,
+        threshold=args.threshold,
+        grid=args.raster_grid,
+    )
     for path in written:
         print(path)
     return 0

@@ -50,9 +50,16 @@ def write_geotiff(
         values = np.where(np.isfinite(values), values, nodata)
     ny, nx = values.shape
     profile = dict(
-        driver="GTiff", width=nx, height=ny, count=1, dtype=dtype, crs=raster.crs_wkt,
-        transform=raster.transform(), nodata=nodata, compress="deflate",
-    )  # fmt: skip
+        driver="GTiff",
+        width=nx,
+        height=ny,
+        count=1,
+        dtype=dtype,
+        crs=raster.crs_wkt,
+        transform=raster.transform(),
+        nodata=nodata,
+        compress="deflate",
+    )
     if nx >= 256 and ny >= 256:
         profile.update(tiled=True, blockxsize=256, blockysize=256)
     with atomic_path(final) as temporary:

@@ -91,8 +91,10 @@ def run_lock(folder: str | os.PathLike[str]) -> Iterator[Path]:
             log.warning(
                 "unsgran: %s was held by PID %d on %s, which ended without finishing its run; "
                 "taking it over (--resume continues that run, if it left a checkpoint)",
-                folder, pid, host,
-            )  # fmt: skip
+                folder,
+                pid,
+                host,
+            )
         stamp = time.strftime("%Y-%m-%dT%H:%M:%S%z")
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()} {socket.gethostname()} {stamp}\n".encode(), 0)

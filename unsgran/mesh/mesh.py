@@ -166,10 +166,10 @@ class Mesh:
     def curvature(self, normal: np.ndarray | None = None) -> np.ndarray:
         """(n_cell, 3) curvature tensor (K11, K12, K22) of each cell in its frame [1/m]
         (``normal``: :attr:`cell_normal`, if the caller has it)."""
+        normal = self.cell_normal if normal is None else normal
         return geo.curvature_tensor(
-            self.nodes, self.triangles, self.cell_centroid, self.cell_normal if normal is None else normal,
-            self.cell_t1, self.cell_t2, self.cell_area,
-        )  # fmt: skip
+            self.nodes, self.triangles, self.cell_centroid, normal, self.cell_t1, self.cell_t2, self.cell_area
+        )
 
     @property
     def cell_curvature(self) -> np.ndarray:
@@ -185,9 +185,14 @@ class Mesh:
     def cell_bed_offset_grad(self) -> np.ndarray:
         """(n_cell, 2) gradient of the bed offset in each cell's frame [m/m]."""
         return geo.p1_gradients(
-            self.nodes, self.triangles, self.cell_centroid, self.cell_t1, self.cell_t2, self.cell_area,
+            self.nodes,
+            self.triangles,
+            self.cell_centroid,
+            self.cell_t1,
+            self.cell_t2,
+            self.cell_area,
             self.node_bed_offset,
-        )  # fmt: skip
+        )
 
     def edges_in_group(self, name: str) -> np.ndarray:
         """Edge indices of boundary group ``name``."""

@@ -145,8 +145,14 @@ def isopach_figure(
         for j, (label, run) in enumerate(columns):
             ax = axes[i, j]
             if node_h[j].max() >= EDGE_THICKNESS:
-                ax.tricontour(triangulations[j], 1e3 * node_h[j], levels=1e3 * levels, cmap="viridis",
-                              norm=norm, linewidths=0.5)  # fmt: skip
+                ax.tricontour(
+                    triangulations[j],
+                    1e3 * node_h[j],
+                    levels=1e3 * levels,
+                    cmap="viridis",
+                    norm=norm,
+                    linewidths=0.5,
+                )
                 ax.tricontour(
                     triangulations[j], node_h[j], levels=[EDGE_THICKNESS], colors="k", linewidths=0.9
                 )

@@ -103,9 +103,12 @@ def obelisk_section(res: Results, schemes: Sequence[str]) -> str:
         runs = [(f"{k} {cases.SCHEME_LABELS[scheme]}", res.result(f, k)) for k, f in pair]
         try:
             path = figures.isopach_figure(
-                runs, cases.PROBLEMS["IV"].slices, res.out / "figures" / "IV_hole_vs_bump.png",
-                "Problem IV, hole vs bump", obelisk=True,
-            )  # fmt: skip
+                runs,
+                cases.PROBLEMS["IV"].slices,
+                res.out / "figures" / "IV_hole_vs_bump.png",
+                "Problem IV, hole vs bump",
+                obelisk=True,
+            )
         finally:
             for _, r in runs:
                 r.close()
@@ -144,10 +147,17 @@ def studies_section(res: Results, quick: bool, schemes: Sequence[str]) -> str:
             "creep [m/s]",
         )
         rows = [
-            [m.scheme, fmt(1e3 * m.cell_size_m, ".2f"), f"{m.n_faces:,}", fmt(m.runout_m),
-             fmt(m.front_stop_time_s, ".2f"), fmt(m.time_to_rest_s, ".2f"), fmt(m.creep_speed_m_s)]
+            [
+                m.scheme,
+                fmt(1e3 * m.cell_size_m, ".2f"),
+                f"{m.n_faces:,}",
+                fmt(m.runout_m),
+                fmt(m.front_stop_time_s, ".2f"),
+                fmt(m.time_to_rest_s, ".2f"),
+                fmt(m.creep_speed_m_s),
+            ]
             for m in ms
-        ]  # fmt: skip
+        ]
         lines += [table(header, rows), ""]
         path = figures.grid_figure(ms, res.out / "figures" / "I_grid.png", "Problem I: grid study")
         lines.append(figure_link(path, res.out, "Problem I: runout and rest time against the cell size"))

@@ -18,11 +18,23 @@ except PackageNotFoundError:  # a source tree that is not installed
     UNSGRAN_VERSION = "(not installed)"
 
 RUN_COLUMNS = (
-    "run", "faces", "runout s [m]", "front stops [s]", "time to rest [s]", "moving [%]",
-    "moving speed [m/s]", "creep [m/s]", "max deposit [mm]", "V0 [cm³]", "volume error", "compile [s]",
-    "solve [s]", "run [s]", "CPU [s]",
+    "run",
+    "faces",
+    "runout s [m]",
+    "front stops [s]",
+    "time to rest [s]",
+    "moving [%]",
+    "moving speed [m/s]",
+    "creep [m/s]",
+    "max deposit [mm]",
+    "V0 [cm³]",
+    "volume error",
+    "compile [s]",
+    "solve [s]",
+    "run [s]",
+    "CPU [s]",
     "steps",
-)  # fmt: skip
+)
 
 
 def fmt(value: float | None, spec: str = ".3f") -> str:
@@ -35,13 +47,23 @@ def fmt(value: float | None, spec: str = ".3f") -> str:
 def run_row(label: str, m: RunMetrics, outcome: RunOutcome) -> list[str]:
     rest = fmt(m.time_to_rest_s, ".2f") if m.at_rest else f"not by {m.end_time_s:.2f}"
     return [
-        label, f"{m.n_faces:,}", fmt(m.runout_m), fmt(m.front_stop_time_s, ".2f"), rest,
-        fmt(100 * m.moving_fraction, ".2f"), fmt(m.moving_speed_max_m_s, ".3f"),
-        fmt(m.creep_speed_m_s, ".3f"), fmt(m.max_deposit_mm, ".1f"), fmt(m.initial_volume_cm3, ".1f"),
-        fmt(m.relative_volume_error, ".1e"), fmt(m.compile_wall_time_s, ".1f"),
-        fmt(m.solver_wall_time_s, ".1f"), fmt(outcome.wall_time_s, ".1f"),
-        fmt(outcome.cpu_time_s or None, ".0f"), f"{m.steps:,}",
-    ]  # fmt: skip
+        label,
+        f"{m.n_faces:,}",
+        fmt(m.runout_m),
+        fmt(m.front_stop_time_s, ".2f"),
+        rest,
+        fmt(100 * m.moving_fraction, ".2f"),
+        fmt(m.moving_speed_max_m_s, ".3f"),
+        fmt(m.creep_speed_m_s, ".3f"),
+        fmt(m.max_deposit_mm, ".1f"),
+        fmt(m.initial_volume_cm3, ".1f"),
+        fmt(m.relative_volume_error, ".1e"),
+        fmt(m.compile_wall_time_s, ".1f"),
+        fmt(m.solver_wall_time_s, ".1f"),
+        fmt(outcome.wall_time_s, ".1f"),
+        fmt(outcome.cpu_time_s or None, ".0f"),
+        f"{m.steps:,}",
+    ]
 
 
 def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:

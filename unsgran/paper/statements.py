@@ -113,8 +113,10 @@ def problem_II(ms: Mapping[str, RunMetrics]) -> list[str]:
             continue
         f, g = m.shock.formation_time, m.shock.disappearance_time
         if not math.isfinite(f):
-            lines.append(f"- Paper: {scheme} shock forms ~{t_form} s, disappears ~{t_gone} s. Here: no shock "
-                         f"detected — {verdict(False)}.")  # fmt: skip
+            lines.append(
+                f"- Paper: {scheme} shock forms ~{t_form} s, disappears ~{t_gone} s. Here: no shock "
+                f"detected — {verdict(False)}."
+            )
             continue
         ok = abs(f - t_form) <= 0.1 and abs(g - t_gone) <= 0.1
         near = abs(f - t_form) <= 0.2 and abs(g - t_gone) <= 0.25

@@ -55,8 +55,12 @@ class SavageHutter:
         for name in ("phi_bed_deg", "phi_int_deg"):
             v = getattr(self, name)
             _check(0.0 <= v < 90.0, name[:-4], v, "an angle in degrees in [0, 90)")
-        _check(self.earth_pressure in EARTH_PRESSURES, "earth_pressure", repr(self.earth_pressure),
-               f"one of {list(EARTH_PRESSURES)}")  # fmt: skip
+        _check(
+            self.earth_pressure in EARTH_PRESSURES,
+            "earth_pressure",
+            repr(self.earth_pressure),
+            f"one of {list(EARTH_PRESSURES)}",
+        )
         if self.earth_pressure == "savage-hutter" and self.phi_int_deg < self.phi_bed_deg:
             raise CaseError(
                 f"[material] phi_int = {self.phi_int_deg} < phi_bed = {self.phi_bed_deg}: the "
@@ -103,16 +107,32 @@ class IversonDenlinger(SavageHutter):
         _check(0 <= self.fluid_fraction < 1, "fluid_fraction", self.fluid_fraction, "a fraction in [0, 1)")
         _check(self.fluid_viscosity >= 0, "fluid_viscosity", self.fluid_viscosity, ">= 0 Pa s")
         _check(self.solid_density > 0, "solid_density", self.solid_density, "> 0 kg/m^3")
-        _check(0 < self.fluid_density < self.density, "fluid_density", self.fluid_density,
-               f"> 0 and below the bulk density {self.density} kg/m^3")  # fmt: skip
+        _check(
+            0 < self.fluid_density < self.density,
+            "fluid_density",
+            self.fluid_density,
+            f"> 0 and below the bulk density {self.density} kg/m^3",
+        )
         _check(self.diffusivity >= 0, "diffusivity", self.diffusivity, ">= 0 m^2/s")
-        _check(0 < self.max_pore_pressure_ratio < 1, "max_pore_pressure_ratio",
-               self.max_pore_pressure_ratio, "a ratio in (0, 1)")  # fmt: skip
+        _check(
+            0 < self.max_pore_pressure_ratio < 1,
+            "max_pore_pressure_ratio",
+            self.max_pore_pressure_ratio,
+            "a ratio in (0, 1)",
+        )
         lam_max = self.max_pore_pressure_ratio
-        _check(0 <= self.pore_pressure_ratio <= lam_max, "pore_pressure_ratio", self.pore_pressure_ratio,
-               f"a ratio in [0, max_pore_pressure_ratio = {lam_max}]")  # fmt: skip
-        _check(self.pore_pressure_transport in PORE_TRANSPORTS, "pore_pressure_transport",
-               repr(self.pore_pressure_transport), f"one of {list(PORE_TRANSPORTS)}")  # fmt: skip
+        _check(
+            0 <= self.pore_pressure_ratio <= lam_max,
+            "pore_pressure_ratio",
+            self.pore_pressure_ratio,
+            f"a ratio in [0, max_pore_pressure_ratio = {lam_max}]",
+        )
+        _check(
+            self.pore_pressure_transport in PORE_TRANSPORTS,
+            "pore_pressure_transport",
+            repr(self.pore_pressure_transport),
+            f"one of {list(PORE_TRANSPORTS)}",
+        )
 
 
 # Table 1 of the paper.
@@ -121,14 +141,28 @@ MODELS: dict[str, type[SavageHutter]] = {"savage-hutter": SavageHutter, "iverson
 
 PRESETS: dict[str, dict[str, float]] = {
     "paper-dry": dict(
-        phi_bed_deg=29.0, phi_int_deg=40.0, fluid_fraction=0.4, fluid_viscosity=2e-5, solid_density=2650.0,
-        fluid_density=1.0, density=1600.0, diffusivity=0.05, pore_pressure_ratio=0.0,
+        phi_bed_deg=29.0,
+        phi_int_deg=40.0,
+        fluid_fraction=0.4,
+        fluid_viscosity=2e-5,
+        solid_density=2650.0,
+        fluid_density=1.0,
+        density=1600.0,
+        diffusivity=0.05,
+        pore_pressure_ratio=0.0,
     ),
     "paper-saturated": dict(
-        phi_bed_deg=28.0, phi_int_deg=42.0, fluid_fraction=0.4, fluid_viscosity=0.1, solid_density=2700.0,
-        fluid_density=1200.0, density=2000.0, diffusivity=1e-4, pore_pressure_ratio=0.9,
+        phi_bed_deg=28.0,
+        phi_int_deg=42.0,
+        fluid_fraction=0.4,
+        fluid_viscosity=0.1,
+        solid_density=2700.0,
+        fluid_density=1200.0,
+        density=2000.0,
+        diffusivity=1e-4,
+        pore_pressure_ratio=0.9,
     ),
-}  # fmt: skip
+}
 
 
 @dataclass(frozen=True)

@@ -134,11 +134,19 @@ class MuI:
 
     def __post_init__(self):
         _require(self.mu_s >= 0 and math.isfinite(self.mu_s), "mu_s", self.mu_s, "a coefficient >= 0")
-        _require(self.mu_2 > self.mu_s and math.isfinite(self.mu_2), "mu_2", self.mu_2,
-                 f"a coefficient > mu_s = {self.mu_s}")  # fmt: skip
+        _require(
+            self.mu_2 > self.mu_s and math.isfinite(self.mu_2),
+            "mu_2",
+            self.mu_2,
+            f"a coefficient > mu_s = {self.mu_s}",
+        )
         _require(self.i_0 > 0 and math.isfinite(self.i_0), "i_0", self.i_0, "an inertial number > 0")
-        _require(self.grain_diameter > 0 and math.isfinite(self.grain_diameter), "grain_diameter",
-                 self.grain_diameter, "a diameter > 0 m")  # fmt: skip
+        _require(
+            self.grain_diameter > 0 and math.isfinite(self.grain_diameter),
+            "grain_diameter",
+            self.grain_diameter,
+            "a diameter > 0 m",
+        )
 
     def params(self, gravity: float) -> np.ndarray:
         return np.array([self.mu_s, self.mu_2, self.i_0, 2.5 * self.grain_diameter])

@@ -190,11 +190,23 @@ def reproject_raster(raster: Raster, target: CRS) -> Raster:
         source = np.where(np.isclose(source, raster.nodata), np.nan, source)
     out = np.full((height, width), np.nan)
     reproject(
-        source, out, src_transform=raster.transform(), src_crs=raster.crs_wkt, src_nodata=np.nan,
-        dst_transform=dst_transform, dst_crs=target.to_wkt(), dst_nodata=np.nan,
+        source,
+        out,
+        src_transform=raster.transform(),
+        src_crs=raster.crs_wkt,
+        src_nodata=np.nan,
+        dst_transform=dst_transform,
+        dst_crs=target.to_wkt(),
+        dst_nodata=np.nan,
         resampling=Resampling.bilinear,
-    )  # fmt: skip
+    )
     return Raster(
-        values=out, x0=float(x0), y0=float(y0), dx=res, dy=res, nodata=None, crs_wkt=target.to_wkt(),
+        values=out,
+        x0=float(x0),
+        y0=float(y0),
+        dx=res,
+        dy=res,
+        nodata=None,
+        crs_wkt=target.to_wkt(),
         source=f"{raster.source} (reprojected to {describe(target)})",
-    )  # fmt: skip
+    )

@@ -79,8 +79,10 @@ def _borrowed_crs(raster: Raster, vector: str) -> str | None:
     logging.getLogger("unsgran").warning(
         "unsgran: %s has no coordinate reference system; taking %s from the release polygons %s "
         "(declare [terrain] crs / --crs to choose another)",
-        raster.source, describe(wkt), vector,
-    )  # fmt: skip
+        raster.source,
+        describe(wkt),
+        vector,
+    )
     return CRS.from_user_input(wkt).to_wkt()
 
 
@@ -126,9 +128,11 @@ def case_dem(case) -> Raster | None:
         return None
     polygon = case["release"].get("polygon")
     return load_dem(
-        case.path(terrain["dem"]), terrain.get("crs"), terrain.get("reproject", False),
+        case.path(terrain["dem"]),
+        terrain.get("crs"),
+        terrain.get("reproject", False),
         crs_from=case.path(polygon) if polygon else None,
-    )  # fmt: skip
+    )
 
 
 def case_crs_wkt(case, mesh_file: str | Path | None = None) -> str | None:

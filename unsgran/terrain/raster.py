@@ -122,9 +122,15 @@ def read_raster(path: str | Path) -> Raster:
             raise CaseError(f"{path}: only north-up rasters without rotation are supported")
         values = src.read(1).astype(float)
         return Raster(
-            values=values, x0=t.c, y0=t.f, dx=t.a, dy=-t.e, nodata=src.nodata,
-            crs_wkt=src.crs.to_wkt() if src.crs else None, source=str(path),
-        )  # fmt: skip
+            values=values,
+            x0=t.c,
+            y0=t.f,
+            dx=t.a,
+            dy=-t.e,
+            nodata=src.nodata,
+            crs_wkt=src.crs.to_wkt() if src.crs else None,
+            source=str(path),
+        )
 
 
 #: Largest ESRI ASCII grid read [cells] (8 bytes each in memory, plus the text).

@@ -52,10 +52,16 @@ def _render(args: argparse.Namespace) -> int:
         raise CaseError(f"result file {args.result} does not exist")
     out = args.out if args.out is not None else args.result.parent / "render"
     written = render_result(
-        args.result, out, times=args.times, animation=args.animation, threshold=args.threshold,
-        exaggeration=args.exaggeration, azimuth_deg=args.azimuth, elevation_deg=args.elevation,
+        args.result,
+        out,
+        times=args.times,
+        animation=args.animation,
+        threshold=args.threshold,
+        exaggeration=args.exaggeration,
+        azimuth_deg=args.azimuth,
+        elevation_deg=args.elevation,
         maps=not args.no_maps,
-    )  # fmt: skip
+    )
     for path in written:
         print(path)
     return 0

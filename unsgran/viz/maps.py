@@ -105,19 +105,33 @@ def add_scale_bar(ax, span: float) -> None:
 
     length = nice_length(span)
     bar = AnchoredSizeBar(
-        ax.transData, length, _format_length(length), "lower left", pad=0.5, sep=4, frameon=True,
-        size_vertical=span / 150.0, color="black",
-    )  # fmt: skip
+        ax.transData,
+        length,
+        _format_length(length),
+        "lower left",
+        pad=0.5,
+        sep=4,
+        frameon=True,
+        size_vertical=span / 150.0,
+        color="black",
+    )
     bar.patch.set_alpha(0.7)
     ax.add_artist(bar)
 
 
 def add_north_arrow(ax) -> None:
     ax.annotate(
-        "N", xy=(0.95, 0.95), xytext=(0, -34), xycoords="axes fraction", textcoords="offset points",
-        ha="center", va="center", fontsize=11, fontweight="bold",
+        "N",
+        xy=(0.95, 0.95),
+        xytext=(0, -34),
+        xycoords="axes fraction",
+        textcoords="offset points",
+        ha="center",
+        va="center",
+        fontsize=11,
+        fontweight="bold",
         arrowprops=dict(facecolor="black", width=3, headwidth=9, headlength=8),
-    )  # fmt: skip
+    )
 
 
 def boundary_segments(faces: np.ndarray) -> np.ndarray:
@@ -136,9 +150,14 @@ def draw_background(ax, ds: xr.Dataset, dem=None) -> None:
     if dem is not None:
         x_min, y_min, x_max, y_max = dem.bounds
         ax.imshow(
-            0.25 + 0.75 * hillshade(dem.values, dem.dx, dem.dy), cmap="gray", vmin=0, vmax=1,
-            extent=(x_min, x_max, y_min, y_max), origin="upper", interpolation="bilinear",
-        )  # fmt: skip
+            0.25 + 0.75 * hillshade(dem.values, dem.dx, dem.dy),
+            cmap="gray",
+            vmin=0,
+            vmax=1,
+            extent=(x_min, x_max, y_min, y_max),
+            origin="upper",
+            interpolation="bilinear",
+        )
     else:
         shade = 0.25 + 0.75 * face_hillshade(ds)
         ax.tripcolor(x, y, faces, facecolors=shade, cmap="gray", vmin=0, vmax=1, lw=0)

@@ -85,9 +85,14 @@ class Scene:
         shade = np.clip(self.normals @ light_vector(), 0.0, 1.0)
         self.surface.point_data["shade"] = 0.25 + 0.75 * shade
         self.plotter.add_mesh(
-            self.surface, scalars="shade", cmap="gray", clim=(0, 1), show_scalar_bar=False,
-            smooth_shading=True, lighting=False,
-        )  # fmt: skip
+            self.surface,
+            scalars="shade",
+            cmap="gray",
+            clim=(0, 1),
+            show_scalar_bar=False,
+            smooth_shading=True,
+            lighting=False,
+        )
         dem = context_dem(self.ds)
         if dem is None:
             return
@@ -151,12 +156,17 @@ class Scene:
             flow = pv.PolyData(points, cells)
             flow.cell_data["thickness [m]"] = h[wet]
             self._flow_actor = self.plotter.add_mesh(
-                flow, scalars="thickness [m]", cmap="YlOrRd", clim=(0.0, self.h_top), smooth_shading=False,
-                show_scalar_bar=True, render=False,
+                flow,
+                scalars="thickness [m]",
+                cmap="YlOrRd",
+                clim=(0.0, self.h_top),
+                smooth_shading=False,
+                show_scalar_bar=True,
+                render=False,
                 scalar_bar_args=dict(
                     title="flow thickness [m]", vertical=True, position_x=0.88, position_y=0.25
                 ),
-            )  # fmt: skip
+            )
         label = f"t = {float(ds['time'].values[k]):.1f} s"
         if self._label is None:
             self._label = self.plotter.add_text(label, position="upper_left", font_size=14, color="black")
