@@ -71,13 +71,20 @@ def main(config: dict) -> dict:
     report["run"] = run(
         "unsgran:runcase",
         {
-            "DEM": config["dem"], "RELEASE": config["release"], "THICKNESS": 3.0, "MESH_SIZE": 12.0,
-            "REFINE_RELEASE": 8.0, "PHI_BED": 24.0, "END": config["end"],
+            "DEM": config["dem"],
+            "RELEASE": config["release"],
+            "THICKNESS": 3.0,
+            "MESH_SIZE": 12.0,
+            "REFINE_RELEASE": 8.0,
+            "PHI_BED": 24.0,
+            "END": config["end"],
             "OUTPUT_INTERVAL": config["interval"],
-            "STOP_AT_REST": False, "REFERENCE": config["reference"], "OUT_DIR": os.path.join(out, "run"),
+            "STOP_AT_REST": False,
+            "REFERENCE": config["reference"],
+            "OUT_DIR": os.path.join(out, "run"),
             "UNSGRAN_EXECUTABLE": exe,
         },
-    )  # fmt: skip
+    )
     result = os.path.join(out, "run", "result.nc")
     report["export"] = run(
         "unsgran:exporthazardmaps",

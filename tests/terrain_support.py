@@ -28,10 +28,14 @@ def write_polygons(path: Path, geometries, crs: str | None = UTM32, fields: dict
     fields = fields or {}
     kind = geometries[0].geom_type
     pyogrio.raw.write(
-        path, geometry=np.array(shapely.to_wkb(geometries), dtype=object),
-        field_data=[np.asarray(v) for v in fields.values()], fields=list(fields), crs=crs, driver=driver,
+        path,
+        geometry=np.array(shapely.to_wkb(geometries), dtype=object),
+        field_data=[np.asarray(v) for v in fields.values()],
+        fields=list(fields),
+        crs=crs,
+        driver=driver,
         geometry_type=kind,
-    )  # fmt: skip
+    )
     return path
 
 

@@ -54,10 +54,19 @@ def block_run(path, final_start: float = 270.0, density: float = 2000.0):
     velocity = np.zeros((*h.shape, 3))
     velocity[..., 0] = speed
     ds = build_dataset(
-        nodes=nodes, triangles=tris, face_centroids=c, bed_elevation=nodes[:, 2], times=np.arange(11.0),
-        h=h, velocity=velocity, h_max=h.max(axis=0), speed_max=speed.max(axis=0), volume=np.zeros(11),
-        crs_wkt=UTM32, attrs={"case": f"[material]\ndensity = {density}\n"},
-    )  # fmt: skip
+        nodes=nodes,
+        triangles=tris,
+        face_centroids=c,
+        bed_elevation=nodes[:, 2],
+        times=np.arange(11.0),
+        h=h,
+        velocity=velocity,
+        h_max=h.max(axis=0),
+        speed_max=speed.max(axis=0),
+        volume=np.zeros(11),
+        crs_wkt=UTM32,
+        attrs={"case": f"[material]\ndensity = {density}\n"},
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_result(ds, path)
 

@@ -161,9 +161,19 @@ def test_a_hydrograph_is_read_and_interpolated(tmp_path):
         ("time,thickness,speed,pore_ratio\n0,1,1,1.2\n1,1,1,0\n", ["column pore_ratio", "outside [0, 1)"]),
         ("", ["is empty"]),
     ],
-    ids=["missing-column", "unknown-column", "time-backwards", "negative-h", "negative-speed", "text",
-         "short-row", "one-row", "pore-ratio", "empty"],
-)  # fmt: skip
+    ids=[
+        "missing-column",
+        "unknown-column",
+        "time-backwards",
+        "negative-h",
+        "negative-speed",
+        "text",
+        "short-row",
+        "one-row",
+        "pore-ratio",
+        "empty",
+    ],
+)
 def test_bad_hydrographs_name_the_file_line_and_fix(tmp_path, text, words):
     path = write(tmp_path, text)
     with pytest.raises(CaseError) as err:

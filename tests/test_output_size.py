@@ -64,9 +64,14 @@ def test_checkpoint_is_compressed_and_reads_back(finished):
     assert state.next_output == n
     path = checkpoint.save(state, folder / "checkpoint.npz")
     raw = io.BytesIO()  # the same payload without compression
-    np.savez(raw, **{f"array.{k}": v for k, v in state.arrays.items()},
-             **{f"record.{f.name}": np.asarray(getattr(rec, f.name), dtype=np.float64)
-                for f in dataclasses.fields(rec)})  # fmt: skip
+    np.savez(
+        raw,
+        **{f"array.{k}": v for k, v in state.arrays.items()},
+        **{
+            f"record.{f.name}": np.asarray(getattr(rec, f.name), dtype=np.float64)
+            for f in dataclasses.fields(rec)
+        },
+    )
     assert path.stat().st_size < 0.5 * raw.getbuffer().nbytes
     again = checkpoint.load(path)
     for name, values in state.arrays.items():

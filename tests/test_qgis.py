@@ -74,15 +74,23 @@ def report(tmp_path_factory) -> dict:
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.setdefault("XDG_RUNTIME_DIR", str(folder))
     config = {
-        "plugin": str(ROOT / "qgis_plugin"), "dem": str(folder / "dem.tif"),
-        "release": str(folder / "release.geojson"), "path": str(folder / "path.geojson"),
-        "executable": str(wrapper), "out": str(folder / "out"), "end": END, "interval": INTERVAL,
+        "plugin": str(ROOT / "qgis_plugin"),
+        "dem": str(folder / "dem.tif"),
+        "release": str(folder / "release.geojson"),
+        "path": str(folder / "path.geojson"),
+        "executable": str(wrapper),
+        "out": str(folder / "out"),
+        "end": END,
+        "interval": INTERVAL,
         "reference": REFERENCE,
-    }  # fmt: skip
+    }
     done = subprocess.run(
         [SYSTEM_PYTHON, str(ROOT / "tests" / "qgis_check.py"), json.dumps(config)],
-        capture_output=True, text=True, env=env, timeout=1800,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=1800,
+    )
     lines = [line for line in done.stdout.splitlines() if line.startswith("QGIS-REPORT ")]
     # HDF5's diagnostics (MDAL probing the file's drivers) are noise; the rest is QGIS's
     said = "\n".join(line for line in done.stderr.splitlines() if "HDF5" not in line and line[:1] not in " #")

@@ -47,10 +47,17 @@ def test_progress_percent_of_run_log_lines():
 
 def test_run_case_sections_make_a_valid_case(tmp_path):
     sections = run_case_sections(
-        dem="dem.tif", release="release.geojson", release_thickness=3.0, mesh_file="mesh.msh",
-        mesh_size=12.0, refine_release=8.0, phi_bed=24.0, reference="2024-03-01T14:30:00Z",
-        voellmy_xi=500.0, reproject=True,
-    )  # fmt: skip
+        dem="dem.tif",
+        release="release.geojson",
+        release_thickness=3.0,
+        mesh_file="mesh.msh",
+        mesh_size=12.0,
+        refine_release=8.0,
+        phi_bed=24.0,
+        reference="2024-03-01T14:30:00Z",
+        voellmy_xi=500.0,
+        reproject=True,
+    )
     text = case_toml(sections)
     case = Case.from_dict(tomllib.loads(text), base_dir=tmp_path, source="qgis.toml")
     assert case["mesh"]["build"] == {

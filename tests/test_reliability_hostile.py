@@ -304,10 +304,22 @@ FIELD_VALUES = st.one_of(
     st.lists(st.floats(-1e3, 1e3), max_size=5).map(np.array),
 )
 FIELDS = st.sampled_from(
-    ["counter.time", "counter.steps", "counter.next_output", "counter.outflow_volume", "counter.wall_time",
-     "counter.retried_steps", "counter.drain_events", "array.h_max", "array.speed_max", "record.times",
-     "record.volume", "base_dir", "mesh_digest"]
-)  # fmt: skip
+    [
+        "counter.time",
+        "counter.steps",
+        "counter.next_output",
+        "counter.outflow_volume",
+        "counter.wall_time",
+        "counter.retried_steps",
+        "counter.drain_events",
+        "array.h_max",
+        "array.speed_max",
+        "record.times",
+        "record.volume",
+        "base_dir",
+        "mesh_digest",
+    ]
+)
 
 
 @pytest.fixture(scope="module")
@@ -587,8 +599,8 @@ def test_a_full_disk_says_so_and_keeps_the_checkpoint(tmp_path, monkeypatch, cap
     assert main(["run", str(case), "--out", str(out), "-q"]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and err.count("\n") == 1, err
-    for word in ["cannot write", "result.nc", "the disk is full", "kept as last written", "checkpoint.npz",
-                 f"unsgran run --resume {out}"]:  # fmt: skip
+    said = ["cannot write", "result.nc", "the disk is full", "kept as last written", "checkpoint.npz"]
+    for word in [*said, f"unsgran run --resume {out}"]:
         assert word in err, (word, err)
     with xr.open_dataset(out / "result.nc") as ds:  # the previous partial result, intact
         assert ds.sizes["time"] == 2

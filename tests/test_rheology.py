@@ -35,8 +35,9 @@ from unsgran.solver import Numerics, Simulation
 
 VOELLMY = Voellmy(mu=0.2, xi=100.0)
 # Glass beads of Jop, Forterre & Pouliquen (2005): tan 20.9 deg, tan 32.76 deg, I_0 = 0.279.
-MU_I = MuI(mu_s=math.tan(math.radians(20.9)), mu_2=math.tan(math.radians(32.76)), i_0=0.279,
-           grain_diameter=0.5e-3)  # fmt: skip
+MU_I = MuI(
+    mu_s=math.tan(math.radians(20.9)), mu_2=math.tan(math.radians(32.76)), i_0=0.279, grain_diameter=0.5e-3
+)
 
 
 def simulation(mesh, rheology, boundaries, scheme: str = "wave-propagation", order: int = 1) -> Simulation:

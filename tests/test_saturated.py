@@ -16,17 +16,28 @@ from unsgran.solver import Numerics, Simulation
 
 G = 9.81
 ONLY_TRANSPORT = Switches(
-    basal_friction=False, basal_drag=False, viscous_diffusion=False, internal_friction=False,
-    pore_pressure_diffusion=False, curvature=False,
-)  # fmt: skip
+    basal_friction=False,
+    basal_drag=False,
+    viscous_diffusion=False,
+    internal_friction=False,
+    pore_pressure_diffusion=False,
+    curvature=False,
+)
 
 
 def saturated(**kw) -> IversonDenlinger:
     base = dict(
-        phi_bed_deg=28.0, phi_int_deg=42.0, density=2000.0, fluid_fraction=0.4, fluid_viscosity=0.1,
-        solid_density=2700.0, fluid_density=1200.0, diffusivity=0.0, pore_pressure_ratio=0.5,
+        phi_bed_deg=28.0,
+        phi_int_deg=42.0,
+        density=2000.0,
+        fluid_fraction=0.4,
+        fluid_viscosity=0.1,
+        solid_density=2700.0,
+        fluid_density=1200.0,
+        diffusivity=0.0,
+        pore_pressure_ratio=0.5,
         pore_pressure_transport="pressure",
-    )  # fmt: skip
+    )
     base.update(kw)
     return IversonDenlinger(**base)
 
@@ -57,8 +68,13 @@ def test_basal_drag_decays_a_uniform_sheet_at_the_exact_rate():
     """Frictionless horizontal plane, uniform sheet: u(t) = u0 exp(-3 v_f mu t / (rho h^2))."""
     mesh = build_mesh(structured_rectangle(20, 4, 2.0, 0.4, pattern="alternating"))
     mat = saturated(fluid_viscosity=0.5)
-    sw = Switches(basal_friction=False, basal_drag=True, viscous_diffusion=False, internal_friction=False,
-                  pore_pressure_diffusion=False)  # fmt: skip
+    sw = Switches(
+        basal_friction=False,
+        basal_drag=True,
+        viscous_diffusion=False,
+        internal_friction=False,
+        pore_pressure_diffusion=False,
+    )
     h0, u0 = 0.02, 0.3
     sim = Simulation(mesh, Model(mat, switches=sw), Numerics(), {"west": "open", "east": "open"})
     sim.set_state(np.full(mesh.n_cell, h0), velocity=np.tile([u0, 0.0], (mesh.n_cell, 1)))
@@ -74,8 +90,9 @@ def test_basal_drag_decays_a_uniform_sheet_at_the_exact_rate():
 def test_uniform_motion_keeps_the_pore_pressure():
     """pressure transport, D = 0: a uniform layer in uniform motion keeps p_b exactly."""
     mesh = build_mesh(structured_rectangle(20, 4, 2.0, 0.4, pattern="alternating"))
-    sim = Simulation(mesh, Model(saturated(), switches=ONLY_TRANSPORT), Numerics(),
-                     {"west": "open", "east": "open"})  # fmt: skip
+    sim = Simulation(
+        mesh, Model(saturated(), switches=ONLY_TRANSPORT), Numerics(), {"west": "open", "east": "open"}
+    )
     h0 = 0.03
     sim.set_state(np.full(mesh.n_cell, h0), velocity=np.tile([0.5, 0.0], (mesh.n_cell, 1)))
     pb0 = sim.q[:, HP] / sim.q[:, H]
@@ -88,8 +105,9 @@ def test_uniform_motion_keeps_the_pore_pressure():
 def test_thinning_front_keeps_lambda_below_one_and_pressure_coefficient_positive():
     """pressure transport, D = 0, lambda0 = 0.9: a dam break thins the front to nothing."""
     mesh = build_mesh(strip(4.0, 0.1, 200, n_across=2))
-    sim = Simulation(mesh, Model(saturated(pore_pressure_ratio=0.9), switches=ONLY_TRANSPORT), Numerics(),
-                     {"east": "open"})  # fmt: skip
+    sim = Simulation(
+        mesh, Model(saturated(pore_pressure_ratio=0.9), switches=ONLY_TRANSPORT), Numerics(), {"east": "open"}
+    )
     x = mesh.cell_centroid[:, 0]
     sim.set_state(np.where(x < 1.0, 0.05, 0.0))
     seen_max = 0.0
@@ -186,15 +204,22 @@ def pulse_advection_error(order: int) -> float:
     0.5 m/s (3 m strip, 300 cells; measured where the rarefaction from the open west end
     has not arrived, x > 1.1 m)."""
     mesh = build_mesh(strip(3.0, 0.1, 300, n_across=2))
-    sim = Simulation(mesh, Model(saturated(), switches=ONLY_TRANSPORT), Numerics(order=order),
-                     {"west": "open", "east": "open"})  # fmt: skip
+    sim = Simulation(
+        mesh,
+        Model(saturated(), switches=ONLY_TRANSPORT),
+        Numerics(order=order),
+        {"west": "open", "east": "open"},
+    )
     x = mesh.cell_centroid[:, 0]
 
     def pulse(x):
         return 0.3 + 0.5 * np.exp(-(((x - 1.2) / 0.08) ** 2))
 
-    sim.set_state(np.full(mesh.n_cell, 0.03), velocity=np.tile([0.5, 0.0], (mesh.n_cell, 1)),
-                  pore_pressure_ratio=pulse(x))  # fmt: skip
+    sim.set_state(
+        np.full(mesh.n_cell, 0.03),
+        velocity=np.tile([0.5, 0.0], (mesh.n_cell, 1)),
+        pore_pressure_ratio=pulse(x),
+    )
     sim.run(np.array([0.8]))
     far = x > 1.1
     assert np.allclose(sim.q[far, H], 0.03, rtol=1e-12)  # still the uniform layer there

@@ -168,8 +168,15 @@ def test_thacker_moving_shoreline_stays_positive():
     a, h0, eta0 = 1.0, 0.1, 0.5  # SWASHES' parameters: surface shift eta0 a / ... [m]
     raw = rectangle(4.0, 4.0, 0.05, x0=-2.0, y0=-2.0)
     x, y = raw.nodes[:, 0], raw.nodes[:, 1]
-    raw = RawMesh(raw.nodes, raw.triangles, raw.boundary_edges, raw.boundary_tags, raw.boundary_names,
-                  {"bed_offset": -h0 * (1 - (x**2 + y**2) / a**2)}, raw.source)  # fmt: skip
+    raw = RawMesh(
+        raw.nodes,
+        raw.triangles,
+        raw.boundary_edges,
+        raw.boundary_tags,
+        raw.boundary_names,
+        {"bed_offset": -h0 * (1 - (x**2 + y**2) / a**2)},
+        raw.source,
+    )
     mesh = build_mesh(raw)
     omega = math.sqrt(2 * G * h0) / a
     cx, cy = mesh.cell_centroid[:, 0], mesh.cell_centroid[:, 1]
@@ -244,8 +251,16 @@ def test_thin_front_cell_below_a_thick_one_on_a_steep_slope_holds_what_it_carrie
     stayed, and the cell left the step at 50.9 m/s (first order: 31.6 m/s at most in that
     run). Reconstructed as h there, every midpoint thickness is >= 0 and, as the three
     midpoints of a linear profile average to the cell's value, none exceeds 3 h_c."""
-    nodes = np.array([[52.80, 101.60, 492.49], [0.00, 102.28, 510.55], [25.23, 56.43, 487.00],
-                      [87.10, 48.66, 467.94], [55.54, 0.00, 462.19], [101.63, 101.84, 477.23]])  # fmt: skip
+    nodes = np.array(
+        [
+            [52.80, 101.60, 492.49],
+            [0.00, 102.28, 510.55],
+            [25.23, 56.43, 487.00],
+            [87.10, 48.66, 467.94],
+            [55.54, 0.00, 462.19],
+            [101.63, 101.84, 477.23],
+        ]
+    )
     tris = np.array([[0, 2, 3], [0, 1, 2], [3, 2, 4], [0, 3, 5]])
     none = np.zeros((0, 2), dtype=np.int64)
     mesh = build_mesh(RawMesh(nodes, tris, none, np.zeros(0, dtype=np.int64), ()))

@@ -68,8 +68,11 @@ def test_plane_from_a_dem_flows_like_the_plane_built_directly(plane_meshes):
     # Same triangles, z from the DEM or from the formula: the DEM's bilinear sampling is exact.
     exact_z = RawMesh(
         np.column_stack([from_dem.nodes[:, :2], -from_dem.nodes[:, 0] * math.tan(math.radians(THETA))]),
-        from_dem.triangles, from_dem.boundary_edges, from_dem.boundary_tags, from_dem.boundary_names,
-    )  # fmt: skip
+        from_dem.triangles,
+        from_dem.boundary_edges,
+        from_dem.boundary_tags,
+        from_dem.boundary_names,
+    )
     a, b = build_mesh(from_dem), build_mesh(exact_z)
     ha, hb = slide(a), slide(b)
     assert np.abs(ha - hb).sum() / hb.sum() < 1e-9

@@ -34,11 +34,9 @@ def inputs(tmp_path_factory):
 
 def test_mesh_command_builds_a_terrain_mesh(inputs, tmp_path, capsys):
     out = tmp_path / "terrain.msh"
-    args = [
-        "mesh", "--dem", str(inputs / "dem.tif"), "--outline", str(inputs / "outline.geojson"),
-        "--release", str(inputs / "release.gpkg"), "--obstacle", str(inputs / "obstacle.shp"),
-        "--open", str(inputs / "open.gpkg"), "--size", "10", "--refine-release", "4", "-o", str(out),
-    ]  # fmt: skip
+    args = ["mesh", "--dem", str(inputs / "dem.tif"), "--outline", str(inputs / "outline.geojson")]
+    args += ["--release", str(inputs / "release.gpkg"), "--obstacle", str(inputs / "obstacle.shp")]
+    args += ["--open", str(inputs / "open.gpkg"), "--size", "10", "--refine-release", "4", "-o", str(out)]
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "min angle" in printed and "below 20°" in printed and "triangles" in printed
@@ -108,10 +106,12 @@ def test_an_inflow_stretch_is_its_own_group(inputs):
     segments along it as the group ``inflow``, beside ``open`` and ``wall``."""
     dem = read_raster(inputs / "dem.tif")
     raw = dem_mesh(
-        dem, shapely.box(0, -50, 300, 50), SizeSpec(size=12.0),
+        dem,
+        shapely.box(0, -50, 300, 50),
+        SizeSpec(size=12.0),
         open_boundary=shapely.LineString([(300, -60), (300, 60)]),
         inflow_boundary=shapely.LineString([(0, -20), (0, 20)]),
-    ).raw  # fmt: skip
+    ).raw
     assert set(raw.boundary_names) == {"wall", "open", "inflow"}
     edges = raw.boundary_edges[raw.boundary_tags == raw.boundary_names.index("inflow")]
     ends = raw.nodes[edges][:, :, :2]

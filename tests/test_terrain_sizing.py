@@ -164,9 +164,11 @@ def test_path_and_footprint_refine_the_mesh(tmp_path, capsys):
     write_polygons(tmp_path / "path.geojson", [shapely.LineString([(20, 20), (280, 20)])])
     spec = SizeSpec(size=16.0, refine_distance=20.0)
     along = terrain_mesh_from_files(
-        tmp_path / "dem.tif", tmp_path / "outline.geojson", spec,
+        tmp_path / "dem.tif",
+        tmp_path / "outline.geojson",
+        spec,
         refinements=Refinements(path=tmp_path / "path.geojson", path_size=4.0, path_margin=8.0),
-    )  # fmt: skip
+    )
     mesh = build_mesh(along.raw)
     y = mesh.cell_centroid[:, 1]
     edge = edge_lengths(mesh)
@@ -176,12 +178,10 @@ def test_path_and_footprint_refine_the_mesh(tmp_path, capsys):
     c = raw.nodes[raw.triangles].mean(axis=1)
     h_max = np.where((c[:, 0] > 100) & (c[:, 0] < 200) & (c[:, 1] > -20) & (c[:, 1] < 0), 1.0, 0.0)
     write_result(fake_result(raw, h_max, UTM32), tmp_path / "coarse.nc")
-    args = [
-        "mesh", "--dem", str(tmp_path / "dem.tif"), "--outline", str(tmp_path / "outline.geojson"),
-        "--size", "16", "--refine-distance", "20", "--footprint", str(tmp_path / "coarse.nc"),
-        "--refine-footprint", "4", "--footprint-margin", "6", "--footprint-threshold", "0.5",
-        "-o", str(tmp_path / "fine.msh"),
-    ]  # fmt: skip
+    args = ["mesh", "--dem", str(tmp_path / "dem.tif"), "--outline", str(tmp_path / "outline.geojson")]
+    args += ["--size", "16", "--refine-distance", "20", "--footprint", str(tmp_path / "coarse.nc")]
+    args += ["--refine-footprint", "4", "--footprint-margin", "6", "--footprint-threshold", "0.5"]
+    args += ["-o", str(tmp_path / "fine.msh")]
     assert main(args) == 0
     assert "where h_max >= 0.5 m" in capsys.readouterr().out
     fine = build_mesh(read_mesh(tmp_path / "fine.msh"))
@@ -199,10 +199,18 @@ def fake_result(raw, h_max: np.ndarray, crs_wkt):
     n = len(raw.triangles)
     c = raw.nodes[raw.triangles].mean(axis=1)
     return build_dataset(
-        nodes=raw.nodes, triangles=raw.triangles, face_centroids=c, bed_elevation=raw.nodes[:, 2],
-        times=np.array([0.0]), h=h_max[None, :], velocity=np.zeros((1, n, 3)), h_max=h_max,
-        speed_max=np.zeros(n), volume=np.array([0.0]), crs_wkt=crs_wkt,
-    )  # fmt: skip
+        nodes=raw.nodes,
+        triangles=raw.triangles,
+        face_centroids=c,
+        bed_elevation=raw.nodes[:, 2],
+        times=np.array([0.0]),
+        h=h_max[None, :],
+        velocity=np.zeros((1, n, 3)),
+        h_max=h_max,
+        speed_max=np.zeros(n),
+        volume=np.array([0.0]),
+        crs_wkt=crs_wkt,
+    )
 
 
 def test_dem_without_crs_takes_the_release_polygons_crs(tmp_path, caplog):
@@ -266,10 +274,12 @@ def test_a_case_takes_the_release_crs_or_none_when_local(tmp_path, caplog):
 
     def case(release: str, **terrain) -> Case:
         data = {
-            "mesh": {"file": "m.msh"}, "terrain": {"dem": "bare.tif", **terrain},
-            "release": {"polygon": release, "polygon_thickness": 2.0}, "material": {"phi_bed": 20.0},
+            "mesh": {"file": "m.msh"},
+            "terrain": {"dem": "bare.tif", **terrain},
+            "release": {"polygon": release, "polygon_thickness": 2.0},
+            "material": {"phi_bed": 20.0},
             "time": {"end": 1.0, "output_interval": 1.0},
-        }  # fmt: skip
+        }
         return Case.from_dict(data, base_dir=tmp_path, source="c.toml")
 
     with caplog.at_level("WARNING", logger="unsgran"):

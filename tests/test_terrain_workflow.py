@@ -39,8 +39,11 @@ def test_workflow_example_from_a_collared_dem_to_the_analysis_table(tmp_path, ca
         assert abs(ds.attrs["relative_volume_error"]) < 1e-12
     notes = capfd.readouterr().err
     assert "outline = valid-data" in notes and "where h_max >= 0.1 m, refined to 40 m" in notes
-    estimates = [int(line.split("estimated ")[1].split()[0].replace(",", "")) for line in notes.splitlines()
-                 if "estimated" in line]  # fmt: skip
+    estimates = [
+        int(line.split("estimated ")[1].split()[0].replace(",", ""))
+        for line in notes.splitlines()
+        if "estimated" in line
+    ]
     meshes = [read_mesh(tmp_path / f"{n}.msh") for n in ("terrain_workflow_coarse", "terrain_workflow")]
     for estimate, raw in zip(estimates, meshes, strict=True):
         assert estimate == pytest.approx(len(raw.triangles), rel=0.1)

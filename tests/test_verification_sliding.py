@@ -62,8 +62,7 @@ def point_mass_stop(profile: ChuteProfile, s0: float, phi_bed_deg: float) -> flo
         return y[1] if t > 1e-3 else 1.0
 
     stopped.terminal, stopped.direction = True, -1
-    sol = solve_ivp(rhs, (0.0, 100.0), [s0, 0.0], events=stopped, rtol=1e-10, atol=1e-12,
-                    max_step=0.01)  # fmt: skip
+    sol = solve_ivp(rhs, (0.0, 100.0), [s0, 0.0], events=stopped, rtol=1e-10, atol=1e-12, max_step=0.01)
     assert sol.status == 1, "the point mass did not stop"
     return float(profile.xz(sol.y[0, -1])[0])
 
