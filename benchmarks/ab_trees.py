@@ -57,8 +57,12 @@ def start(tree: Path, cache: Path, configs: list[dict]) -> subprocess.Popen:
     script = tree / "benchmarks" / "throughput.py"
     return subprocess.Popen(
         [sys.executable, "-c", WORKER, str(script), json.dumps(configs)],
-        env=env, cwd=tree, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        env=env,
+        cwd=tree,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
 
 
 def ask(worker: subprocess.Popen, i: int) -> dict:
@@ -88,12 +92,22 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     configs = [
-        {"case": case, "scheme": scheme, "order": int(order), "threads": int(thr), "size": args.size,
-         "renumber": args.renumber, "steps": args.steps, "warmup": args.warmup,
-         "mesh_cache": str(args.mesh_cache)}
-        for case in args.cases.split(",") for scheme in args.scheme.split(",")
-        for order in args.order.split(",") for thr in args.threads.split(",")
-    ]  # fmt: skip
+        {
+            "case": case,
+            "scheme": scheme,
+            "order": int(order),
+            "threads": int(thr),
+            "size": args.size,
+            "renumber": args.renumber,
+            "steps": args.steps,
+            "warmup": args.warmup,
+            "mesh_cache": str(args.mesh_cache),
+        }
+        for case in args.cases.split(",")
+        for scheme in args.scheme.split(",")
+        for order in args.order.split(",")
+        for thr in args.threads.split(",")
+    ]
     trees = {"A": args.tree_a.resolve(), "B": args.tree_b.resolve()}
     caches = {"A": args.cache_a, "B": args.cache_b}
     workers = {}
@@ -127,14 +141,27 @@ def main(argv: list[str] | None = None) -> int:
         a, b = rates["A"][i], rates["B"][i]
         per_round = statistics.median(y / x for x, y in zip(a, b, strict=True))
         load = [o for n in trees for o in others[n][i] if o is not None]
-        row = c | {"median_a": statistics.median(a), "median_b": statistics.median(b),
-                   "ratio_of_medians": statistics.median(b) / statistics.median(a),
-                   "median_per_round_ratio": per_round, "rates_a": a, "rates_b": b,
-                   "others_min": min(load, default=None), "others_max": max(load, default=None)}  # fmt: skip
+        row = c | {
+            "median_a": statistics.median(a),
+            "median_b": statistics.median(b),
+            "ratio_of_medians": statistics.median(b) / statistics.median(a),
+            "median_per_round_ratio": per_round,
+            "rates_a": a,
+            "rates_b": b,
+            "others_min": min(load, default=None),
+            "others_max": max(load, default=None),
+        }
         rows.append(row)
         span = f"{row['others_min']:.2f}-{row['others_max']:.2f}" if load else "?"
-        cells = (c["order"], c["threads"], f"{row['median_a'] / 1e6:.2f}", f"{row['median_b'] / 1e6:.2f}",
-                 f"{row['ratio_of_medians']:.3f}", f"{per_round:.3f}", span)  # fmt: skip
+        cells = (
+            c["order"],
+            c["threads"],
+            f"{row['median_a'] / 1e6:.2f}",
+            f"{row['median_b'] / 1e6:.2f}",
+            f"{row['ratio_of_medians']:.3f}",
+            f"{per_round:.3f}",
+            span,
+        )
         line = " ".join(f"{v:>{w}}" for v, w in zip(cells, WIDTHS, strict=True))
         print(f"{c['case']:5} {c['scheme']:17} {line}")
     if args.json:

@@ -121,9 +121,13 @@ def measure(args) -> dict:
         mesh = coarsest if size == max(sizes) else path_mesh(dem, size)
         sim, cpu = simulate(mesh, order, args.end)
         row = {
-            "size_m": size, "order": order, "triangles": mesh.n_cell, "steps": int(sim.steps),
-            "cpu_s": round(cpu, 2), "speed_max": round(float(sim.speed_max.max()), 2),
-        }  # fmt: skip
+            "size_m": size,
+            "order": order,
+            "triangles": mesh.n_cell,
+            "steps": int(sim.steps),
+            "cpu_s": round(cpu, 2),
+            "speed_max": round(float(sim.speed_max.max()), 2),
+        }
         kept[(size, order)] = fields(mesh, sim, args.runout_h)
         row["runout_m"] = round(kept[(size, order)]["runout"], 1)
         row["com_m"] = round(kept[(size, order)]["com"], 1)
@@ -179,9 +183,12 @@ def plot(result: dict, path: Path) -> None:
             if r["size_m"] == result["ref_m"]:
                 ax.loglog(r["cpu_s"], max(r[key], 1e-3), "o", mfc="none", color="C0")
                 ax.annotate(
-                    f"{r['size_m']:g} m, ref. mesh", (r["cpu_s"], max(r[key], 1e-3)),
-                    textcoords="offset points", xytext=(-60, -10), fontsize=7,
-                )  # fmt: skip
+                    f"{r['size_m']:g} m, ref. mesh",
+                    (r["cpu_s"], max(r[key], 1e-3)),
+                    textcoords="offset points",
+                    xytext=(-60, -10),
+                    fontsize=7,
+                )
         ax.set_xlabel("CPU time of the time loop [s] (1 thread)")
         ax.set_title(LABELS[key], fontsize=9)
         ax.grid(True, which="both", alpha=0.3)

@@ -75,8 +75,25 @@ IMPORT_SNIPPETS = {
     "CLI imports (import unsgran.cli; parser())": "import unsgran.cli as c; c.parser()",
     "runner imports (import unsgran.runner)": "import unsgran.runner",
 }
-HEAVY = ("gmsh", "vtk", "pyvista", "rasterio", "matplotlib", "xugrid", "xarray", "meshio", "numba", "scipy",
-         "shapely", "pyogrio", "pyproj", "netCDF4", "imageio", "tqdm", "numpy")  # fmt: skip
+HEAVY = (
+    "gmsh",
+    "vtk",
+    "pyvista",
+    "rasterio",
+    "matplotlib",
+    "xugrid",
+    "xarray",
+    "meshio",
+    "numba",
+    "scipy",
+    "shapely",
+    "pyogrio",
+    "pyproj",
+    "netCDF4",
+    "imageio",
+    "tqdm",
+    "numpy",
+)
 
 
 def wall(cmd: list[str], env: dict[str, str]) -> float:

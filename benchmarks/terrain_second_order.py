@@ -54,12 +54,18 @@ def main() -> None:
             else:
                 last_above = float(t)
         late = [f for t, f in fractions if t > 60.0]
-        print(json.dumps({
-            "order": order, "triangles": mesh.n_cell, "speed_max": round(float(sim.speed_max.max()), 2),
-            "steps": sim.steps, "drain_steps": sim.drain_events, "first_rest_s": first_rest,
-            "last_above_s": last_above, "moving_fraction_max_after_60s": max(late, default=0.0),
+        row = {
+            "order": order,
+            "triangles": mesh.n_cell,
+            "speed_max": round(float(sim.speed_max.max()), 2),
+            "steps": sim.steps,
+            "drain_steps": sim.drain_events,
+            "first_rest_s": first_rest,
+            "last_above_s": last_above,
+            "moving_fraction_max_after_60s": max(late, default=0.0),
             "solver_s": round(time.perf_counter() - start, 1),
-        }))  # fmt: skip
+        }
+        print(json.dumps(row))
 
 
 if __name__ == "__main__":

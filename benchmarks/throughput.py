@@ -35,6 +35,7 @@ cached as .msh files (gmsh takes ~15 s for 200k triangles).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import os
@@ -213,9 +214,17 @@ class Bench:
     (their ratios then see the same machine load)."""
 
     def __init__(
-        self, case: str, mesh: Mesh, scheme: str, order: int, threads: int, renumber: str,
-        steps: int | None, warmup: int, block_seconds: float,
-    ):  # fmt: skip
+        self,
+        case: str,
+        mesh: Mesh,
+        scheme: str,
+        order: int,
+        threads: int,
+        renumber: str,
+        steps: int | None,
+        warmup: int,
+        block_seconds: float,
+    ):
         self.case, self.mesh, self.scheme, self.order = case, mesh, scheme, order
         self.threads, self.renumber = threads, renumber
         numba.set_num_threads(threads)
@@ -445,26 +454,61 @@ def ratio_rows(results: list[Result]) -> list[dict[str, object]]:
     for (case, scheme, order, num, thr, n), r in key.items():
         w = key.get(("water", scheme, order, num, thr, n))
         if case == "sh" and w is not None:
-            rows.append({"what": "sh/water cost", "scheme": scheme, "order": order, "numbering": num,
-                         "threads": thr, "cells": n, "ratio": w.median / r.median,
-                         "target": TARGET_SH_VS_WATER})  # fmt: skip
+            rows.append(
+                {
+                    "what": "sh/water cost",
+                    "scheme": scheme,
+                    "order": order,
+                    "numbering": num,
+                    "threads": thr,
+                    "cells": n,
+                    "ratio": w.median / r.median,
+                    "target": TARGET_SH_VS_WATER,
+                }
+            )
         o1 = key.get((case, scheme, 1, num, thr, n))
         if order == 2 and o1 is not None:
-            rows.append({"what": "order2/order1 cost", "case": case, "scheme": scheme, "numbering": num,
-                         "threads": thr, "cells": n, "ratio": o1.median / r.median})  # fmt: skip
+            rows.append(
+                {
+                    "what": "order2/order1 cost",
+                    "case": case,
+                    "scheme": scheme,
+                    "numbering": num,
+                    "threads": thr,
+                    "cells": n,
+                    "ratio": o1.median / r.median,
+                }
+            )
         t1 = key.get((case, scheme, order, num, 1, n))
         if thr > 1 and t1 is not None:
-            rows.append({"what": f"speed-up 1 -> {thr} threads", "case": case, "scheme": scheme,
-                         "order": order, "numbering": num, "cells": n,
-                         "ratio": r.median / t1.median})  # fmt: skip
+            rows.append(
+                {
+                    "what": f"speed-up 1 -> {thr} threads",
+                    "case": case,
+                    "scheme": scheme,
+                    "order": order,
+                    "numbering": num,
+                    "cells": n,
+                    "ratio": r.median / t1.median,
+                }
+            )
     sizes = sorted({r.n_cell for r in results})
     for r in results:
         if len(sizes) > 1 and r.n_cell != sizes[0]:
             base = key.get((r.case, r.scheme, r.order, r.renumber, r.threads, sizes[0]))
             if base is not None:
-                rows.append({"what": "cost/triangle-step vs smallest", "case": r.case, "scheme": r.scheme,
-                             "order": r.order, "numbering": r.renumber, "threads": r.threads,
-                             "cells": r.n_cell, "ratio": base.median / r.median})  # fmt: skip
+                rows.append(
+                    {
+                        "what": "cost/triangle-step vs smallest",
+                        "case": r.case,
+                        "scheme": r.scheme,
+                        "order": r.order,
+                        "numbering": r.renumber,
+                        "threads": r.threads,
+                        "cells": r.n_cell,
+                        "ratio": base.median / r.median,
+                    }
+                )
     return rows
 
 
@@ -563,16 +607,11 @@ def main(argv: list[str] | None = None) -> int:
         # turn, so that ratios between them (sh / water, order 2 / order 1, 1 / 2 threads)
         # come from the same stretch of machine load
         benches: list[Bench] = []
-        for case in cases:
-            for numbering in numberings:
-                mesh = mesh_for(n_target, CASE_SLOPE[case], args.mesh_cache, numbering)
-                for scheme in schemes:
-                    for order in order_list:
-                        for t in threads:
-                            benches.append(
-                                Bench(case, mesh, scheme, order, t, numbering, args.steps, args.warmup,
-                                      args.block_seconds)
-                            )  # fmt: skip
+        timing = (args.steps, args.warmup, args.block_seconds)
+        for case, numbering in itertools.product(cases, numberings):
+            mesh = mesh_for(n_target, CASE_SLOPE[case], args.mesh_cache, numbering)
+            for scheme, order, t in itertools.product(schemes, order_list, threads):
+                benches.append(Bench(case, mesh, scheme, order, t, numbering, *timing))
         for _ in range(args.repeats):
             for b in benches:
                 b.time_block(args.quiet_wait)

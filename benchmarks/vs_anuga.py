@@ -284,12 +284,20 @@ def throughput(
             rates = [n * s / w for s, w, _ in rs]
             others = [o for _, _, o in rs if o is not None]
             by[(name, t)] = r = Throughput(
-                config=name, threads=t, n_cell=n, renumber=renumber, t_end=t_end, steps=rs[0][0],
-                median=statistics.median(rates), min=min(rates), max=max(rates),
+                config=name,
+                threads=t,
+                n_cell=n,
+                renumber=renumber,
+                t_end=t_end,
+                steps=rs[0][0],
+                median=statistics.median(rates),
+                min=min(rates),
+                max=max(rates),
                 median_wall_s=statistics.median(w for _, w, _ in rs),
                 others=statistics.fmean(others) if others else None,
-                rates=rates, walls=[w for _, w, _ in rs],
-            )  # fmt: skip
+                rates=rates,
+                walls=[w for _, w, _ in rs],
+            )
             results.append(r)
         for label, ours, theirs in PAIRS:
             for t in threads:
@@ -299,11 +307,17 @@ def throughput(
                         a / b for a, b in zip(by[(ours, t)].rates, by[(theirs, t)].rates, strict=True)
                     ]
                     ratios.append(
-                        {"pair": label, "unsgran": ours, "anuga": theirs, "threads": t, "n_cell": n,
-                         "ratio_of_medians": by[(ours, t)].median / by[(theirs, t)].median,
-                         "median_of_round_ratios": statistics.median(per_round),
-                         "target": TARGETS[label]}
-                    )  # fmt: skip
+                        {
+                            "pair": label,
+                            "unsgran": ours,
+                            "anuga": theirs,
+                            "threads": t,
+                            "n_cell": n,
+                            "ratio_of_medians": by[(ours, t)].median / by[(theirs, t)].median,
+                            "median_of_round_ratios": statistics.median(per_round),
+                            "target": TARGETS[label],
+                        }
+                    )
         del cases
         gc.collect()
     return results, ratios
@@ -355,8 +369,16 @@ def error_ratio_at_equal_cost(points: list[ErrorPoint], ours: str, theirs: str) 
         x = math.log(p.wall_s)
         if lw[0] <= x <= lw[-1]:
             e = float(np.exp(np.interp(x, lw, le)))
-            out.append({"unsgran": ours, "anuga": theirs, "wall_s": p.wall_s, "anuga_l1": p.l1,
-                        "unsgran_l1": e, "error_ratio": e / p.l1})  # fmt: skip
+            out.append(
+                {
+                    "unsgran": ours,
+                    "anuga": theirs,
+                    "wall_s": p.wall_s,
+                    "anuga_l1": p.l1,
+                    "unsgran_l1": e,
+                    "error_ratio": e / p.l1,
+                }
+            )
     return out
 
 
@@ -420,8 +442,8 @@ SHOWN = 24  # largest arrays printed per configuration (the JSON has them all)
 def memory(n_target: int, configs, cache: Path, renumber: str) -> list[dict]:
     out = []
     for name in configs:
-        cmd = [sys.executable, __file__, "--_memory-child", name, "--sizes", str(n_target),
-               "--mesh-cache", str(cache), "--renumber", renumber]  # fmt: skip
+        cmd = [sys.executable, __file__, "--_memory-child", name]
+        cmd += ["--sizes", str(n_target), "--mesh-cache", str(cache), "--renumber", renumber]
         res = subprocess.run(cmd, capture_output=True, text=True, check=False)
         line = [ln for ln in res.stdout.splitlines() if ln.startswith("{")]
         if res.returncode != 0 or not line:
@@ -429,9 +451,11 @@ def memory(n_target: int, configs, cache: Path, renumber: str) -> list[dict]:
             continue
         out.append(json.loads(line[-1]))
         m = out[-1]
-        print(f"  memory {name:16} {m['n_cell']} tri: arrays {m['array_bytes_per_triangle']:.0f} B/tri,"
-              f" RSS growth {m['rss_bytes_per_triangle']:.0f} B/tri"
-              f" ({m['trimmed_rss_bytes_per_triangle']:.0f} after malloc_trim)")  # fmt: skip
+        print(
+            f"  memory {name:16} {m['n_cell']} tri: arrays {m['array_bytes_per_triangle']:.0f} B/tri,"
+            f" RSS growth {m['rss_bytes_per_triangle']:.0f} B/tri"
+            f" ({m['trimmed_rss_bytes_per_triangle']:.0f} after malloc_trim)"
+        )
         parts = [f"{k} {b:.0f}" for k, b in m["array_bytes_per_triangle_by_array"].items()]
         rest = sum(list(m["array_bytes_per_triangle_by_array"].values())[SHOWN:])
         parts = parts[:SHOWN] + ([f"{len(parts) - SHOWN} more {rest:.0f}"] if len(parts) > SHOWN else [])
@@ -487,9 +511,15 @@ def main(argv: list[str] | None = None) -> int:
     payload: dict = {"args": {k: str(v) for k, v in vars(args).items()}, "load_average_start": load0}
     if not args.no_throughput:
         res, ratios = throughput(
-            args.sizes, args.threads, configs, args.repeats, args.t_throughput, args.mesh_cache,
-            args.renumber, log=lambda s: print(s, flush=True),
-        )  # fmt: skip
+            args.sizes,
+            args.threads,
+            configs,
+            args.repeats,
+            args.t_throughput,
+            args.mesh_cache,
+            args.renumber,
+            log=lambda s: print(s, flush=True),
+        )
         payload["throughput"] = [asdict(r) for r in res]
         payload["ratios"] = ratios
         print(
@@ -517,9 +547,14 @@ def main(argv: list[str] | None = None) -> int:
             )
     if not args.no_error:
         pts = error_at_cost(
-            args.error_sizes, configs, args.error_repeats, args.t_error, args.mesh_cache, args.renumber,
+            args.error_sizes,
+            configs,
+            args.error_repeats,
+            args.t_error,
+            args.mesh_cache,
+            args.renumber,
             log=lambda s: print(s, flush=True),
-        )  # fmt: skip
+        )
         payload["error"] = [asdict(p) for p in pts]
         eq = []
         for _, ours, theirs in PAIRS:

@@ -185,10 +185,13 @@ class MeshDem(UnsgranAlgorithm):
         )
         self.addParameter(
             QgsProcessingParameterNumber(
-                self.MARGIN, "Margin inside the data edge without an outline [m]",
-                QgsProcessingParameterNumber.Double, 0.0, minValue=0.0,
+                self.MARGIN,
+                "Margin inside the data edge without an outline [m]",
+                QgsProcessingParameterNumber.Double,
+                0.0,
+                minValue=0.0,
             )
-        )  # fmt: skip
+        )
         self.addParameter(
             QgsProcessingParameterFeatureSource(self.RELEASE, "Release polygons", polygons, optional=True)
         )
@@ -207,10 +210,13 @@ class MeshDem(UnsgranAlgorithm):
         )
         self.addParameter(
             QgsProcessingParameterNumber(
-                self.REFINE, "Edge length in the release [m]", QgsProcessingParameterNumber.Double,
-                optional=True, minValue=0.001,
+                self.REFINE,
+                "Edge length in the release [m]",
+                QgsProcessingParameterNumber.Double,
+                optional=True,
+                minValue=0.001,
             )
-        )  # fmt: skip
+        )
         self.addParameter(QgsProcessingParameterFileDestination(self.OUTPUT, "Mesh", "gmsh mesh (*.msh)"))
         self.add_executable_parameter()
         self.addOutput(QgsProcessingOutputFile("MESH", "Mesh file"))
@@ -288,11 +294,13 @@ class RunCase(UnsgranAlgorithm):
         )
         self.addParameter(
             QgsProcessingParameterField(
-                self.FIELD, "Release thickness field [m] (instead of the number)",
+                self.FIELD,
+                "Release thickness field [m] (instead of the number)",
                 parentLayerParameterName=self.RELEASE,
-                type=QgsProcessingParameterField.Numeric, optional=True,
+                type=QgsProcessingParameterField.Numeric,
+                optional=True,
             )
-        )  # fmt: skip
+        )
         self.addParameter(
             QgsProcessingParameterFeatureSource(
                 self.OUTLINE, "Outline (default: the DEM's data area)", polygons, optional=True
@@ -375,19 +383,28 @@ class RunCase(UnsgranAlgorithm):
             None if parameters.get(name) in (None, "") else self.parameterAsDouble(parameters, name, context)
         )
         sections = run_case_sections(
-            dem=dem, release=release, release_thickness=field or number(self.THICKNESS),
-            mesh_file=os.path.join(out, "mesh.msh"), mesh_size=number(self.SIZE),
+            dem=dem,
+            release=release,
+            release_thickness=field or number(self.THICKNESS),
+            mesh_file=os.path.join(out, "mesh.msh"),
+            mesh_size=number(self.SIZE),
             refine_release=number(self.REFINE),
             outline=self.vector_path(parameters, self.OUTLINE, context, feedback),
-            phi_bed=number(self.PHI_BED), phi_int=number(self.PHI_INT), density=number(self.DENSITY),
-            voellmy_xi=number(self.XI), order=1 + self.parameterAsEnum(parameters, self.ORDER, context),
-            cfl=number(self.CFL), h_dry=number(self.H_DRY), rest_speed=number(self.REST_SPEED),
-            end=number(self.END), output_interval=number(self.INTERVAL),
+            phi_bed=number(self.PHI_BED),
+            phi_int=number(self.PHI_INT),
+            density=number(self.DENSITY),
+            voellmy_xi=number(self.XI),
+            order=1 + self.parameterAsEnum(parameters, self.ORDER, context),
+            cfl=number(self.CFL),
+            h_dry=number(self.H_DRY),
+            rest_speed=number(self.REST_SPEED),
+            end=number(self.END),
+            output_interval=number(self.INTERVAL),
             stop_at_rest=self.parameterAsBool(parameters, self.STOP, context),
             reference=self.parameterAsString(parameters, self.REFERENCE, context) or None,
             rasters=self.parameterAsBool(parameters, self.RASTERS, context),
             reproject=layer.crs().isGeographic(),
-        )  # fmt: skip
+        )
         case = os.path.join(out, "case.toml")
         with open(case, "w", encoding="utf-8") as stream:
             stream.write(case_toml(sections))
@@ -420,20 +437,25 @@ class ExportHazardMaps(UnsgranAlgorithm):
         self.addParameter(QgsProcessingParameterFile(self.RESULT, "result.nc", extension="nc"))
         self.addParameter(
             QgsProcessingParameterNumber(
-                self.CELL, "Raster cell [m] (default: the mesh's resolution)",
+                self.CELL,
+                "Raster cell [m] (default: the mesh's resolution)",
                 QgsProcessingParameterNumber.Double,
-                optional=True, minValue=1e-6,
+                optional=True,
+                minValue=1e-6,
             )
-        )  # fmt: skip
+        )
         self.addParameter(
             QgsProcessingParameterEnum(self.GRID, "Grid", ["mesh resolution", "DEM cells"], defaultValue=0)
         )
         self.addParameter(
             QgsProcessingParameterNumber(
-                self.THRESHOLD, "Thickness counted as reached [m] (default: the run's)",
-                QgsProcessingParameterNumber.Double, optional=True, minValue=1e-9,
+                self.THRESHOLD,
+                "Thickness counted as reached [m] (default: the run's)",
+                QgsProcessingParameterNumber.Double,
+                optional=True,
+                minValue=1e-9,
             )
-        )  # fmt: skip
+        )
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUT_DIR, "Output folder"))
         self.add_executable_parameter()
         self.addOutput(QgsProcessingOutputFolder("RASTERS", "Folder of the rasters"))
@@ -483,10 +505,13 @@ class AnalysePath(UnsgranAlgorithm):
         )
         self.addParameter(
             QgsProcessingParameterNumber(
-                self.THRESHOLD, "Thickness counted as reached [m] (default: the run's)",
-                QgsProcessingParameterNumber.Double, optional=True, minValue=1e-9,
+                self.THRESHOLD,
+                "Thickness counted as reached [m] (default: the run's)",
+                QgsProcessingParameterNumber.Double,
+                optional=True,
+                minValue=1e-9,
             )
-        )  # fmt: skip
+        )
         self.addParameter(QgsProcessingParameterFolderDestination(self.OUT_DIR, "Output folder"))
         self.add_executable_parameter()
         self.addOutput(QgsProcessingOutputFile("TABLE", "analysis.csv"))

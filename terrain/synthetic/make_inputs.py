@@ -38,10 +38,14 @@ def _write(name: str, geometry, fields: dict | None = None) -> Path:
     path = HERE / f"{name}.geojson"
     path.unlink(missing_ok=True)
     pyogrio.raw.write(
-        path, geometry=np.array([shapely.to_wkb(geometry)], dtype=object), driver="GeoJSON", crs=CRS_WKT,
-        geometry_type=geometry.geom_type, fields=list(fields),
+        path,
+        geometry=np.array([shapely.to_wkb(geometry)], dtype=object),
+        driver="GeoJSON",
+        crs=CRS_WKT,
+        geometry_type=geometry.geom_type,
+        fields=list(fields),
         field_data=[np.array([v]) for v in fields.values()],
-    )  # fmt: skip
+    )
     return path
 
 
