@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from unsgran import layout as L
 from unsgran.geometry import structured_rectangle
 from unsgran.layout import HU, HV, PH_INT
 from unsgran.mesh import build_mesh
@@ -69,3 +70,31 @@ def test_a_sheared_dry_layer_feels_the_term_with_lambda_zero(flat_box, shear):
     added = (steps[True][1] - steps[False][1])[inner] / dt
     expected = -math.copysign(1.0, shear) * h[inner] * 0.05 * G * math.sin(math.radians(PHI_INT))
     np.testing.assert_allclose(added, expected, rtol=0.02)
+
+
+@pytest.mark.parametrize("shear", [2e-4, -2e-4])
+def test_the_term_does_not_reverse_the_shear_it_resists(flat_box, shear):
+    """The same layer with a shear 2,500 times smaller: a step of the full term would
+    change u by about 50 times the velocity difference across a cell, reversing the shear
+    it resists. Over a step the term changes a cell's velocity by at most |du/dy| times the
+    centroid spacing 2 r (r the inradius), with the term's sign: the cells away from the
+    walls get exactly that cap."""
+    mesh = flat_box
+    x, y = mesh.cell_centroid[:, 0], mesh.cell_centroid[:, 1]
+    h = 0.1 + 0.05 * y
+    u_x = 0.3 + shear * (y - 0.5)
+    t1, t2 = mesh.cell_t1, mesh.cell_t2
+    velocity = np.column_stack([u_x * t1[:, 0], u_x * t2[:, 0]])
+    steps = {}
+    for internal in (False, True):
+        sim = Simulation(mesh, _dry(internal), Numerics(), {})
+        sim.set_state(h, velocity=velocity)
+        dt = sim.step(1e-3)
+        steps[internal] = (dt, _world_x_momentum(sim))
+    dt = steps[True][0]
+    inner = (x > 0.1) & (x < 0.9) & (y > 0.1) & (y < 0.9)
+    added = (steps[True][1] - steps[False][1])[inner]
+    full = dt * h[inner] * 0.05 * G * math.sin(math.radians(PHI_INT))
+    cap = h[inner] * abs(shear) * 2.0 * sim.cgeo[inner, L.C_INRAD]
+    assert np.all(cap < 0.05 * full)  # the cap acts
+    np.testing.assert_allclose(added, -math.copysign(1.0, shear) * cap, rtol=0.02)

@@ -13,6 +13,7 @@ from unsgran.jit import per_item
 from unsgran.layout import (
     C_AREA,
     C_GN,
+    C_INRAD,
     C_K11,
     C_K12,
     C_K22,
@@ -121,7 +122,8 @@ def update_cell(
     as the fractional-step scheme has it, so that material entering a cell within the
     step is driven as the cell's own), cross-slope
     internal friction (on moving cells only: at rest the sign of the shear comes from the
-    neighbours alone), pore-pressure relaxation, basal friction, basal drag. Basal
+    neighbours alone; bounded so that it never reverses the shear it resists, see
+    :func:`internal_friction`), pore-pressure relaxation, basal friction, basal drag. Basal
     friction (Coulomb or any rheology) may only reduce the momentum, never reverse it: a
     cell whose driving force is below the yield stress stops within the step and has
     velocity exactly 0; a cell the rest pass holds (``held[c]`` = 1; an empty ``held``:
@@ -169,9 +171,11 @@ def update_cell(
     u1 = prim[c, P_U1]
     u2 = prim[c, P_U2]
     if phys[PH_INT] > 0.0 and h > h_dry and (u1 != 0.0 or u2 != 0.0):
-        f1, f2 = internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, phys[PH_INT])
-        m1 += dt * f1
-        m2 += dt * f2
+        f1, f2, du1, du2 = internal_friction(
+            c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_earth, phys[PH_INT]
+        )
+        m1 += max(-h * du1, min(dt * f1, h * du1))
+        m2 += max(-h * du2, min(dt * f2, h * du2))
     hp = pore_relax(pore_kind, h, hp, gn, dt, pore)
 
     lam = pore_ratio(pore_kind, h, hp, gn, pore)
@@ -208,7 +212,11 @@ def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_ear
     -sgn(du1/dx2) h k d2[g_n h (1-lambda)] sin(phi_int) along t1 and
     -sgn(du2/dx1) h k d1[g_n h (1-lambda)] sin(phi_int) along t2 (Iverson & Denlinger 2001;
     the paper's eq. (4) prints d/dy twice, read as the cross derivatives), with
-    Green-Gauss gradients from the edge means.
+    Green-Gauss gradients from the edge means; returns those two and the velocity
+    differences [m/s] of the two shears across the cell, |du1/dx2| 2 r and |du2/dx1| 2 r
+    (r the inradius, 2 r the centroid spacing of an equilateral triangle): over a step the
+    term changes the cell's velocity by no more than that, so that, as basal friction,
+    it reduces the shear it resists but never reverses it (docs/physics.md).
     """
     g12 = 0.0
     g21 = 0.0
@@ -232,7 +240,8 @@ def internal_friction(c, cgeo, egeo, cell_edges, cell_edge_side, eflux, h, k_ear
     area = cgeo[c, C_AREA]
     f1 = -math.copysign(1.0, g12) * h * k_earth * (s2 / area) * sin_phi_int if g12 != 0.0 else 0.0
     f2 = -math.copysign(1.0, g21) * h * k_earth * (s1 / area) * sin_phi_int if g21 != 0.0 else 0.0
-    return f1, f2
+    spacing = 2.0 * cgeo[c, C_INRAD]
+    return f1, f2, abs(g12) / area * spacing, abs(g21) / area * spacing
 
 
 @per_item
