@@ -9,11 +9,13 @@ fields' types, so a pass compiles once per run configuration, as with separate
 arguments, and loads from Numba's on-disk cache in a new process.
 
 A pass takes the fields it needs out of the tuples before its parallel loop and hands
-plain arrays to the per-cell and per-edge functions it inlines, which keep their array
-arguments. Two things measured on Numba 0.68 make it so: per-item functions that read
-the fields inside the loop made the first-order step about 15 % slower (50k triangles, one
-thread; benchmarks/results/2026-12-24-grouped-args.md), and a write through a field
-inside a ``prange`` loop (``buf.rate[e] = ...``) was lost (the edge rates stayed 0).
+plain arrays to most of the per-cell and per-edge functions it inlines; the cell update
+(:func:`unsgran.numerics.cells.update_cell`) takes the groups themselves and reads their
+fields inside the loop, at no measured cost now that LLVM inlines the per-item functions
+(:mod:`unsgran.jit`; benchmarks/results/2026-12-24-numerics-format.md). Writes go to
+plain arrays: a write through a field inside a ``prange`` loop (``buf.rate[e] = ...``)
+was lost on Numba 0.68 (the edge rates stayed 0). Small groups of numbers (edge states,
+normals, the edge ranges) travel as plain tuples.
 """
 
 from __future__ import annotations

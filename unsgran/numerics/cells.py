@@ -64,11 +64,6 @@ def cell_pass(q, prim, geo, par, buf, held, quiet, dt, q_new, prim_new, h_max, s
     peak thickness and speed ``h_max``, ``speed_max`` (n_cell,); pass empty arrays for a
     stage whose start state is not recorded (the intermediate stage of order 2).
     """
-    cgeo, egeo = geo.cgeo, geo.egeo
-    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
-    h_dry, phys, rheo_kind, rheo, epress = par.h_dry, par.phys, par.rheo_kind, par.rheo, par.epress
-    pore_kind, pore = par.pore_kind, par.pore
-    eflux, balance = buf.eflux, buf.balance
     n_cell = q.shape[0]
     record = h_max.shape[0] == n_cell and speed_max.shape[0] == n_cell
     bad = 0
@@ -83,37 +78,24 @@ def cell_pass(q, prim, geo, par, buf, held, quiet, dt, q_new, prim_new, h_max, s
                 speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
                 if speed > speed_max[c]:
                     speed_max[c] = speed
-            bad += update_cell(
-                c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry,
-                rheo_kind, rheo, epress, pore_kind, pore, phys, q_new, prim_new,
-            )  # fmt: skip
+            bad += update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new)
     return bad
 
 
 @njit(cache=True, error_model="numpy")
 def recompute_cells(cells, q, prim, geo, par, buf, held, dt, q_new, prim_new):
     """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
-    cgeo, egeo = geo.cgeo, geo.egeo
-    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
-    h_dry, phys, rheo_kind, rheo, epress = par.h_dry, par.phys, par.rheo_kind, par.rheo, par.epress
-    pore_kind, pore = par.pore_kind, par.pore
-    eflux, balance = buf.eflux, buf.balance
     bad = 0
     for i in range(len(cells)):
         c = np.uint64(cells[i])  # unsigned, as in cell_pass: the same compiled update_cell
-        bad += update_cell(
-            c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry,
-            rheo_kind, rheo, epress, pore_kind, pore, phys, q_new, prim_new,
-        )  # fmt: skip
+        bad += update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new)
     return bad
 
 
 @per_item
-def update_cell(
-    c, q, prim, cgeo, egeo, cell_edges, cell_edge_side, eflux, balance, held, dt, h_dry, rheo_kind, rheo,
-    epress, pore_kind, pore, phys, q_new, prim_new,
-):  # fmt: skip
-    """Gather the edges into cell c, apply the cell sources and basal friction.
+def update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new):
+    """Gather the edges into cell c, apply the cell sources and basal friction (``geo``,
+    ``buf``, ``par``: the run's geometry, buffers and parameters, :mod:`unsgran.numerics.args`).
 
     Order: transport (edge fluxes), explicit sources (fractional step: the cell's gravity
     and bed force at the new thickness; wave propagation: the edges carry them at the
@@ -134,6 +116,10 @@ def update_cell(
     second stage, whose primitives :func:`average_states` computes from the average) only
     q_new. Returns 1 if the new state is negative or non-finite, else 0.
     """
+    cgeo, egeo, cell_edges, cell_edge_side = geo.cgeo, geo.egeo, geo.cell_edges, geo.cell_edge_side
+    eflux, balance = buf.eflux, buf.balance
+    h_dry, phys, rheo_kind, rheo, epress = par.h_dry, par.phys, par.rheo_kind, par.rheo, par.epress
+    pore_kind, pore = par.pore_kind, par.pore
     dh = 0.0
     dp = 0.0
     dm1 = 0.0

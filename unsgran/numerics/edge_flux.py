@@ -71,15 +71,12 @@ def plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, solver, eflux, rate
     am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
         solver, hl, unl, utl, pl, prim[left, P_KG], hr, unr, utr, prim[right, P_P], prim[right, P_KG]
     )
-    store_edge(
-        eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, am_n, am_t, ap_n, ap_t,
-        nl1, nl2, nr1, nr2,
-    )  # fmt: skip
-    rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
-    finish_edge(
-        eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
-        unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
-    )  # fmt: skip
+    normals = (nl1, nl2, nr1, nr2)
+    fluctuations = (am_n, am_t, ap_n, ap_t)
+    store_edge(eflux, e, length, hl * unl + am_h, hl * unl * pl + am_p, fluctuations, normals)
+    velocities = (unl, utl, unr, utr)
+    sides = (left, right)
+    finish_edge(eflux, rate, e, prim, cgeo, egeo, sides, h_dry, phys, velocities, normals, smax)
 
 
 @per_item
@@ -169,25 +166,24 @@ def reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, fold):
     hre = recon[e, 1, RE_H]
     sl = half_cell_source(left, e, prim[left, P_H], hle, cgeo, egeo, fold)
     sr = half_cell_source(right, e, prim[right, P_H], hre, cgeo, egeo, fold)
-    return (
-        hle, recon[e, 0, RE_UN], recon[e, 0, RE_UT], recon[e, 0, RE_P], sl,
-        hre, recon[e, 1, RE_UN], recon[e, 1, RE_UT], recon[e, 1, RE_P], sr,
-    )  # fmt: skip
+    unl, utl, pl = recon[e, 0, RE_UN], recon[e, 0, RE_UT], recon[e, 0, RE_P]
+    unr, utr, pr = recon[e, 1, RE_UN], recon[e, 1, RE_UT], recon[e, 1, RE_P]
+    return hle, unl, utl, pl, sl, hre, unr, utr, pr, sr
 
 
 @per_item
-def midpoint_edge(
-    e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unle, utle, ple, sl, hre, unre, utre, pre, sr,
-    solver, eflux, rate,
-):  # fmt: skip
-    """The edge between the two sides' states at the edge (h_e, u_n, u_t, p in the edge
-    frame) with the sources sl, sr [m^3/s^2] of the two half cells (along the normal
-    left -> right, as :func:`half_cell_source`).
+def midpoint_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, states, solver, eflux, rate):
+    """The edge between the two sides' states at the edge, ``states`` = (h_e, u_n, u_t,
+    p, s) of the left side then of the right side (thickness [m], velocities in the edge
+    frame [m/s], pore variable, and the source [m^3/s^2] of the side's half cell along
+    the normal left -> right, as :func:`half_cell_source`), as :func:`balanced_states`
+    and :func:`reconstructed_states` return them.
 
     Per side the fluctuation is F - f(q_c) + s_c along the cell's outward normal, with F
     the Riemann flux between the two edge states at the same point (no potential between
     them) and f(q_c) the flux of the cell's own centroid state.
     """
+    hle, unle, utle, ple, sl, hre, unre, utre, pre, sr = states
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     nl1 = egeo[e, E_NL1]
@@ -209,21 +205,24 @@ def midpoint_edge(
     fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, prim[left, P_P], kgl)
     fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, prim[right, P_P], kgr)
     length = egeo[e, E_LEN]
-    store_edge(
-        eflux, e, length, fe0 + am_h, fe3 + am_p, flux_n - fl1 + sl, flux_t - fl2,
-        fr1 - flux_n - sr, fr2 - flux_t, nl1, nl2, nr1, nr2,
-    )  # fmt: skip
+    normals = (nl1, nl2, nr1, nr2)
+    fluctuations = (flux_n - fl1 + sl, flux_t - fl2, fr1 - flux_n - sr, fr2 - flux_t)
+    store_edge(eflux, e, length, fe0 + am_h, fe3 + am_p, fluctuations, normals)
     eflux[e, F_DL] = length * am_n
     eflux[e, F_DR] = length * ap_n
-    rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
-    finish_edge(
-        eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, egeo[e, E_DIST],
-        unl, utl, unr, utr, nl1, nl2, nr1, nr2, smax * rate_scale, rate_scale,
-    )  # fmt: skip
+    velocities = (unl, utl, unr, utr)
+    sides = (left, right)
+    finish_edge(eflux, rate, e, prim, cgeo, egeo, sides, h_dry, phys, velocities, normals, smax)
 
 
 @per_item
-def store_edge(eflux, e, length, mass_flux, pore_flux, am_n, am_t, ap_n, ap_t, nl1, nl2, nr1, nr2):
+def store_edge(eflux, e, length, mass_flux, pore_flux, fluctuations, normals):
+    """Store edge e's fluxes per unit length [m^2/s] times its length: the mass and pore
+    fluxes left -> right and the momentum ``fluctuations`` (normal and tangential into the
+    left side, then into the right side, edge frame), rotated into each side's frame with
+    ``normals`` (nl1, nl2, nr1, nr2)."""
+    am_n, am_t, ap_n, ap_t = fluctuations
+    nl1, nl2, nr1, nr2 = normals
     ml1, ml2 = from_edge(am_n, am_t, nl1, nl2)
     mr1, mr2 = from_edge(ap_n, ap_t, nr1, nr2)
     eflux[e, F_MASS] = length * mass_flux
@@ -241,16 +240,23 @@ def driving_stress(prim, cgeo, c):
 
 
 @per_item
-def finish_edge(
-    eflux, rate, e, prim, cgeo, left, right, h_dry, phys, length, dist,
-    unl, utl, unr, utr, nl1, nl2, nr1, nr2, wave_rate, rate_scale,
-):  # fmt: skip
+def finish_edge(eflux, rate, e, prim, cgeo, egeo, sides, h_dry, phys, velocities, normals, smax):
     """Edge means for the cell gradients, viscous momentum exchange, and the edge's rate.
+
+    ``sides``: the left and right cell; ``velocities``: (unl, utl, unr, utr) [m/s], both
+    sides' velocities in the edge frame; ``normals``: (nl1, nl2, nr1, nr2); ``smax``: the
+    fastest wave speed [m/s]. The edge's rate [1/s] is smax over the smaller inradius.
 
     Viscous diffusion v_f mu h lap(u) / rho is explicit: two-point differences of the
     velocity across the edge (in the edge frame, shared by both sides) times each side's
     own thickness; it adds 2 nu / r^2 to the edge's stability rate.
     """
+    left, right = sides
+    unl, utl, unr, utr = velocities
+    nl1, nl2, nr1, nr2 = normals
+    length = egeo[e, E_LEN]
+    rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
+    wave_rate = smax * rate_scale
     eflux[e, F_DIV] = 0.5 * length * (unl + unr)
     eflux[e, F_UT] = 0.5 * length * (utl + utr)
     eflux[e, F_SIG] = 0.5 * length * (driving_stress(prim, cgeo, left) + driving_stress(prim, cgeo, right))
@@ -258,7 +264,7 @@ def finish_edge(
     hl = prim[left, P_H]
     hr = prim[right, P_H]
     if nu > 0.0 and hl > h_dry and hr > h_dry:
-        k = nu * length / dist
+        k = nu * length / egeo[e, E_DIST]
         dun = unr - unl
         dut = utr - utl
         a1, a2 = from_edge(dun, dut, nl1, nl2)

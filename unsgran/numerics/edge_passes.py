@@ -66,13 +66,8 @@ def edge_pass_fs(prim, geo, par, buf, quiet):
                 zero_edge(eflux, rate, e)
                 continue
             if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry and admissible(e, recon):
-                hle, unl, utl, pl, sl, hre, unr, utr, pr, sr = reconstructed_states(
-                    e, prim, cgeo, egeo, edge_cells, recon, 0.0
-                )
-                midpoint_edge(
-                    e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unl, utl, pl, sl, hre, unr, utr, pr,
-                    sr, solver, eflux, rate,
-                )  # fmt: skip
+                states = reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, 0.0)
+                midpoint_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, states, solver, eflux, rate)
                 continue
             plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, solver, eflux, rate)
     return 0
@@ -126,11 +121,7 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
         states = reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, 1.0)
     else:
         states = balanced_states(e, prim, cgeo, egeo, edge_cells, balance)
-    hle, unl, utl, pl, sl, hre, unr, utr, pr, sr = states
-    midpoint_edge(
-        e, prim, cgeo, egeo, edge_cells, h_dry, phys, hle, unl, utl, pl, sl, hre, unr, utr, pr, sr, solver,
-        eflux, rate,
-    )  # fmt: skip
+    midpoint_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, states, solver, eflux, rate)
     return resting
 
 

@@ -90,22 +90,26 @@ def rest_pass(prim, geo, par, buf, held, quiet):
     ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`."""
     cgeo, egeo = geo.cgeo, geo.egeo
     cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
-    edge_cells, n_interior, n_wall_end = geo.edge_cells, geo.n_interior, geo.n_wall_end
-    h_dry, second, recon, eflux = par.h_dry, par.second, buf.recon, buf.eflux
+    edge_cells, bounds = geo.edge_cells, (geo.n_interior, geo.n_wall_end)
+    order2 = (par.second, par.h_dry, buf.recon)  # what the margin test takes (reconstructed_all)
+    eflux = buf.eflux
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue
-            held[c] = rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior,
-                                n_wall_end, h_dry, second, recon, eflux, c)  # fmt: skip
+            held[c] = rest_held(
+                prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, bounds, order2, eflux, c
+            )
 
 
 @per_item
-def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interior, n_wall_end, h_dry, second,
-              recon, eflux, c):  # fmt: skip
+def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, bounds, order2, eflux, c):
     """1 if cell c is wet, at rest, and its static friction holds the force of its edges.
+    ``bounds``: (n_interior, n_wall_end), the ends of the interior and the wall edges;
+    ``order2``: (second, h_dry, recon), whether the run is of order 2, the dry thickness
+    [m] and the reconstruction.
 
     The force is the sum over its edges of what the edge pass gave it, except on resting
     edges to a wet cell, where it is the cell's share of the edge's force
@@ -121,8 +125,11 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, n_interi
     """
     if prim[c, P_H] <= H_EPS or prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
         return 0
-    flat = second and not reconstructed_all(prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, h_dry,
-                                            recon, c)  # fmt: skip
+    n_interior, n_wall_end = bounds
+    second, h_dry, recon = order2
+    flat = second and not reconstructed_all(
+        prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, h_dry, recon, c
+    )
     f1 = 0.0
     f2 = 0.0
     for k in range(3):
