@@ -11,8 +11,8 @@ arguments, and loads from Numba's on-disk cache in a new process.
 A pass takes the fields it needs out of the tuples before its parallel loop and hands
 plain arrays to most of the per-cell and per-edge functions it inlines; the cell update
 (:func:`unsgran.numerics.cells.update_cell`) takes the groups themselves and reads their
-fields inside the loop, at no measured cost now that LLVM inlines the per-item functions
-(:mod:`unsgran.jit`; benchmarks/results/2026-12-24-numerics-format.md). Writes go to
+fields inside the loop, at no measured cost (the per-item functions are inlined by LLVM,
+:mod:`unsgran.jit`; benchmarks/results/2026-12-24-numerics-format.md). Writes go to
 plain arrays: a write through a field inside a ``prange`` loop (``buf.rate[e] = ...``)
 was lost on Numba 0.68 (the edge rates stayed 0). Small groups of numbers (edge states,
 normals, the edge ranges) travel as plain tuples.
