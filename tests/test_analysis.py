@@ -41,8 +41,9 @@ def terrain_mesh():
     return nodes, np.array(tris)
 
 
-def block_run(path, final_start: float = 270.0, density: float = 2000.0):
-    """Write the sliding block's result.nc; the last block starts at ``final_start`` [m]."""
+def block_run(path, final_start: float = 270.0, density: float = 2000.0, physics: str = ""):
+    """Write the sliding block's result.nc; the last block starts at ``final_start`` [m];
+    ``physics``: lines of the case's [physics] table."""
     nodes, tris = terrain_mesh()
     c = nodes[tris].mean(axis=1)
     starts = np.linspace(20.0, final_start, 11)
@@ -65,7 +66,7 @@ def block_run(path, final_start: float = 270.0, density: float = 2000.0):
         speed_max=speed.max(axis=0),
         volume=np.zeros(11),
         crs_wkt=UTM32,
-        attrs={"case": f"[material]\ndensity = {density}\n"},
+        attrs={"case": f"[material]\ndensity = {density}\n[physics]\n{physics}"},
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     return write_result(ds, path)
@@ -108,6 +109,15 @@ def test_runout_angles_area_and_volumes_along_a_straight_path(tmp_path):
     on = (p.s > 25) & (p.s < 315)
     assert np.all(p.thickness[on] == 2.0) and np.all(p.thickness[p.s > 330] == 0.0)
     np.testing.assert_allclose(p.z, -TAN * np.minimum(p.s, BEND), atol=1e-9)
+
+
+def test_the_energy_height_takes_the_runs_gravity(tmp_path):
+    """The run's [physics] gravity, else the case default (9.81 m/s^2), is the g of the
+    profile's energy height v^2 / 2g."""
+    line = shapely.LineString([(0, 0), (400, 0)])
+    for physics, g in (("", 9.81), ("gravity = 3.71\n", 3.71)):
+        run = read_run(block_run(tmp_path / f"g{g}" / "result.nc", physics=physics))
+        assert run.gravity == g and analyse(run, line, threshold=0.1).gravity_m_s2 == g
 
 
 def test_the_centre_of_mass_path_gives_the_same_answers(tmp_path):

@@ -31,8 +31,6 @@ from unsgran.analysis.path import centre_of_mass_track, offsets, path_from_track
 from unsgran.analysis.run import RunData
 from unsgran.errors import CaseError
 
-G = 9.81  # [m/s^2], for the energy height v^2 / 2g of the profile
-
 
 def travel_angle_deg(drop: float, distance: float) -> float:
     """Angle [deg] of a line falling ``drop`` [m] over the horizontal ``distance`` [m]."""
@@ -95,6 +93,7 @@ class Analysis:
     max_thickness_m: float
     max_speed_ms: float
     max_pressure_kpa: float
+    gravity_m_s2: float  # the run's |g|, for the energy height v^2 / 2g of the profile
     profile: Profile = field(repr=False)
     notes: tuple[str, ...] = ()
     inflow_volume_m3: float = 0.0
@@ -208,6 +207,7 @@ def analyse(
         max_speed_ms=float(v_peak.max()),
         max_pressure_kpa=float(pressure.max()),
         inflow_volume_m3=run.inflow,
+        gravity_m_s2=run.gravity,
         profile=profile_along(run, path, v_peak, pressure, affected),
         notes=notes,
     )

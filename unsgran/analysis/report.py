@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from unsgran.analysis.metrics import Analysis, G
+from unsgran.analysis.metrics import Analysis
 from unsgran.analysis.run import RunData
 from unsgran.io.atomic import write_text_atomic
 
@@ -115,7 +115,7 @@ def profile_figure(analyses: list[Analysis], path: Path) -> Path:
         colour = f"C{k}"
         p = a.profile
         tag = f"{a.name}: " if len(analyses) > 1 else ""
-        energy = p.z + np.nan_to_num(p.speed, nan=0.0) ** 2 / (2 * G)
+        energy = p.z + np.nan_to_num(p.speed, nan=0.0) ** 2 / (2 * a.gravity_m_s2)
         energy = np.where(np.isfinite(p.thickness) & (p.thickness >= a.threshold_m), energy, np.nan)
         axes[0].plot(p.s, energy, color=colour, lw=1.0, ls=":", label=f"{tag}z + v²/2g (peak speed)")
         axes[0].plot(

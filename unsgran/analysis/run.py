@@ -23,7 +23,8 @@ class RunData:
     speed : (n_time, n_face) [m/s]; h_max : (n_face,) peak thickness over every step [m];
     density : bulk density [kg/m^3]; outflow : volume that left the domain by the last
     output [m^3]; threshold : the run's hazard threshold [m]; crs_wkt : its CRS or None;
-    inflow : volume that entered through inflow boundaries by the last output [m^3].
+    inflow : volume that entered through inflow boundaries by the last output [m^3];
+    gravity : the run's |g| [m/s^2].
     """
 
     name: str
@@ -37,6 +38,7 @@ class RunData:
     outflow: float
     threshold: float
     crs_wkt: str | None
+    gravity: float
     inflow: float = 0.0
 
     @property
@@ -68,7 +70,7 @@ def read_run(path: str | Path, name: str | None = None) -> RunData:
 
     Raises :class:`CaseError` when the file is missing or is not an unsgran result.
     """
-    from unsgran.io.export import crs_of, default_threshold, density_of, speed_series
+    from unsgran.io.export import crs_of, default_threshold, density_of, gravity_of, speed_series
     from unsgran.io.result_file import RESULT_VARIABLES, open_result_file
 
     path = Path(path)
@@ -94,5 +96,6 @@ def read_run(path: str | Path, name: str | None = None) -> RunData:
             outflow=outflow,
             threshold=default_threshold(ds),
             crs_wkt=crs_of(ds),
+            gravity=gravity_of(ds),
             inflow=inflow,
         )

@@ -61,6 +61,14 @@ def density_of(ds: xr.Dataset) -> float:
         return default_of("material", "density")
 
 
+def gravity_of(ds: xr.Dataset) -> float:
+    """|g| [m/s^2] from the resolved case stored in the result (else the case default)."""
+    try:
+        return float(tomllib.loads(ds.attrs["case"])["physics"]["gravity"])
+    except (KeyError, tomllib.TOMLDecodeError, TypeError, ValueError):
+        return default_of("physics", "gravity")
+
+
 def default_threshold(ds: xr.Dataset) -> float:
     """1 % of the largest initial thickness [m] (the case's ``[output] threshold`` if set)."""
     try:
