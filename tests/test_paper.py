@@ -120,6 +120,64 @@ def test_an_interrupted_paper_run_keeps_the_list_of_finished_runs(tmp_path):
     assert (tmp_path / done.metrics).exists()
 
 
+def test_the_longest_runs_go_first_and_equal_ones_keep_the_report_order(tmp_path):
+    from unsgran.paper.runner import estimated_cost, longest_first, plan
+
+    specs = plan(tmp_path, list(cases.PROBLEMS), cases.SCHEMES, quick=False)
+    ordered = longest_first(specs)
+    assert sorted(s.label for s in ordered) == sorted(s.label for s in specs)
+    costs = [estimated_cost(s) for s in ordered]
+    assert costs == sorted(costs, reverse=True)
+    # the second-order runs (5x a step), in the report's order, then the rest; the
+    # coarsest grid of the study last
+    assert [s.label for s in ordered[:4]] == [s.label for s in specs if s.group == "order2"]
+    assert [s.group for s in ordered[-2:]] == ["grid", "grid"]
+    assert ordered[-1].label == "I fractional-step dx=7.2 mm"
+    by_label = {s.label: estimated_cost(s) for s in specs}
+    # same mesh and order: the end time decides (V ends at 12 s, III at 8 s)
+    assert by_label["V wave-propagation"] == pytest.approx(1.5 * by_label["III wave-propagation"])
+    # the structured 400 x 100 flume: about as many triangles (80,000) as problem I's mesh
+    assert by_label["I wave-propagation structured 400x100"] == pytest.approx(
+        by_label["I wave-propagation"], rel=0.05
+    )
+
+
+def test_the_pool_gets_the_runs_longest_first_and_runs_json_keeps_the_report_order(tmp_path, monkeypatch):
+    from concurrent.futures import Future
+
+    from unsgran.paper import runner
+
+    submitted: list[str] = []
+
+    class InlinePool:  # runs each submitted call at once, in this process
+        def __init__(self, *args, **kwargs):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def submit(self, fn, spec, *args):
+            submitted.append(spec.label)
+            future = Future()
+            future.set_result(fn(spec, *args))
+            return future
+
+    def no_run(spec, out, reuse):
+        return runner.RunOutcome(spec.group, spec.problem, spec.scheme, spec.folder, spec.label, "skipped")
+
+    monkeypatch.setattr(runner, "ProcessPoolExecutor", InlinePool)
+    monkeypatch.setattr(runner, "prepare_mesh", lambda spec: None)
+    monkeypatch.setattr(runner, "_execute_in_worker", no_run)
+    specs = runner.plan(tmp_path, list(cases.PROBLEMS), cases.SCHEMES, quick=True)
+    outcomes = runner.run_all(specs, tmp_path, jobs=2, echo=lambda line: None)
+    assert submitted == [s.label for s in runner.longest_first(specs)] != [s.label for s in specs]
+    assert [o.label for o in outcomes] == [s.label for s in specs]
+    assert [o.label for o in runner.load_outcomes(tmp_path)] == [s.label for s in specs]
+
+
 # --- metrics ---------------------------------------------------------------------------
 
 

@@ -9,11 +9,15 @@ silently: skipped and failed runs are printed and appear in the report.
 Runs are independent, so they go to ``jobs`` worker processes, each with ``threads``
 Numba threads: on a small machine one thread per run and one run per core is faster
 than Numba's threads inside one run (no barrier per kernel, nothing to oversubscribe).
+The workers take the runs longest first (:func:`estimated_cost`), so that no long run is
+left to finish alone at the end; progress lines come in the order the runs finish,
+runs.json and the report keep the order of :func:`plan`.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 import traceback
@@ -28,6 +32,7 @@ import xarray as xr
 
 from unsgran.case import Case
 from unsgran.errors import CaseError, UnsgranError
+from unsgran.geometry.limits import CHUTE_AREAS, TRIANGLES_PER_SIZE2, estimate_cells
 from unsgran.io.atomic import write_text_atomic
 from unsgran.paper import cases
 from unsgran.paper.metrics import compute_metrics
@@ -110,6 +115,43 @@ def plan(
             RunSpec("orientation", "I", scheme, f"orientation/{scheme}", case, label, structured=(nx, ny))
         )
     return specs
+
+
+#: Cost of a time step at each order relative to first order: a second-order step is two
+#: Heun stages, each with a gradient pass, 4-6 times a first-order step
+#: (docs/performance.md, "Where the time goes").
+STEP_COST = {1: 1.0, 2: 5.0}
+
+
+def estimated_cost(spec: RunSpec) -> float:
+    """A run's estimated cost in first-order triangle-updates, to order the runs only.
+
+    Triangles × time steps to the end time × :data:`STEP_COST` of its order. The
+    triangles are estimated from the mesh build (area / edge length², as
+    :func:`unsgran.geometry.limits.estimate_cells`) or counted on the structured flume
+    (2 nx ny); the time steps are the end time [s] over the equivalent edge length
+    sqrt(area / triangles · 4/√3) [m], since the CFL time step is proportional to the
+    edge length at comparable wave speeds. Runs that come to rest before their end time
+    cost less. A run whose mesh cannot be estimated costs ``inf`` (it goes first).
+    """
+    mesh = spec.case["mesh"]
+    build = mesh.get("build") or {}
+    kind = build.get("kind")
+    if spec.structured is not None:
+        nx, ny = spec.structured
+        kind, cells = "flume", 2.0 * nx * ny
+    else:
+        cells = estimate_cells(kind, build) if kind in CHUTE_AREAS else None
+    if not cells:
+        return math.inf
+    edge = math.sqrt(TRIANGLES_PER_SIZE2 * CHUTE_AREAS[kind] / cells)
+    order = spec.case["numerics"].get("order", 1)
+    return cells * spec.case["time"]["end"] / edge * STEP_COST[order]
+
+
+def longest_first(specs: Sequence[RunSpec]) -> list[RunSpec]:
+    """``specs`` by decreasing :func:`estimated_cost`; equal costs keep their order."""
+    return sorted(specs, key=estimated_cost, reverse=True)
 
 
 def prepare_mesh(spec: RunSpec) -> None:
@@ -233,7 +275,9 @@ def run_all(
     progress: bool | None = None,
     echo: Callable[[str], None] = print,
 ) -> list[RunOutcome]:
-    """Do every run, ``jobs`` at a time; print one line per run; write OUT/runs.json.
+    """Do every run, ``jobs`` at a time (the pool takes them longest first:
+    :func:`longest_first`); print one line per run; write OUT/runs.json, in the order of
+    ``specs``.
 
     runs.json is rewritten (atomically) after every finished run, so an interrupted
     ``unsgran paper`` leaves a list of what is done: ``--report-only`` reports it and
@@ -276,7 +320,9 @@ def run_all(
         with ProcessPoolExecutor(
             jobs, mp_context=context, initializer=_init_worker, initargs=(threads,)
         ) as pool:
-            futures = {pool.submit(_execute_in_worker, spec, str(out), reuse): spec for spec in ready}
+            futures = {
+                pool.submit(_execute_in_worker, spec, str(out), reuse): spec for spec in longest_first(ready)
+            }
             for k, future in enumerate(as_completed(futures), 1):
                 spec = futures[future]
                 try:
