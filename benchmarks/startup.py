@@ -7,7 +7,10 @@ beforehand, so gmsh is not timed). The child reports on the monotonic clock, whi
 parent shares, when its imports were done, when the first time step began (the
 Simulation is built and its kernels compiled or loaded) and when it ended. The first run
 gets an empty kernel cache (``NUMBA_CACHE_DIR`` in a fresh folder); the second and later
-runs reuse it. Also timed: ``python -c pass``,
+runs reuse it. The processes write and read Python's bytecode cache (``__pycache__``)
+as a user's do: ``PYTHONDONTWRITEBYTECODE`` is left out of their environment (with it and
+no ``__pycache__`` next to the sources, every process compiles unsgran's modules from
+source again). Also timed: ``python -c pass``,
 ``import unsgran`` and the CLI's imports (``import unsgran.cli`` and building its
 parser), each the median of ``--repeats`` processes, and the heaviest modules by
 cumulative import time (``python -X importtime``).
@@ -146,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     from unsgran.geometry import rectangle
     from unsgran.io.meshfile import write_mesh
 
-    env = dict(os.environ)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     root = Path(__file__).resolve().parents[1]
     env["PYTHONPATH"] = os.pathsep.join([str(root), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)
