@@ -8,7 +8,7 @@ import pytest
 from unsgran.geometry import structured_rectangle
 from unsgran.layout import C_GN, P_DIV, P_H, P_KG, P_U1, P_U2
 from unsgran.mesh import build_mesh
-from unsgran.physics.earth_pressure import savage_hutter_coefficients
+from unsgran.physics.earth_pressure import depends_on_divergence, savage_hutter_coefficients
 from unsgran.physics.model import Model, SavageHutter, Switches
 from unsgran.solver import Numerics, Simulation
 
@@ -74,3 +74,29 @@ def test_a_cell_at_rest_beside_moving_material_has_the_coefficient_of_no_deforma
     k = k_act if rate == 0.0 else 1.0
     np.testing.assert_allclose(sim.prim[at_rest, P_KG], k * model.gravity, rtol=1e-12)
     assert (np.abs(sim.prim[moving & (x > 0.4), P_DIV]) > 0.0).any()
+
+
+def test_only_a_law_whose_k_depends_on_the_divergence_computes_it():
+    """k_act = k_pass = 1 (hydrostatic), or k_act = k_pass with the sharp switch: k is the
+    same for every divergence, which is then not computed (P_DIV = 0, kg = k g_n); the
+    Savage-Hutter law, sharp or blended, and equal coefficients other than 1 with a
+    blend, depend on it."""
+    for params, depends in (
+        ([1.0, 1.0, 0.0], False),
+        ([1.0, 1.0, 10.0], False),
+        ([2.0, 2.0, 0.0], False),
+        ([2.0, 2.0, 10.0], True),
+        ([0.3, 3.5, 0.0], True),
+        ([0.3, 3.5, 100.0], True),
+    ):
+        assert depends_on_divergence(np.array(params)) == depends, params
+    mesh = build_mesh(structured_rectangle(10, 10, 1.0, 1.0, pattern="alternating"))
+    material = SavageHutter(phi_bed_deg=20.0, phi_int_deg=30.0, earth_pressure="hydrostatic")
+    sim = Simulation(mesh, Model(material, switches=Switches(basal_friction=False)), Numerics(), {})
+    x, y = mesh.cell_centroid[:, 0], mesh.cell_centroid[:, 1]
+    ux, uy = RATE * (x - 0.5), RATE * (y - 0.5)
+    t1, t2 = mesh.cell_t1, mesh.cell_t2
+    velocity = np.column_stack([ux * t1[:, 0] + uy * t1[:, 1], ux * t2[:, 0] + uy * t2[:, 1]])
+    sim.set_state(np.full(mesh.n_cell, 0.05), velocity=velocity)
+    assert (sim.prim[:, P_DIV] == 0.0).all()
+    np.testing.assert_array_equal(sim.prim[:, P_KG], sim.cgeo[:, C_GN])

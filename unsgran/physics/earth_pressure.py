@@ -36,6 +36,14 @@ def active_passive(div, params):
     return limit
 
 
+@per_item_callable
+def depends_on_divergence(params):
+    """True if :func:`active_passive` with ``params`` = [k_act, k_pass, rate] gives
+    different k for different divergences: not for the hydrostatic law (k_act = k_pass =
+    1), nor for k_act = k_pass with the sharp switch (rate = 0)."""
+    return params[0] != params[1] or (params[2] > 0.0 and params[0] != 1.0)
+
+
 def savage_hutter_coefficients(phi_int_deg: float, phi_bed_deg: float) -> tuple[float, float]:
     """Savage & Hutter (1989) active and passive coefficients (k_act <= 1 <= k_pass).
 
