@@ -104,7 +104,7 @@ def balanced_state(prim, cgeo, egeo, balance, c, e, phi_star):
     """(h_e, s_c): cell c's first-order thickness at edge e [m] and the source of its half
     cell [m^3/s^2] along the outward normal, for the wave-propagation scheme.
 
-    With alpha = ``balance[c]`` (:func:`unsgran.numerics.balance.balance_pass`), the
+    With alpha = ``balance[c]`` (:func:`unsgran.numerics.balance.hydrostatic_fraction`), the
     hydrostatic part alpha of the potential is balanced against the pressure, the rest is
     applied as the half cell's gravity:
 
