@@ -76,6 +76,11 @@ class RunOutcome:
     metrics: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
+    @classmethod
+    def of(cls, spec: RunSpec, status: str, message: str = "") -> RunOutcome:
+        """The outcome of ``spec`` with ``status`` and ``message`` (no times, no metrics)."""
+        return cls(spec.group, spec.problem, spec.scheme, spec.folder, spec.label, status, message)
+
 
 def plan(
     out: Path,
@@ -181,7 +186,7 @@ def execute(spec: RunSpec, out: Path, progress: bool | None, reuse: bool, thread
 
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     folder = out / spec.folder
-    outcome = RunOutcome(spec.group, spec.problem, spec.scheme, spec.folder, spec.label, "ok")
+    outcome = RunOutcome.of(spec, "ok")
     start, cpu_start = time.perf_counter(), time.process_time()
     try:
         case = Case.from_dict(spec.case, source=f"paper {spec.label}")
@@ -302,9 +307,7 @@ def run_all(
             status = "skipped" if isinstance(err, CaseError) else "failed"
             message = f"case not available: {err}" if status == "skipped" else f"mesh: {err}"
             echo(f"[paper] {spec.label}: {status.upper()}: {message}")
-            skipped.append(
-                RunOutcome(spec.group, spec.problem, spec.scheme, spec.folder, spec.label, status, message)
-            )
+            skipped.append(RunOutcome.of(spec, status, message))
     echo(f"[paper] {len(ready)} runs in {out} ({jobs} at a time, {threads} Numba thread(s) each)")
     outcomes: list[RunOutcome] = []
     n = len(ready)
@@ -328,10 +331,7 @@ def run_all(
                 try:
                     outcome = future.result()
                 except Exception as err:  # a crashed worker: report, never drop
-                    outcome = RunOutcome(
-                        spec.group, spec.problem, spec.scheme, spec.folder, spec.label, "failed",
-                        f"worker died: {type(err).__name__}: {err}",
-                    )  # fmt: skip
+                    outcome = RunOutcome.of(spec, "failed", f"worker died: {type(err).__name__}: {err}")
                 echo(f"[{k:2d}/{n}] {spec.label}: {describe(outcome, out)}")
                 outcomes.append(outcome)
                 record(outcomes + skipped)
