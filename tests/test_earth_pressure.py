@@ -15,6 +15,21 @@ from unsgran.solver import Numerics, Simulation
 RATE = 0.2  # [1/s]: u = RATE (x - 0.5, y - 0.5), so div u = 2 RATE
 
 
+def _spreading_layer(n: int, earth_pressure: str) -> tuple[Simulation, np.ndarray]:
+    """A 0.05 m layer on a flat n x n unit square without basal friction, spreading as
+    u = RATE (x - 0.5, y - 0.5); returns the simulation and the velocities [m/s] in each
+    cell's frame."""
+    mesh = build_mesh(structured_rectangle(n, n, 1.0, 1.0, pattern="alternating"))
+    material = SavageHutter(phi_bed_deg=20.0, phi_int_deg=30.0, earth_pressure=earth_pressure)
+    sim = Simulation(mesh, Model(material, switches=Switches(basal_friction=False)), Numerics(), {})
+    x, y = mesh.cell_centroid[:, 0], mesh.cell_centroid[:, 1]
+    ux, uy = RATE * (x - 0.5), RATE * (y - 0.5)
+    t1, t2 = mesh.cell_t1, mesh.cell_t2
+    velocity = np.column_stack([ux * t1[:, 0] + uy * t1[:, 1], ux * t2[:, 0] + uy * t2[:, 1]])
+    sim.set_state(np.full(mesh.n_cell, 0.05), velocity=velocity)
+    return sim, velocity
+
+
 @pytest.mark.parametrize("n", [10, 40])
 def test_a_uniformly_spreading_layer_has_the_divergence_of_its_velocity(n):
     """A layer on a flat bed spreading as u = r (x - x0, y - y0): the state's primitives,
@@ -22,14 +37,8 @@ def test_a_uniformly_spreading_layer_has_the_divergence_of_its_velocity(n):
     the walls div u = 2 r [1/s] within 1e-9 (the edge means of a linear field), whatever
     its size (16x smaller cells at n = 40), and the active coefficient (sharp
     Savage-Hutter law); after a step they give the divergence of the new velocities."""
-    mesh = build_mesh(structured_rectangle(n, n, 1.0, 1.0, pattern="alternating"))
-    material = SavageHutter(phi_bed_deg=20.0, phi_int_deg=30.0, earth_pressure="savage-hutter")
-    sim = Simulation(mesh, Model(material, switches=Switches(basal_friction=False)), Numerics(), {})
-    x, y = mesh.cell_centroid[:, 0], mesh.cell_centroid[:, 1]
-    ux, uy = RATE * (x - 0.5), RATE * (y - 0.5)
-    t1, t2 = mesh.cell_t1, mesh.cell_t2
-    velocity = np.column_stack([ux * t1[:, 0] + uy * t1[:, 1], ux * t2[:, 0] + uy * t2[:, 1]])
-    sim.set_state(np.full(mesh.n_cell, 0.05), velocity=velocity)
+    sim, velocity = _spreading_layer(n, "savage-hutter")
+    x, y = sim.mesh.cell_centroid[:, 0], sim.mesh.cell_centroid[:, 1]
     inner = (x > 0.15) & (x < 0.85) & (y > 0.15) & (y < 0.85)
     np.testing.assert_allclose(sim.prim[inner, P_DIV], 2 * RATE, rtol=1e-9)
     k_act, _ = savage_hutter_coefficients(30.0, 20.0)
@@ -90,13 +99,6 @@ def test_only_a_law_whose_k_depends_on_the_divergence_computes_it():
         ([0.3, 3.5, 100.0], True),
     ):
         assert depends_on_divergence(np.array(params)) == depends, params
-    mesh = build_mesh(structured_rectangle(10, 10, 1.0, 1.0, pattern="alternating"))
-    material = SavageHutter(phi_bed_deg=20.0, phi_int_deg=30.0, earth_pressure="hydrostatic")
-    sim = Simulation(mesh, Model(material, switches=Switches(basal_friction=False)), Numerics(), {})
-    x, y = mesh.cell_centroid[:, 0], mesh.cell_centroid[:, 1]
-    ux, uy = RATE * (x - 0.5), RATE * (y - 0.5)
-    t1, t2 = mesh.cell_t1, mesh.cell_t2
-    velocity = np.column_stack([ux * t1[:, 0] + uy * t1[:, 1], ux * t2[:, 0] + uy * t2[:, 1]])
-    sim.set_state(np.full(mesh.n_cell, 0.05), velocity=velocity)
+    sim, _ = _spreading_layer(10, "hydrostatic")
     assert (sim.prim[:, P_DIV] == 0.0).all()
     np.testing.assert_array_equal(sim.prim[:, P_KG], sim.cgeo[:, C_GN])
