@@ -31,20 +31,8 @@ import xarray as xr
 from unsgran.ensemble.execute import Outcome
 from unsgran.ensemble.spec import EnsembleError, EnsembleSpec
 from unsgran.io.atomic import write_text_atomic
-from unsgran.io.ugrid import CRS_VAR, FACE_DIM, MESH, read_result, write_result
+from unsgran.io.ugrid import CRS_VAR, FACE_DIM, MESH, TOPOLOGY, read_result, write_result
 
-#: Variables copied from a member's result.nc: the mesh and its coordinates.
-TOPOLOGY = (
-    MESH,
-    "mesh2d_face_nodes",
-    "mesh2d_node_x",
-    "mesh2d_node_y",
-    "mesh2d_node_z",
-    "mesh2d_face_x",
-    "mesh2d_face_y",
-    "mesh2d_face_z",
-    "bed_elevation",
-)
 ENSEMBLE_FILE = "ensemble.nc"
 TABLE_FILE = "members.csv"
 

@@ -92,20 +92,26 @@ COMPRESSION_LEVEL = 1
 #: Largest chunk along the face dimension (8 MiB of float64): one time slice per chunk row.
 MAX_FACE_CHUNK = 1 << 20
 
+#: The mesh, its coordinates and the bed: the variables every result shares with any other
+#: result on the same mesh.
+TOPOLOGY = (
+    MESH,
+    "mesh2d_face_nodes",
+    "mesh2d_node_x",
+    "mesh2d_node_y",
+    "mesh2d_node_z",
+    "mesh2d_face_x",
+    "mesh2d_face_y",
+    "mesh2d_face_z",
+    "bed_elevation",
+)
+
 # Names the caller may not reuse for extra variables.
 _RESERVED_NAMES = frozenset(
     {
-        MESH,
+        *TOPOLOGY,
         CRS_VAR,
         TIME_DIM,
-        "mesh2d_face_nodes",
-        "mesh2d_node_x",
-        "mesh2d_node_y",
-        "mesh2d_node_z",
-        "mesh2d_face_x",
-        "mesh2d_face_y",
-        "mesh2d_face_z",
-        "bed_elevation",
         "h",
         "velocity_x",
         "velocity_y",
