@@ -18,13 +18,13 @@ only the hydrostatic one keeps the cell's thickness non-negative at its edges.
 from __future__ import annotations
 
 from unsgran.jit import per_item
-from unsgran.layout import P_H
+from unsgran.layout import P_H, R_PHI_NBR
 from unsgran.numerics.edge_flux import cell_potential
 from unsgran.numerics.gradient import ROUND_OFF
 
 
 @per_item
-def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c, kg):
+def hydrostatic_fraction(prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cells, h_dry, second, c, kg):
     """alpha of cell c (see the module docstring) with its pressure coefficient kg
     [m/s^2], over its neighbours thicker than h_dry [m]; 1 for a cell not thicker than
     h_dry itself.
@@ -45,7 +45,8 @@ def hydrostatic_fraction(prim, cgeo, cell_edges, cell_edge_side, edge_cells, h_d
         o = edge_cells[cell_edges[c, k], 1 - cell_edge_side[c, k]]
         if o < 0 or prim[o, P_H] <= h_dry:
             continue
-        phi_o = cell_potential(cgeo, o)
+        # at order 2 rgeo holds it (to the last bit): no gather of the neighbour's cgeo row
+        phi_o = rgeo[c, k, R_PHI_NBR] if second else cell_potential(cgeo, o)
         if abs(phi_o - phi_c) <= ROUND_OFF * (abs(phi_o) + abs(phi_c)):
             continue
         dphi = (phi_o - phi_c) / kg
