@@ -4,6 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+# The thread count in compiled code as Numba's own parallel loops read it: an intrinsic
+# that calls the threading layer by symbol name. ``numba.get_num_threads`` there holds a
+# ctypes pointer, which turns off the on-disk cache of every pass that inlines it.
+from numba.np.ufunc.parallel import _iget_num_threads
+
 from unsgran.jit import per_item
 
 # Items (edges or cells) per block, and blocks per group.
@@ -20,8 +25,8 @@ def n_blocks(n):
     per item varies along the numbering (dry cells and edges take shortcuts, and the
     space-filling-curve numbering keeps a wet region together), a contiguous split gives
     one thread most of the work. Here the items form groups of SPREAD blocks of BLOCK
-    items, and consecutive iterations run through one block of every group: with a thread
-    count that divides SPREAD, each thread gets an equal share of every group of
+    items, and each thread's iterations take its share of every group (:func:`block`):
+    with a thread count that divides SPREAD, an equal share of every group of
     SPREAD * BLOCK items, wherever the work is.
     """
     return SPREAD * ((n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK))
@@ -31,11 +36,27 @@ def n_blocks(n):
 def block(b, n):
     """Items [start, stop) of iteration b of a loop over ``n_blocks(n)`` blocks of n items.
 
+    ``prange`` gives each of the T threads one contiguous run of the iterations. Where T
+    divides SPREAD, thread t's run takes blocks t SPREAD/T to (t + 1) SPREAD/T - 1 of every
+    group, group after group, in item order: one thread walks the items in order, two
+    take the halves of every group. Each thread so reads the neighbours of a block just
+    after those of the block before, not SPREAD/T blocks further on, where they were
+    long since out of the cache. Any other T: iteration b takes block b // groups of
+    group b % groups. Either order is a permutation of the blocks: the passes' results
+    do not depend on it.
+
     Unsigned, so that the item index of ``range(start, stop)`` is known to be >= 0: with a
     signed index Numba handles negative indices at every array access in the loop body
     (3-11 % of a pass on one thread; a ``prange`` index needs none).
     """
     groups = (n + SPREAD * BLOCK - 1) // (SPREAD * BLOCK)
-    j = (b % groups) * SPREAD + b // groups  # a permutation of the blocks
+    threads = _iget_num_threads()
+    if SPREAD % threads == 0:
+        per = SPREAD // threads  # blocks of each group that one thread takes, in a row
+        run = groups * per  # iterations of one thread
+        r = b % run
+        j = (r // per) * SPREAD + (b // run) * per + r % per
+    else:
+        j = (b % groups) * SPREAD + b // groups  # a permutation of the blocks
     start = min(j * BLOCK, n)
     return np.uint64(start), np.uint64(min(start + BLOCK, n))
