@@ -48,6 +48,7 @@ from unsgran.layout import (
 from unsgran.numerics.active import is_quiet
 from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.frame import from_edge, to_edge
+from unsgran.numerics.prefetch import prefetch_cell_edges
 from unsgran.physics.earth_pressure import active_passive
 from unsgran.physics.entrainment import erosion_rate
 from unsgran.physics.pore import pore_ratio, pore_relax
@@ -66,12 +67,14 @@ def cell_pass(q, prim, geo, par, buf, held, quiet, dt, q_new, prim_new, h_max, s
     """
     n_cell = q.shape[0]
     record = h_max.shape[0] == n_cell and speed_max.shape[0] == n_cell
+    cell_edges, egeo, eflux = geo.cell_edges, geo.egeo, buf.eflux
     bad = 0
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue
+            prefetch_cell_edges(c, n_cell, cell_edges, eflux, egeo)
             if record:
                 if q[c, H] > h_max[c]:
                     h_max[c] = q[c, H]

@@ -20,6 +20,7 @@ from unsgran.numerics.edge_flux import (
     reconstructed_states,
 )
 from unsgran.numerics.frame import to_edge, zero_edge
+from unsgran.numerics.prefetch import prefetch_edge
 from unsgran.numerics.rest import both_at_rest
 from unsgran.numerics.riemann import H_EPS
 
@@ -40,6 +41,7 @@ def edge_pass_wp(prim, geo, par, buf, quiet):
         for e in range(start, stop):
             if quiet_edge(quiet, edge_cells, e):
                 continue
+            prefetch_edge(e, n_interior, edge_cells, prim, cgeo)
             count += wp_edge(
                 e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, solver, eflux, rate
             )
@@ -60,6 +62,7 @@ def edge_pass_fs(prim, geo, par, buf, quiet):
         for e in range(start, stop):
             if quiet_edge(quiet, edge_cells, e):
                 continue
+            prefetch_edge(e, n_interior, edge_cells, prim, cgeo)
             left = edge_cells[e, 0]
             right = edge_cells[e, 1]
             if prim[left, P_H] <= H_EPS and prim[right, P_H] <= H_EPS:

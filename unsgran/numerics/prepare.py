@@ -34,6 +34,7 @@ from unsgran.numerics.balance import hydrostatic_fraction
 from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.deformation import divergence, pressure_coefficient
 from unsgran.numerics.gradient import reconstruct_cell
+from unsgran.numerics.prefetch import prefetch_neighbours
 from unsgran.physics.earth_pressure import depends_on_divergence
 
 
@@ -57,6 +58,7 @@ def prepare_pass(prim, geo, par, buf, quiet, inflow_start, inflow_state):
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue
+            prefetch_neighbours(c, n_cell, cell_edges, edge_cells, egeo, prim)
             div = 0.0
             if deforms:
                 div = divergence(
