@@ -1,13 +1,15 @@
 """Software prefetch: the passes ask the cache for the rows they will gather a few items
 ahead (:func:`prefetch`), so that the loads of an item's neighbours find them there.
 
-The passes run their items in order (:func:`unsgran.numerics.blocks.block`), but what
-an item gathers (an edge's two cells, a cell's three edges and neighbours) lies wherever
-the numbering put it, and a gathered row that missed the first-level caches held the
-loop up for its whole latency: the loads of the edge pass's cell rows and the cell
-pass's edge rows took a tenth to a fifth of those passes
-(benchmarks/results/2026-12-24-gathers.md). A prefetch is a hint: it never faults,
-reads or writes no value, and the results are those of the passes without it.
+The passes run through their items in order (:func:`unsgran.numerics.blocks.block`), but
+what an item gathers (an edge's two cells, a cell's three edges and neighbours) lies
+wherever the numbering put it, and a gathered row that missed the first-level caches held
+the loop up for its whole latency: the loads of the cell rows took about a sixth of the
+first-order edge pass, those of the neighbours' rows about a seventh of the second-order
+prepare pass (perf, one thread, 50k triangles; benchmarks/results/2026-12-24-gathers.md).
+A prefetch is a hint: it never faults, reads or writes no value, and the results are
+those of the passes without it. The passes prefetch only from the items they do not skip
+(:mod:`unsgran.numerics.active`), so a mostly quiet domain pays for none of it.
 """
 
 from __future__ import annotations
