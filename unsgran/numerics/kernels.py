@@ -44,6 +44,7 @@ Where they live (one responsibility each):
 
 - :mod:`~unsgran.numerics.frame`: edge-frame rotations and the empty edge;
 - :mod:`~unsgran.numerics.blocks`: the load-balanced parallel blocks;
+- :mod:`~unsgran.numerics.prefetch`: the prefetch of the rows the passes gather;
 - :mod:`~unsgran.numerics.active`: the quiet (empty) cells the passes skip;
 - :mod:`~unsgran.numerics.prepare`: the prepare pass, of the per-cell functions of
   :mod:`~unsgran.numerics.deformation` (a cell's velocity divergence and earth
