@@ -12,6 +12,13 @@ a vector, is weighed against its static friction capacity tau_s A (:func:`rest_h
 - A cell that is not held is released: it keeps the fluctuations the edge pass gave it,
   the very forces of the moving scheme, so a layer above its angle of repose starts at
   once with the acceleration of the moving scheme.
+- A cell its own friction cannot hold may lean on the held cells it pushes against, if
+  they can take its excess (:mod:`unsgran.numerics.support`).
+- A cell that moves while every neighbour is wet and at rest (*hemmed in*) is weighed as
+  if it were at rest, and held (stopped) if it is supported and its neighbours hold
+  against its push: its velocity could carry material only into resting material that
+  holds. Without the stop such a cell can keep its speed with mass fluxes of about 0, its
+  fluctuations balancing its friction (docs/numerics.md, "Support by held neighbours").
 
 Each cell has one stress state: its own pressure coefficient kg, from its own earth-
 pressure coefficient at zero divergence, on all its edges. On an edge between two
@@ -58,9 +65,18 @@ from unsgran.layout import (
 )
 from unsgran.numerics.active import is_quiet, quiet_edge
 from unsgran.numerics.blocks import block, n_blocks
-from unsgran.numerics.edge_flux import cell_potential, edge_potential
+from unsgran.numerics.deformation import pressure_coefficient
+from unsgran.numerics.edge_flux import (
+    admissible,
+    balanced_states,
+    cell_potential,
+    edge_potential,
+    half_cell_source,
+    reconstructed_states,
+)
 from unsgran.numerics.frame import from_edge, zero_edge
 from unsgran.numerics.riemann import H_EPS
+from unsgran.numerics.support import excess, load_into, push
 
 
 @per_item
@@ -83,61 +99,122 @@ def is_resting_edge(prim, edge_cells, n_interior, e):
     return both_at_rest(prim, left, right) and max(prim[left, P_H], prim[right, P_H]) > H_EPS
 
 
+#: What the first sweep of the rest pass finds for a cell: not weighed (moving or dry),
+#: held by its own static friction, or leaning on its neighbours (at rest, or moving
+#: against resting wet cells only, with a force its own friction may not hold: the
+#: support sweeps decide, :mod:`unsgran.numerics.support`).
+FREE, HELD, LEANS = 0, 1, 2
+
+
 @njit(cache=True, parallel=True)
-def rest_pass(prim, geo, par, buf, held, quiet):
-    """Which cells their static friction holds (``held`` (n_cell,) uint8: 1 held, 0 not;
-    see :func:`rest_held`); quiet cells are skipped (:mod:`unsgran.numerics.active`).
-    ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`."""
-    cgeo, egeo = geo.cgeo, geo.egeo
-    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
-    edge_cells, bounds = geo.edge_cells, (geo.n_interior, geo.n_wall_end)
-    order2 = (par.second, par.h_dry, buf.recon)  # what the margin test takes (reconstructed_all)
-    eflux = buf.eflux
+def rest_pass(prim, geo, par, buf, held, support, quiet):
+    """Which cells their static friction holds (``held`` (n_cell,) uint8: 1 held, 0 not);
+    quiet cells are skipped (:mod:`unsgran.numerics.active`). ``support`` (n_cell,) uint8
+    is scratch. ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`.
+
+    Three sweeps over the cells, each reading only what the sweep before wrote: each
+    cell's own weighing (:func:`rest_state`); which held cells also hold the loads of the
+    cells leaning on them (:func:`holds_with_loads`); and which leaning cells are
+    supported (:func:`supported`)."""
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
-            if is_quiet(quiet, c):
-                continue
-            held[c] = rest_held(
-                prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, bounds, order2, eflux, c
-            )
+            if not is_quiet(quiet, c):
+                held[c] = rest_state(prim, geo, par, buf, c)
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if not is_quiet(quiet, c):
+                support[c] = 1 if held[c] == HELD and holds_with_loads(prim, geo, par, buf, held, c) else 0
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        for c in range(start, stop):
+            if not is_quiet(quiet, c) and held[c] == LEANS:
+                held[c] = HELD if supported(prim, geo, par, buf, support, c) else FREE
 
 
 @per_item
-def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, bounds, order2, eflux, c):
-    """1 if cell c is wet, at rest, and its static friction holds the force of its edges.
-    ``bounds``: (n_interior, n_wall_end), the ends of the interior and the wall edges;
-    ``order2``: (second, h_dry, recon), whether the run is of order 2, the dry thickness
-    [m] and the reconstruction.
+def rest_state(prim, geo, par, buf, c):
+    """HELD if cell c is wet, at rest (velocity exactly 0) and its static friction holds
+    the force of its edges (:func:`weighed_force`) by itself: at most tau_s A, its static
+    friction capacity. LEANS if it is wet and at rest but not held by itself, or moving
+    but hemmed in (:func:`hemmed_in`). FREE otherwise."""
+    if prim[c, P_H] <= H_EPS:
+        return FREE
+    at_rest = prim[c, P_U1] == 0.0 and prim[c, P_U2] == 0.0
+    if not at_rest and not hemmed_in(prim, geo, c):
+        return FREE
+    f1, f2 = weighed_force(prim, geo, par, buf, c)
+    if at_rest and math.hypot(f1, f2) <= capacity(prim, geo, c):  # hypot: no overflow of the squares
+        return HELD
+    return LEANS
 
-    The force is the sum over its edges of what the edge pass gave it, except on resting
+
+@per_item
+def capacity(prim, geo, c):
+    """tau_s A [m^3/s^2]: the static friction capacity of cell c."""
+    return prim[c, P_TAUS] * geo.cgeo[c, C_AREA]
+
+
+@per_item
+def hemmed_in(prim, geo, c):
+    """True if cell c moves but every one of its edges is a wall or leads to a wet cell at
+    rest: its velocity carries material only against resting material."""
+    for k in range(3):
+        e = geo.cell_edges[c, k]
+        if e >= geo.n_wall_end:
+            return False  # an open or inflow edge: the material can leave
+        if e < geo.n_interior:
+            o = geo.edge_cells[e, 1 - geo.cell_edge_side[c, k]]
+            if prim[o, P_H] <= H_EPS or prim[o, P_U1] != 0.0 or prim[o, P_U2] != 0.0:
+                return False
+    return True
+
+
+@per_item
+def weighed_force(prim, geo, par, buf, c):
+    """The force [m^3/s^2] (cell frame) the rest test weighs for the wet cell c, at rest
+    or hemmed in.
+
+    At rest, the sum over its edges of what the edge pass gave it, except on resting
     edges to a wet cell, where it is the cell's share of the edge's force
-    (:func:`rest_fluctuation`); walls take the part of it that pushes into them (their
-    reaction is whatever holds the material back). Held if the force is at most tau_s A,
-    the static friction capacity of the cell.
-
-    At order 2 a cell whose edges are not all reconstructed (a margin cell: its edges to
-    dry cells, or an inadmissible reconstruction, stay first order) has edge pressures of
-    two kinds that do not cancel: it is weighed *flat* (:func:`flat_fluctuation`), with
-    the edge state h_e = h on every edge that is not moving, so that only the gravity of
-    its half cells and the shared pressure jumps between the centroids act.
-    """
-    if prim[c, P_H] <= H_EPS or prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
-        return 0
-    n_interior, n_wall_end = bounds
-    second, h_dry, recon = order2
-    flat = second and not reconstructed_all(
-        prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, h_dry, recon, c
-    )
+    (:func:`rest_fluctuation`). At order 2 a cell whose edges are not all reconstructed
+    (a margin cell: its edges to dry cells, or an inadmissible reconstruction, stay first
+    order) has edge pressures of two kinds that do not cancel: it is weighed *flat*
+    (:func:`flat_fluctuation`), with the edge state h_e = h on every edge that is not
+    moving, so that only the gravity of its half cells and the shared pressure jumps
+    between the centroids act. A hemmed-in cell is weighed as if it were at rest
+    (:func:`static_fluctuation`), with the pressure coefficient of no deformation. Walls take the part
+    of the force that pushes into them (their reaction is whatever holds the material
+    back)."""
+    cgeo, egeo, edge_cells = geo.cgeo, geo.egeo, geo.edge_cells
+    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
+    n_interior = geo.n_interior
+    eflux = buf.eflux
     f1 = 0.0
     f2 = 0.0
+    flat = par.second and not reconstructed_all(
+        prim, edge_cells, cell_edges, cell_edge_side, geo.n_wall_end, par.h_dry, buf.recon, c
+    )
+    if prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
+        kg = pressure_coefficient(prim, cgeo, par.epress, c, 0.0)
+        for k in range(3):
+            e = cell_edges[c, k]
+            side = cell_edge_side[c, k]
+            if flat or e >= n_interior:
+                g1, g2 = flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side, kg)
+            else:
+                g1, g2 = static_fluctuation(prim, cgeo, egeo, edge_cells, par, buf, e, side, kg)
+            f1 -= g1
+            f2 -= g2
+        return against_walls(f1, f2, geo, c)
     for k in range(3):
         e = cell_edges[c, k]
         side = cell_edge_side[c, k]
         resting = is_resting_edge(prim, edge_cells, n_interior, e)
         if flat and (e >= n_interior or resting):
-            g1, g2 = flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side)
+            g1, g2 = flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side, prim[c, P_KG])
         elif resting and prim[edge_cells[e, 1 - side], P_H] > H_EPS:
             g1, g2 = rest_fluctuation(prim, egeo, edge_cells, eflux, e, side)
         elif side == 0:
@@ -148,16 +225,84 @@ def rest_held(prim, cgeo, egeo, edge_cells, cell_edges, cell_edge_side, bounds, 
             g2 = eflux[e, F_MR2]
         f1 -= g1  # the cell pass subtracts fluctuations
         f2 -= g2
-    for k in range(3):  # walls take the part of the force that pushes into them
-        e = cell_edges[c, k]
-        if n_interior <= e < n_wall_end:
-            into = f1 * egeo[e, E_NL1] + f2 * egeo[e, E_NL2]
+    return against_walls(f1, f2, geo, c)
+
+
+@per_item
+def against_walls(f1, f2, geo, c):
+    """The force (f1, f2) on cell c without the part that pushes into its walls."""
+    for k in range(3):
+        e = geo.cell_edges[c, k]
+        if geo.n_interior <= e < geo.n_wall_end:
+            n1 = geo.egeo[e, E_NL1]
+            n2 = geo.egeo[e, E_NL2]
+            into = f1 * n1 + f2 * n2
             if into > 0.0:
-                f1 -= into * egeo[e, E_NL1]
-                f2 -= into * egeo[e, E_NL2]
-    if math.hypot(f1, f2) <= prim[c, P_TAUS] * cgeo[c, C_AREA]:  # hypot: no overflow of the squares
-        return 1
-    return 0
+                f1 -= into * n1
+                f2 -= into * n2
+    return f1, f2
+
+
+@per_item
+def leaning_load(prim, geo, par, buf, c):
+    """The excess load (r1, r2) [m^3/s^2] of the leaning cell c, and the sum over its edges
+    of how much it pushes through them (:func:`unsgran.numerics.support.push`)."""
+    f1, f2 = weighed_force(prim, geo, par, buf, c)
+    r1, r2 = excess(f1, f2, capacity(prim, geo, c))
+    total = 0.0
+    for k in range(3):
+        total += push(r1, r2, geo.egeo, geo.cell_edges[c, k], geo.cell_edge_side[c, k])
+    return r1, r2, total
+
+
+@per_item
+def holds_with_loads(prim, geo, par, buf, held, c):
+    """True if the held cell c still holds with the loads of its leaning neighbours
+    added, each the share of its excess that pushes through their shared edge."""
+    f1 = 0.0
+    f2 = 0.0
+    loaded = False
+    for k in range(3):
+        e = geo.cell_edges[c, k]
+        if e >= geo.n_interior:
+            continue
+        side = 1 - geo.cell_edge_side[c, k]  # the neighbour's side of the edge
+        o = geo.edge_cells[e, side]
+        if held[o] != LEANS:
+            continue
+        r1, r2, total = leaning_load(prim, geo, par, buf, o)
+        if total <= 0.0:
+            continue
+        if not loaded:
+            f1, f2 = weighed_force(prim, geo, par, buf, c)
+            loaded = True
+        l1, l2 = load_into(r1, r2, push(r1, r2, geo.egeo, e, side) / total, geo.egeo, e, side)
+        f1 += l1
+        f2 += l2
+    return not loaded or math.hypot(f1, f2) <= capacity(prim, geo, c)
+
+
+@per_item
+def supported(prim, geo, par, buf, support, c):
+    """True if the leaning cell c is supported: every edge its excess load pushes through
+    is a wall or leads to a held neighbour that holds with its loads (``support``); a
+    hemmed-in cell also needs every neighbour held so."""
+    r1, r2, total = leaning_load(prim, geo, par, buf, c)
+    moving = prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0
+    if not moving and total <= 0.0:
+        return False  # round-off above the capacity with no direction to push: not held
+    for k in range(3):
+        e = geo.cell_edges[c, k]
+        side = geo.cell_edge_side[c, k]
+        if not moving and push(r1, r2, geo.egeo, e, side) <= 0.0:
+            continue
+        if e >= geo.n_wall_end:
+            return False  # an open or inflow edge takes no load
+        if e >= geo.n_interior:
+            continue  # a wall takes what pushes into it
+        if support[geo.edge_cells[e, 1 - side]] != 1:
+            return False
+    return True
 
 
 @per_item
@@ -180,11 +325,12 @@ def reconstructed_all(prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, 
 
 
 @per_item
-def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side):
+def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side, kg):
     """The fluctuation of edge e into the resting cell on ``side`` (its frame) with the
     edge states h_e = h: the gravity of its half cell, h (Phi_e - Phi_c), plus, towards a
     wet neighbour, its share (:func:`rest_fluctuation`'s) of the jump of the centroid
-    pressures kg h^2 / 2; against a wall or a dry neighbour the pressure reflects itself."""
+    pressures kg h^2 / 2, with ``kg`` [m/s^2] the cell's own pressure coefficient; against
+    a wall or a dry neighbour the pressure reflects itself."""
     c = edge_cells[e, side]
     h = prim[c, P_H]
     z = h * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))  # along the outward normal
@@ -197,8 +343,48 @@ def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side):
             share = friction_share(prim, edge_cells, e, side)
             hl = prim[left, P_H]
             hr = prim[right, P_H]
-            z += share * 0.5 * (prim[right, P_KG] * hr * hr - prim[left, P_KG] * hl * hl)
+            kgl = kg if side == 0 else prim[left, P_KG]
+            kgr = kg if side == 1 else prim[right, P_KG]
+            z += share * 0.5 * (kgr * hr * hr - kgl * hl * hl)
     z *= egeo[e, E_LEN]  # per unit length -> the edge's, as eflux stores it
+    if side == 0:
+        return from_edge(z, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
+    return from_edge(z, 0.0, egeo[e, E_NR1], egeo[e, E_NR2])
+
+
+@per_item
+def static_fluctuation(prim, cgeo, egeo, edge_cells, par, buf, e, side, kg):
+    """The fluctuation of interior edge e between two wet cells into the cell on ``side``
+    (its frame) as the rest test would weigh it with both cells at rest: from the edge
+    states the edge pass takes (order 1 the balanced ones, order 2 the reconstructed ones
+    where it uses them), the cell's own edge pressure against its centroid's and the
+    gravity of its half cell, kg (h_e^2 - h^2) / 2 + s_c along its outward normal, plus
+    its share (:func:`friction_share`) of the jump of the edge pressures kg h_e^2 / 2;
+    ``kg`` [m/s^2] is the cell's own pressure coefficient. With h_e = h it is
+    :func:`flat_fluctuation`."""
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
+    recon = buf.recon
+    if not par.second:
+        hle, _, _, _, sl, hre, _, _, _, sr = balanced_states(e, prim, cgeo, egeo, edge_cells, buf.balance)
+    elif prim[left, P_H] > par.h_dry and prim[right, P_H] > par.h_dry and admissible(e, recon):
+        hle, _, _, _, sl, hre, _, _, _, sr = reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, 1.0)
+    else:  # the edge is first order: h_e = h
+        hle = prim[left, P_H]
+        hre = prim[right, P_H]
+        sl = half_cell_source(left, e, hle, hle, cgeo, egeo, 1.0)
+        sr = half_cell_source(right, e, hre, hre, cgeo, egeo, 1.0)
+    kgl = kg if side == 0 else prim[left, P_KG]
+    kgr = kg if side == 1 else prim[right, P_KG]
+    jump = 0.5 * (kgr * hre * hre - kgl * hle * hle)
+    share = friction_share(prim, edge_cells, e, side)
+    if side == 0:
+        h = prim[left, P_H]
+        z = 0.5 * kgl * (hle * hle - h * h) + sl + share * jump
+    else:
+        h = prim[right, P_H]
+        z = 0.5 * kgr * (h * h - hre * hre) - sr + share * jump
+    z *= egeo[e, E_LEN]
     if side == 0:
         return from_edge(z, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
     return from_edge(z, 0.0, egeo[e, E_NR1], egeo[e, E_NR2])
@@ -235,10 +421,10 @@ def release_pass(prim, geo, buf, held, quiet):
     """Apply the rest test's outcome to the edges (the cell pass zeroes the momentum of
     the held cells).
 
-    On a resting edge with a held side no mass or pore flux crosses (a held deposit does
-    not creep); where each side is held or dry, the edge carries nothing at all, not even
-    a wave speed, so a body at rest does not limit the time step. Boundary edges of held
-    cells carry nothing either."""
+    On an interior edge with a held side whose other side is held or at rest, no mass or
+    pore flux crosses (a held deposit does not creep); where each side is held or dry,
+    the edge carries nothing at all, not even a wave speed, so a body at rest does not
+    limit the time step. Boundary edges of held cells carry nothing either."""
     edge_cells, n_interior, eflux, rate = geo.edge_cells, geo.n_interior, buf.eflux, buf.rate
     n_edge = edge_cells.shape[0]
     for b in prange(n_blocks(n_edge)):
@@ -246,18 +432,26 @@ def release_pass(prim, geo, buf, held, quiet):
         for e in range(start, stop):
             left = edge_cells[e, 0]
             if e >= n_interior:
-                if held[left] == 1:
+                if held[left] == HELD:
                     zero_edge(eflux, rate, e)
                 continue
-            if quiet_edge(quiet, edge_cells, e) or not is_resting_edge(prim, edge_cells, n_interior, e):
+            if quiet_edge(quiet, edge_cells, e):
                 continue
             right = edge_cells[e, 1]
-            if held[left] != 1 and held[right] != 1:
+            if held[left] != HELD and held[right] != HELD:
                 continue
-            if (held[left] == 1 or prim[left, P_H] <= H_EPS) and (
-                held[right] == 1 or prim[right, P_H] <= H_EPS
+            if not (still(prim, held, left) and still(prim, held, right)):
+                continue
+            if (held[left] == HELD or prim[left, P_H] <= H_EPS) and (
+                held[right] == HELD or prim[right, P_H] <= H_EPS
             ):
                 zero_edge(eflux, rate, e)
             else:
                 eflux[e, F_MASS] = 0.0
                 eflux[e, F_PORE] = 0.0
+
+
+@per_item
+def still(prim, held, c):
+    """True if cell c is held or at rest (velocity exactly 0)."""
+    return held[c] == HELD or (prim[c, P_U1] == 0.0 and prim[c, P_U2] == 0.0)
