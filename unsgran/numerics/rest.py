@@ -4,7 +4,7 @@ wave-propagation scheme.
 The edge pass computes every edge as in motion (its fluctuations carry the pressure,
 gravity and bed forces, :mod:`unsgran.numerics.edge_flux`). Static friction then acts on
 the cells at rest (velocity exactly 0) as a whole: the force of all its edges, summed as
-a vector, is weighed against its static friction capacity tau_s A (:func:`rest_held`).
+a vector, is weighed against its static friction capacity tau_s A (:func:`rest_state`).
 
 - A held cell keeps zero momentum (the cell pass sets it), and no mass crosses its
   resting edges: the friction balances the force, so a deposit below its angle of
@@ -185,9 +185,9 @@ def weighed_force(prim, geo, par, buf, c):
     (:func:`flat_fluctuation`), with the edge state h_e = h on every edge that is not
     moving, so that only the gravity of its half cells and the shared pressure jumps
     between the centroids act. A hemmed-in cell is weighed as if it were at rest
-    (:func:`static_fluctuation`), with the pressure coefficient of no deformation. Walls take the part
-    of the force that pushes into them (their reaction is whatever holds the material
-    back)."""
+    (:func:`static_fluctuation`), with the pressure coefficient of no deformation. Walls
+    take the part of the force that pushes into them (their reaction is whatever holds
+    the material back)."""
     cgeo, egeo, edge_cells = geo.cgeo, geo.egeo, geo.edge_cells
     cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
     n_interior = geo.n_interior

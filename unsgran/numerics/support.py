@@ -18,8 +18,9 @@ that still holds with its own force plus the loads of every cell it supports
 (:func:`load_into`, rotated into the neighbour's frame). Walls take what pushes into
 them before the excess is formed; an open edge, a dry neighbour or a neighbour that is
 not held cannot take any. A body on a slope steeper than its friction angle has no held
-cell to lean on and is released whole, as before; a cell that leans on a deposit that
-can take its load is held with it.
+cell to lean on and is released whole; a cell that leans on a deposit that can take
+its load is held with it. The support reaches one ring of cells: a cell leans only on
+cells its own friction holds.
 """
 
 from __future__ import annotations
