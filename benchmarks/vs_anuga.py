@@ -79,7 +79,7 @@ CONFIGS = {
     "anuga-DE0": ("anuga", "DE0"),
 }
 PAIRS = (("order 1", "unsgran-o1", "anuga-DE0-beta0"), ("order 2", "unsgran-o2", "anuga-DE0"))
-TARGETS = {"order 1": 3.0, "order 2": 1.5}  # issue 7: unsgran / ANUGA throughput
+TARGETS = {"order 1": 4.0, "order 2": 1.5}  # issue 23: unsgran / ANUGA throughput, same mesh and threads
 
 
 # -- the shared mesh ------------------------------------------------------------------------
