@@ -297,7 +297,7 @@ class Stepper:
         """Weigh the resting cells' forces against their static friction and apply the
         outcome (see :mod:`unsgran.numerics.rest`); the cell pass then holds the held ones."""
         k, w = self.kernels, self.work
-        k.rest_pass(prim, self.geo, self.par, self.buf, w.held, w.mark, self.skip)
+        k.rest_pass(prim, self.geo, self.par, self.buf, w.held, w.mark, w.lean, self.skip)
         k.release_pass(prim, self.geo, self.buf, w.held, self.skip)
         self.held_arg = w.held
 

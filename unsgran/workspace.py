@@ -35,6 +35,7 @@ class Workspace:
     q2: np.ndarray
     touched: np.ndarray
     held: np.ndarray
+    lean: np.ndarray
     mark: np.ndarray
     quiet: np.ndarray
     balance: np.ndarray
@@ -58,6 +59,8 @@ class Workspace:
         held : resting cells their static friction holds (rest pass); mark : scratch of
             the active set, with held; quiet : steps each cell has been quiet (empty among
             empty neighbours), uint8.
+        lean : (n_cell, 3) the rest pass's scratch: a leaning cell's excess load and how
+            much of it pushes through its edges (:mod:`unsgran.numerics.support`).
         balance : (n_cell,) the hydrostatic fraction alpha of each cell (wave propagation).
         recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at order 1).
         no_peaks, no_held, no_skip, no_prim : the empty arrays passed where a pass records
@@ -72,6 +75,7 @@ class Workspace:
             q2=np.zeros((n2, L.N_STATE)),
             touched=np.zeros(min(touched_start, touched_cap(n_cell)), dtype=np.int64),
             held=np.zeros(n_cell, dtype=np.uint8),
+            lean=np.zeros((n_cell, 3)),
             mark=np.zeros(n_cell, dtype=np.uint8),
             quiet=np.zeros(n_cell, dtype=np.uint8),
             balance=np.ones(n_cell),

@@ -107,48 +107,60 @@ FREE, HELD, LEANS = 0, 1, 2
 
 
 @njit(cache=True, parallel=True)
-def rest_pass(prim, geo, par, buf, held, support, quiet):
+def rest_pass(prim, geo, par, buf, held, support, lean, quiet):
     """Which cells their static friction holds (``held`` (n_cell,) uint8: 1 held, 0 not);
     quiet cells are skipped (:mod:`unsgran.numerics.active`). ``support`` (n_cell,) uint8
-    is scratch. ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`.
+    and ``lean`` (n_cell, 3) are scratch. ``geo``, ``par``, ``buf``:
+    :mod:`unsgran.numerics.args`.
 
     Three sweeps over the cells, each reading only what the sweep before wrote: each
-    cell's own weighing (:func:`rest_state`); which held cells also hold the loads of the
-    cells leaning on them (:func:`holds_with_loads`); and which leaning cells are
-    supported (:func:`supported`)."""
+    cell's own weighing (:func:`rest_state`), which stores a leaning cell's excess load
+    and its push through its edges in ``lean`` (:func:`leaning_load`); which held cells
+    also hold the loads of the cells leaning on them (:func:`holds_with_loads`); and
+    which leaning cells are supported (:func:`supported`). Where no cell leans, the
+    weighing is all there is."""
     n_cell = prim.shape[0]
+    n_leaning = 0
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
             if not is_quiet(quiet, c):
-                held[c] = rest_state(prim, geo, par, buf, c)
+                state, f1, f2 = rest_state(prim, geo, par, buf, c)
+                held[c] = state
+                if state == LEANS:
+                    lean[c, 0], lean[c, 1], lean[c, 2] = leaning_load(prim, geo, f1, f2, c)
+                    n_leaning += 1
+    if n_leaning == 0:
+        return
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
             if not is_quiet(quiet, c):
-                support[c] = 1 if held[c] == HELD and holds_with_loads(prim, geo, par, buf, held, c) else 0
+                holds = held[c] == HELD and holds_with_loads(prim, geo, par, buf, held, lean, c)
+                support[c] = 1 if holds else 0
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         for c in range(start, stop):
             if not is_quiet(quiet, c) and held[c] == LEANS:
-                held[c] = HELD if supported(prim, geo, par, buf, support, c) else FREE
+                held[c] = HELD if supported(prim, geo, support, lean, c) else FREE
 
 
 @per_item
 def rest_state(prim, geo, par, buf, c):
-    """HELD if cell c is wet, at rest (velocity exactly 0) and its static friction holds
-    the force of its edges (:func:`weighed_force`) by itself: at most tau_s A, its static
-    friction capacity. LEANS if it is wet and at rest but not held by itself, or moving
-    but hemmed in (:func:`hemmed_in`). FREE otherwise."""
+    """(state, f1, f2): HELD if cell c is wet, at rest (velocity exactly 0) and its static
+    friction holds the force (f1, f2) of its edges (:func:`weighed_force`) by itself: at
+    most tau_s A, its static friction capacity. LEANS if it is wet and at rest but not
+    held by itself, or moving but hemmed in (:func:`hemmed_in`). FREE otherwise (with no
+    force weighed: 0, 0)."""
     if prim[c, P_H] <= H_EPS:
-        return FREE
+        return FREE, 0.0, 0.0
     at_rest = prim[c, P_U1] == 0.0 and prim[c, P_U2] == 0.0
     if not at_rest and not hemmed_in(prim, geo, c):
-        return FREE
+        return FREE, 0.0, 0.0
     f1, f2 = weighed_force(prim, geo, par, buf, c)
     if at_rest and math.hypot(f1, f2) <= capacity(prim, geo, c):  # hypot: no overflow of the squares
-        return HELD
-    return LEANS
+        return HELD, f1, f2
+    return LEANS, f1, f2
 
 
 @per_item
@@ -244,10 +256,10 @@ def against_walls(f1, f2, geo, c):
 
 
 @per_item
-def leaning_load(prim, geo, par, buf, c):
-    """The excess load (r1, r2) [m^3/s^2] of the leaning cell c, and the sum over its edges
-    of how much it pushes through them (:func:`unsgran.numerics.support.push`)."""
-    f1, f2 = weighed_force(prim, geo, par, buf, c)
+def leaning_load(prim, geo, f1, f2, c):
+    """The excess load (r1, r2) [m^3/s^2] of the leaning cell c under its weighed force
+    (f1, f2), and the sum over its edges of how much it pushes through them
+    (:func:`unsgran.numerics.support.push`)."""
     r1, r2 = excess(f1, f2, capacity(prim, geo, c))
     total = 0.0
     for k in range(3):
@@ -256,9 +268,10 @@ def leaning_load(prim, geo, par, buf, c):
 
 
 @per_item
-def holds_with_loads(prim, geo, par, buf, held, c):
+def holds_with_loads(prim, geo, par, buf, held, lean, c):
     """True if the held cell c still holds with the loads of its leaning neighbours
-    added, each the share of its excess that pushes through their shared edge."""
+    added, each the share of its excess that pushes through their shared edge (``lean``:
+    what :func:`leaning_load` gave each leaning cell)."""
     f1 = 0.0
     f2 = 0.0
     loaded = False
@@ -268,28 +281,28 @@ def holds_with_loads(prim, geo, par, buf, held, c):
             continue
         side = 1 - geo.cell_edge_side[c, k]  # the neighbour's side of the edge
         o = geo.edge_cells[e, side]
-        if held[o] != LEANS:
+        if held[o] != LEANS or lean[o, 2] <= 0.0:
             continue
-        r1, r2, total = leaning_load(prim, geo, par, buf, o)
-        if total <= 0.0:
-            continue
+        r1 = lean[o, 0]
+        r2 = lean[o, 1]
         if not loaded:
             f1, f2 = weighed_force(prim, geo, par, buf, c)
             loaded = True
-        l1, l2 = load_into(r1, r2, push(r1, r2, geo.egeo, e, side) / total, geo.egeo, e, side)
+        l1, l2 = load_into(r1, r2, push(r1, r2, geo.egeo, e, side) / lean[o, 2], geo.egeo, e, side)
         f1 += l1
         f2 += l2
     return not loaded or math.hypot(f1, f2) <= capacity(prim, geo, c)
 
 
 @per_item
-def supported(prim, geo, par, buf, support, c):
-    """True if the leaning cell c is supported: every edge its excess load pushes through
-    is a wall or leads to a held neighbour that holds with its loads (``support``); a
-    hemmed-in cell also needs every neighbour held so."""
-    r1, r2, total = leaning_load(prim, geo, par, buf, c)
+def supported(prim, geo, support, lean, c):
+    """True if the leaning cell c is supported: every edge its excess load (``lean``)
+    pushes through is a wall or leads to a held neighbour that holds with its loads
+    (``support``); a hemmed-in cell also needs every neighbour held so."""
+    r1 = lean[c, 0]
+    r2 = lean[c, 1]
     moving = prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0
-    if not moving and total <= 0.0:
+    if not moving and lean[c, 2] <= 0.0:
         return False  # round-off above the capacity with no direction to push: not held
     for k in range(3):
         e = geo.cell_edges[c, k]
