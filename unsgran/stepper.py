@@ -65,7 +65,6 @@ class Stepper:
         self.cgeo = cell_geometry(mesh, normal, edges.length, model.gravity, model.switches.curvature)
         n = mesh.n_cell
         self.second = numerics.order == 2
-        self.work = Workspace.allocate(n, mesh.topology.n_edge, self.second, touched_start)
         self.rgeo = (
             reconstruction_geometry(mesh, model.gravity, edges) if self.second else np.zeros((1, 3, L.N_RGEO))
         )
@@ -76,6 +75,7 @@ class Stepper:
         # static friction is weighed at rest (rest_pass) where the material has any
         rheology = model.material.basal_rheology() if model.switches.basal_friction else None
         self.hold = self.folds and rheology is not None and rheology.static_friction() > 0.0
+        self.work = Workspace.allocate(n, mesh.topology.n_edge, self.second, self.hold, touched_start)
         # cells the passes do not skip (see unsgran.numerics.active), and what they get:
         # the quiet counts, or no_skip when nothing is quiet
         self.n_active = n

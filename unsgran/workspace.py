@@ -47,7 +47,12 @@ class Workspace:
 
     @classmethod
     def allocate(
-        cls, n_cell: int, n_edge: int, second_order: bool, touched_start: int = TOUCHED_START
+        cls,
+        n_cell: int,
+        n_edge: int,
+        second_order: bool,
+        holds: bool = True,
+        touched_start: int = TOUCHED_START,
     ) -> Workspace:
         """The arrays of a run on ``n_cell`` cells and ``n_edge`` edges.
 
@@ -60,7 +65,9 @@ class Workspace:
             the active set, with held; quiet : steps each cell has been quiet (empty among
             empty neighbours), uint8.
         lean : (n_cell, 3) the rest pass's scratch: a leaning cell's excess load and how
-            much of it pushes through its edges (:mod:`unsgran.numerics.support`).
+            much of it pushes through its edges (:mod:`unsgran.numerics.support`); a
+            placeholder row where nothing is weighed at rest (``holds`` false: no static
+            friction, or the fractional-step scheme).
         balance : (n_cell,) the hydrostatic fraction alpha of each cell (wave propagation).
         recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at order 1).
         no_peaks, no_held, no_skip, no_prim : the empty arrays passed where a pass records
@@ -75,7 +82,7 @@ class Workspace:
             q2=np.zeros((n2, L.N_STATE)),
             touched=np.zeros(min(touched_start, touched_cap(n_cell)), dtype=np.int64),
             held=np.zeros(n_cell, dtype=np.uint8),
-            lean=np.zeros((n_cell, 3)),
+            lean=np.zeros((n_cell if holds else 1, 3)),
             mark=np.zeros(n_cell, dtype=np.uint8),
             quiet=np.zeros(n_cell, dtype=np.uint8),
             balance=np.ones(n_cell),
