@@ -71,7 +71,6 @@ from unsgran.numerics.edge_flux import (
     balanced_states,
     cell_potential,
     edge_potential,
-    half_cell_source,
     reconstructed_states,
 )
 from unsgran.numerics.frame import from_edge, zero_edge
@@ -80,13 +79,14 @@ from unsgran.numerics.support import excess, load_into, push
 
 
 @per_item
+def at_rest(prim, c):
+    """True if cell c's velocity is exactly 0."""
+    return prim[c, P_U1] == 0.0 and prim[c, P_U2] == 0.0
+
+
+@per_item
 def both_at_rest(prim, left, right):
-    return (
-        prim[left, P_U1] == 0.0
-        and prim[left, P_U2] == 0.0
-        and prim[right, P_U1] == 0.0
-        and prim[right, P_U2] == 0.0
-    )
+    return at_rest(prim, left) and at_rest(prim, right)
 
 
 @per_item
@@ -154,11 +154,11 @@ def rest_state(prim, geo, par, buf, c):
     force weighed: 0, 0)."""
     if prim[c, P_H] <= H_EPS:
         return FREE, 0.0, 0.0
-    at_rest = prim[c, P_U1] == 0.0 and prim[c, P_U2] == 0.0
-    if not at_rest and not hemmed_in(prim, geo, c):
+    still = at_rest(prim, c)
+    if not still and not hemmed_in(prim, geo, c):
         return FREE, 0.0, 0.0
     f1, f2 = weighed_force(prim, geo, par, buf, c)
-    if at_rest and math.hypot(f1, f2) <= capacity(prim, geo, c):  # hypot: no overflow of the squares
+    if still and math.hypot(f1, f2) <= capacity(prim, geo, c):  # hypot: no overflow of the squares
         return HELD, f1, f2
     return LEANS, f1, f2
 
@@ -179,7 +179,7 @@ def hemmed_in(prim, geo, c):
             return False  # an open or inflow edge: the material can leave
         if e < geo.n_interior:
             o = geo.edge_cells[e, 1 - geo.cell_edge_side[c, k]]
-            if prim[o, P_H] <= H_EPS or prim[o, P_U1] != 0.0 or prim[o, P_U2] != 0.0:
+            if prim[o, P_H] <= H_EPS or not at_rest(prim, o):
                 return False
     return True
 
@@ -209,7 +209,7 @@ def weighed_force(prim, geo, par, buf, c):
     flat = par.second and not reconstructed_all(
         prim, edge_cells, cell_edges, cell_edge_side, geo.n_wall_end, par.h_dry, buf.recon, c
     )
-    if prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0:
+    if not at_rest(prim, c):
         kg = pressure_coefficient(prim, cgeo, par.epress, c, 0.0)
         for k in range(3):
             e = cell_edges[c, k]
@@ -217,7 +217,7 @@ def weighed_force(prim, geo, par, buf, c):
             if flat or e >= n_interior:
                 g1, g2 = flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side, kg)
             else:
-                g1, g2 = static_fluctuation(prim, cgeo, egeo, edge_cells, par, buf, e, side, kg)
+                g1, g2 = static_fluctuation(prim, geo, par, buf, e, side, kg)
             f1 -= g1
             f2 -= g2
         return against_walls(f1, f2, geo, c)
@@ -301,7 +301,7 @@ def supported(prim, geo, support, lean, c):
     (``support``); a hemmed-in cell also needs every neighbour held so."""
     r1 = lean[c, 0]
     r2 = lean[c, 1]
-    moving = prim[c, P_U1] != 0.0 or prim[c, P_U2] != 0.0
+    moving = not at_rest(prim, c)
     if not moving and lean[c, 2] <= 0.0:
         return False  # round-off above the capacity with no direction to push: not held
     for k in range(3):
@@ -341,62 +341,65 @@ def reconstructed_all(prim, edge_cells, cell_edges, cell_edge_side, n_wall_end, 
 def flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side, kg):
     """The fluctuation of edge e into the resting cell on ``side`` (its frame) with the
     edge states h_e = h: the gravity of its half cell, h (Phi_e - Phi_c), plus, towards a
-    wet neighbour, its share (:func:`rest_fluctuation`'s) of the jump of the centroid
-    pressures kg h^2 / 2, with ``kg`` [m/s^2] the cell's own pressure coefficient; against
-    a wall or a dry neighbour the pressure reflects itself."""
+    wet neighbour, its share of the jump of the centroid pressures kg h^2 / 2
+    (:func:`resting_fluctuation`), with ``kg`` [m/s^2] the cell's own pressure
+    coefficient; against a wall or a dry neighbour the pressure reflects itself."""
     c = edge_cells[e, side]
-    h = prim[c, P_H]
-    z = h * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))  # along the outward normal
-    if side == 1:
-        z = -z  # along the edge's normal, left -> right
+    source = prim[c, P_H] * (edge_potential(cgeo, egeo, c, e) - cell_potential(cgeo, c))
     if e < n_interior:
-        left = edge_cells[e, 0]
-        right = edge_cells[e, 1]
-        if prim[left, P_H] > H_EPS and prim[right, P_H] > H_EPS:
-            share = friction_share(prim, edge_cells, e, side)
-            hl = prim[left, P_H]
-            hr = prim[right, P_H]
-            kgl = kg if side == 0 else prim[left, P_KG]
-            kgr = kg if side == 1 else prim[right, P_KG]
-            z += share * 0.5 * (kgr * hr * hr - kgl * hl * hl)
-    z *= egeo[e, E_LEN]  # per unit length -> the edge's, as eflux stores it
-    if side == 0:
-        return from_edge(z, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
-    return from_edge(z, 0.0, egeo[e, E_NR1], egeo[e, E_NR2])
+        hl = prim[edge_cells[e, 0], P_H]
+        hr = prim[edge_cells[e, 1], P_H]
+        if hl > H_EPS and hr > H_EPS:
+            return resting_fluctuation(prim, egeo, edge_cells, e, side, kg, hl, hr, source)
+    return edge_force(egeo, e, side, source if side == 0 else -source)
 
 
 @per_item
-def static_fluctuation(prim, cgeo, egeo, edge_cells, par, buf, e, side, kg):
+def static_fluctuation(prim, geo, par, buf, e, side, kg):
     """The fluctuation of interior edge e between two wet cells into the cell on ``side``
     (its frame) as the rest test would weigh it with both cells at rest: from the edge
     states the edge pass takes (order 1 the balanced ones, order 2 the reconstructed ones
-    where it uses them), the cell's own edge pressure against its centroid's and the
-    gravity of its half cell, kg (h_e^2 - h^2) / 2 + s_c along its outward normal, plus
-    its share (:func:`friction_share`) of the jump of the edge pressures kg h_e^2 / 2;
-    ``kg`` [m/s^2] is the cell's own pressure coefficient. With h_e = h it is
-    :func:`flat_fluctuation`."""
+    where it uses them, else h_e = h: :func:`flat_fluctuation`), by
+    :func:`resting_fluctuation`; ``kg`` [m/s^2] is the cell's own pressure coefficient."""
+    cgeo, egeo, edge_cells, recon = geo.cgeo, geo.egeo, geo.edge_cells, buf.recon
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
-    recon = buf.recon
     if not par.second:
         hle, _, _, _, sl, hre, _, _, _, sr = balanced_states(e, prim, cgeo, egeo, edge_cells, buf.balance)
     elif prim[left, P_H] > par.h_dry and prim[right, P_H] > par.h_dry and admissible(e, recon):
         hle, _, _, _, sl, hre, _, _, _, sr = reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, 1.0)
-    else:  # the edge is first order: h_e = h
-        hle = prim[left, P_H]
-        hre = prim[right, P_H]
-        sl = half_cell_source(left, e, hle, hle, cgeo, egeo, 1.0)
-        sr = half_cell_source(right, e, hre, hre, cgeo, egeo, 1.0)
+    else:  # the edge is first order
+        return flat_fluctuation(prim, cgeo, egeo, edge_cells, geo.n_interior, e, side, kg)
+    return resting_fluctuation(prim, egeo, edge_cells, e, side, kg, hle, hre, sl if side == 0 else sr)
+
+
+@per_item
+def resting_fluctuation(prim, egeo, edge_cells, e, side, kg, hle, hre, source):
+    """The fluctuation of interior edge e between two wet resting cells into the cell on
+    ``side`` (its frame), from the edge states hle, hre [m] of the two sides: the cell's
+    own edge pressure against its centroid's and the gravity of its half cell,
+    kg (h_e^2 - h^2) / 2 + s_c along its outward normal (``source`` = s_c [m^3/s^2]), plus
+    its share (:func:`friction_share`) of the jump of the edge pressures kg h_e^2 / 2;
+    ``kg`` [m/s^2] is the cell's own pressure coefficient, the other side's its own."""
+    left = edge_cells[e, 0]
+    right = edge_cells[e, 1]
     kgl = kg if side == 0 else prim[left, P_KG]
     kgr = kg if side == 1 else prim[right, P_KG]
     jump = 0.5 * (kgr * hre * hre - kgl * hle * hle)
     share = friction_share(prim, edge_cells, e, side)
     if side == 0:
         h = prim[left, P_H]
-        z = 0.5 * kgl * (hle * hle - h * h) + sl + share * jump
+        z = 0.5 * kgl * (hle * hle - h * h) + source + share * jump
     else:
         h = prim[right, P_H]
-        z = 0.5 * kgr * (h * h - hre * hre) - sr + share * jump
+        z = 0.5 * kgr * (h * h - hre * hre) - source + share * jump
+    return edge_force(egeo, e, side, z)
+
+
+@per_item
+def edge_force(egeo, e, side, z):
+    """A normal fluctuation z [m^3/s^2 per m] along edge e's normal (left -> right) times
+    the edge's length, as eflux stores it, in the frame of the cell on ``side``."""
     z *= egeo[e, E_LEN]
     if side == 0:
         return from_edge(z, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
@@ -467,4 +470,4 @@ def release_pass(prim, geo, buf, held, quiet):
 @per_item
 def still(prim, held, c):
     """True if cell c is held or at rest (velocity exactly 0)."""
-    return held[c] == HELD or (prim[c, P_U1] == 0.0 and prim[c, P_U2] == 0.0)
+    return held[c] == HELD or at_rest(prim, c)
