@@ -136,6 +136,28 @@ def simulation(
     )
 
 
+def earth_pressure_laws(blend_rate: float) -> list:
+    """The earth-pressure laws an at-rest or release test runs with, as pytest parameters
+    (earth_pressure, earth_pressure_rate): hydrostatic, Savage-Hutter with the sharp
+    active/passive switch, and Savage-Hutter blended at ``blend_rate`` [1/s]."""
+    return [
+        pytest.param("hydrostatic", 0.0, id="hydrostatic"),
+        pytest.param("savage-hutter", 0.0, id="savage-hutter-sharp"),
+        pytest.param("savage-hutter", blend_rate, id="savage-hutter-rate"),
+    ]
+
+
+def sh_simulation(
+    mesh: Mesh, earth_pressure: str, rate: float, phi_bed_deg: float, order: int = 1
+) -> Simulation:
+    """A Simulation (wave propagation, no boundaries given) with a Savage-Hutter material,
+    phi_int = 35 deg and the given earth-pressure law and blend rate [1/s], g = 9.81."""
+    material = SavageHutter(
+        phi_bed_deg=phi_bed_deg, phi_int_deg=35.0, earth_pressure=earth_pressure, earth_pressure_rate=rate
+    )
+    return Simulation(mesh, Model(material, gravity=G), Numerics(order=order), {})
+
+
 def centre_of_mass(mesh: Mesh, h: np.ndarray, coordinate: np.ndarray) -> float:
     """Volume-weighted mean of a per-cell coordinate."""
     w = h * mesh.cell_area

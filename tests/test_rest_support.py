@@ -12,26 +12,14 @@ import math
 
 import numpy as np
 import pytest
-from conftest import G
+from conftest import earth_pressure_laws, sh_simulation
 
 from unsgran.geometry import rectangle, structured_rectangle
 from unsgran.layout import HU, HV, P_U1, P_U2, H
 from unsgran.mesh import build_mesh
-from unsgran.physics.model import Model, SavageHutter
-from unsgran.solver import Numerics, Simulation
 
-EARTH_PRESSURES = [
-    pytest.param("hydrostatic", 0.0, id="hydrostatic"),
-    pytest.param("savage-hutter", 0.0, id="savage-hutter-sharp"),
-    pytest.param("savage-hutter", 100.0, id="savage-hutter-rate"),
-]
-
-
-def granular(mesh, earth_pressure: str, rate: float, order: int, phi_bed_deg: float = 30.0) -> Simulation:
-    material = SavageHutter(
-        phi_bed_deg=phi_bed_deg, phi_int_deg=35.0, earth_pressure=earth_pressure, earth_pressure_rate=rate
-    )
-    return Simulation(mesh, Model(material, gravity=G), Numerics(order=order), {})
+EARTH_PRESSURES = earth_pressure_laws(100.0)  # the blend rate of the paper cases
+PHI_BED = 30.0
 
 
 def moving(sim) -> np.ndarray:
@@ -52,7 +40,7 @@ def test_a_cell_set_moving_inside_a_held_pile_stops_at_once(earth_pressure, rate
     c = mesh.cell_centroid
     r = np.hypot(c[:, 0] / math.cos(theta) - 0.6, c[:, 1] - 0.5)
     h0 = np.clip(0.04 - 0.1 * (r - 0.15), 0.0, 0.04)
-    sim = granular(mesh, earth_pressure, rate, order)
+    sim = sh_simulation(mesh, earth_pressure, rate, PHI_BED, order)
     down = np.array([math.cos(theta), 0.0, -math.sin(theta)])
     sim.set_state(h0, sliding(mesh, int(np.argmin(r)), down))
     assert moving(sim).sum() == 1
@@ -68,7 +56,7 @@ def test_a_cell_set_moving_inside_a_held_pile_stops_at_once(earth_pressure, rate
     outward = np.array([c[margin, 0] / math.cos(theta) - 0.6, c[margin, 1] - 0.5, 0.0])
     outward[2] = -outward[0] * math.sin(theta)
     outward[0] *= math.cos(theta)
-    control = granular(mesh, earth_pressure, rate, order)
+    control = sh_simulation(mesh, earth_pressure, rate, PHI_BED, order)
     control.set_state(h0, sliding(mesh, margin, outward))
     control.step(1.0)
     assert not np.array_equal(control.q[:, H], h0)
@@ -129,7 +117,7 @@ def test_a_cell_its_friction_cannot_hold_leans_on_the_held_cells_below_it(earth_
         if gentle[a] != gentle[b]:
             border[a if not gentle[a] else b] = True
     assert border.sum() >= 14
-    sim = granular(mesh, earth_pressure, rate, order)
+    sim = sh_simulation(mesh, earth_pressure, rate, PHI_BED, order)
     sim.set_state(np.full(mesh.n_cell, 0.01))
     sim.step(1.0)
     speed = np.hypot(sim.q[:, HU], sim.q[:, HV]) / sim.q[:, H]
@@ -138,7 +126,7 @@ def test_a_cell_its_friction_cannot_hold_leans_on_the_held_cells_below_it(earth_
     assert np.all(speed[away] > 0.0)
     assert np.all(speed[gentle & (x > 0.7)] == 0.0)
 
-    control = granular(kinked_plane(35.0, 33.0, 0.6), earth_pressure, rate, order)
+    control = sh_simulation(kinked_plane(35.0, 33.0, 0.6), earth_pressure, rate, PHI_BED, order)
     control.set_state(np.full(mesh.n_cell, 0.01))
     control.step(1.0)
     assert np.all(np.hypot(control.q[border, HU], control.q[border, HV]) > 0.0)

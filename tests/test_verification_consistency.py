@@ -21,14 +21,12 @@ import math
 
 import numpy as np
 import pytest
-from conftest import G, simulation
+from conftest import G, earth_pressure_laws, sh_simulation, simulation
 
 from unsgran.geometry import rectangle, structured_rectangle
 from unsgran.layout import C_AREA, C_GT1, C_GT2, F_ML1, F_ML2, F_MR1, F_MR2, HU, HV, P_U1, P_U2, H
 from unsgran.mesh import build_mesh
-from unsgran.physics.model import Model, SavageHutter
 from unsgran.physics.sources import gravity_source
-from unsgran.solver import Numerics, Simulation
 
 SLOPE = 25.0
 KINDS = ["gmsh", "crossed", "turned"]
@@ -119,18 +117,7 @@ def test_a_released_uniform_layer_accelerates_exactly_and_stays_uniform(kind, or
     np.testing.assert_allclose(velocity @ down, speed[inner], rtol=1e-9)
 
 
-EARTH_PRESSURES = [
-    pytest.param("hydrostatic", 0.0, id="hydrostatic"),
-    pytest.param("savage-hutter", 0.0, id="savage-hutter-sharp"),
-    pytest.param("savage-hutter", 1.0, id="savage-hutter-rate"),
-]
-
-
-def sh_simulation(mesh, earth_pressure: str, rate: float, phi_bed_deg: float, order: int = 1) -> Simulation:
-    material = SavageHutter(
-        phi_bed_deg=phi_bed_deg, phi_int_deg=35.0, earth_pressure=earth_pressure, earth_pressure_rate=rate
-    )
-    return Simulation(mesh, Model(material, gravity=G), Numerics(order=order), {})
+EARTH_PRESSURES = earth_pressure_laws(1.0)
 
 
 @pytest.mark.parametrize(("earth_pressure", "rate"), EARTH_PRESSURES)
