@@ -7,9 +7,18 @@ import numpy as np
 # The thread count in compiled code as Numba's own parallel loops read it: an intrinsic
 # that calls the threading layer by symbol name. ``numba.get_num_threads`` there holds a
 # ctypes pointer, which turns off the on-disk cache of every pass that inlines it.
-from numba.np.ufunc.parallel import _iget_num_threads
+from numba.np.ufunc.parallel import _iget_num_threads, _launch_threads
 
 from unsgran.jit import per_item
+
+# The threading layer registers that symbol with the JIT linker when it starts. Numba starts
+# it when it compiles a parallel loop, which is after the loop's callees are compiled or
+# loaded; a ``block`` loaded from the on-disk cache is linked at once, and if no parallel
+# loop has started the layer yet, LLVM aborts the process ("Symbol not found:
+# get_num_threads"): a pass compiled afresh next to a cached ``block`` (a pass whose file
+# changed, a pass a run needs for the first time). So the layer starts here, before any
+# pass or callee that reads the thread count is compiled or loaded.
+_launch_threads()
 
 # Items (edges or cells) per block, and blocks per group.
 BLOCK = 256
