@@ -63,14 +63,16 @@ N_CGEO = 13
 ) = range(8)
 N_EGEO = 8
 
-# Second-order reconstruction geometry ``rgeo`` (n_cell, 3, 5), per local edge k of a cell:
+# Reconstruction geometry ``rgeo`` (n_cell, 3, 5) at order 2, per local edge k of a cell
+# (at order 1 with wave propagation only its first column, (n_cell, 3, 1): what the
+# hydrostatic fraction reads):
+#   R_PHI_NBR   potential Phi = g z + g_n b [m^2/s^2] of the neighbour across edge k
 #   R_C1, R_C2  least-squares weights: grad f = sum_k (R_C1, R_C2)_k (f_k - f_c), f_k the
 #               value across local edge k (the cell's own value across a boundary edge)
 #   R_D1, R_D2  offset of the edge midpoint from the centroid, in the cell frame [m]
-#   R_PHI_NBR   potential Phi = g z + g_n b [m^2/s^2] of the neighbour across edge k
 # (the potential of the edge midpoint, g z_e + g_n b_e with the cell's own g_n, comes from
 # egeo's E_PHI, E_B and cgeo's C_GN: the reconstruction reads those rows anyway)
-R_C1, R_C2, R_D1, R_D2, R_PHI_NBR = 0, 1, 2, 3, 4
+R_PHI_NBR, R_C1, R_C2, R_D1, R_D2 = 0, 1, 2, 3, 4
 N_RGEO = 5
 # Reconstructed edge-midpoint states ``recon`` (n_edge, 2, 4) of the second-order scheme,
 # written by the prepare pass for side 0 (the edge's left cell) and 1 (its right cell),

@@ -93,7 +93,9 @@ class Simulation:
     cell_edge_side = _of("stepper", "cell_edge_side", "(n_cell, 3) the side (0, 1) of each cell's edges.")
     n_interior = _of("stepper", "n_interior", "Interior edges: the solver's edges [0, n_interior).")
     n_wall_end = _of("stepper", "n_wall_end", "End of the wall edges; the open ones follow.")
-    rgeo = _of("stepper", "rgeo", "(n_edge, 3, N_RGEO) the order-2 reconstruction geometry.")
+    rgeo = _of(
+        "stepper", "rgeo", "(n_cell, 3, N_RGEO) the order-2 reconstruction geometry (order 1: R_PHI_NBR)."
+    )
     edge_perm = _of("stepper", "edge_perm", "(n_edge,) the mesh's index of each solver edge.")
     n_active = _of("stepper", "n_active", "Cells the passes of the last step did not skip.")
     eflux = _of("work", "eflux", "(n_edge, N_EFLUX) the last edge passes' results.")

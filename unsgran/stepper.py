@@ -19,7 +19,7 @@ from unsgran import layout as L
 from unsgran.boundary_kinds import BOUNDARY_KINDS, INFLOW
 from unsgran.inflow import InflowEdges, hydrographs
 from unsgran.mesh import Mesh
-from unsgran.mesh.reconstruction import reconstruction_geometry
+from unsgran.mesh.reconstruction import neighbour_potential, reconstruction_geometry
 from unsgran.numerics import kernels
 from unsgran.numerics.args import Buffers, Geometry, Params
 from unsgran.numerics.options import Numerics
@@ -65,13 +65,16 @@ class Stepper:
         self.cgeo = cell_geometry(mesh, normal, edges.length, model.gravity, model.switches.curvature)
         n = mesh.n_cell
         self.second = numerics.order == 2
-        self.rgeo = (
-            reconstruction_geometry(mesh, model.gravity, edges) if self.second else np.zeros((1, 3, L.N_RGEO))
-        )
+        self.folds = numerics.scheme == "wave-propagation"  # gravity folded into the edges
+        if self.second:
+            self.rgeo = reconstruction_geometry(mesh, model.gravity, edges)
+        elif self.folds:  # the hydrostatic fraction's neighbour potentials only
+            self.rgeo = neighbour_potential(mesh, model.gravity)
+        else:
+            self.rgeo = np.zeros((1, 3, 1))
         self.entraining = model.entrainment is not None
         # erodible depth of the bed [m] (Simulation.set_erodible): with an entrainment law only
         self.erodible = np.zeros(n) if self.entraining else np.broadcast_to(np.zeros(1), (n,))
-        self.folds = numerics.scheme == "wave-propagation"  # gravity folded into the edges
         # static friction is weighed at rest (rest_pass) where the material has any
         rheology = model.material.basal_rheology() if model.switches.basal_friction else None
         self.hold = self.folds and rheology is not None and rheology.static_friction() > 0.0

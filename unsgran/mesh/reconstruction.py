@@ -1,4 +1,5 @@
-"""Geometry of the second-order reconstruction: least-squares weights and edge offsets."""
+"""Geometry of the reconstruction: least-squares weights, edge offsets and the neighbours'
+potentials."""
 
 from __future__ import annotations
 
@@ -7,6 +8,23 @@ import numpy as np
 from unsgran.layout import N_RGEO, R_C1, R_C2, R_D1, R_D2, R_PHI_NBR
 from unsgran.mesh.geometry import frame_components
 from unsgran.mesh.mesh import EdgeGeometry, Mesh
+
+
+def neighbour_potential(mesh: Mesh, g: float) -> np.ndarray:
+    """(n_cell, 3, 1): the potential Phi = g z + g_n b [m^2/s^2] of the neighbour across
+    each local edge of each cell (0 across a boundary edge, where it is not used), column
+    ``R_PHI_NBR`` of :func:`reconstruction_geometry`: what the hydrostatic fraction of a
+    first-order run reads (:func:`unsgran.numerics.balance.hydrostatic_fraction`), so that
+    it need not gather the neighbours' cell geometry. The same expression as from the
+    solver's cell geometry (C_PHI + C_GN * C_B), to the last bit; g [m/s^2] gravity."""
+    topo = mesh.topology
+    gn = g * mesh.cell_normal[:, 2]
+    phi_cell = g * mesh.cell_centroid[:, 2] + gn * mesh.cell_bed_offset
+    other = topo.edge_cells[topo.cell_edges, 1 - topo.cell_edge_side]  # (n_cell, 3)
+    out = np.zeros((mesh.n_cell, 3, 1))
+    inside = other >= 0
+    out[inside, R_PHI_NBR] = phi_cell[other[inside]]
+    return out
 
 
 def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = None) -> np.ndarray:
@@ -29,8 +47,7 @@ def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = N
     c = mesh.cell_centroid
     edges = mesh.edge_geometry() if edges is None else edges
     out = np.zeros((n, 3, N_RGEO))
-    gn = g * mesh.cell_normal[:, 2]
-    phi_cell = g * c[:, 2] + gn * mesh.cell_bed_offset  # as cgeo: C_PHI + C_GN * C_B
+    out[:, :, R_PHI_NBR] = neighbour_potential(mesh, g)[:, :, 0]
     offsets = np.zeros((n, 3, 2))
     for k in range(3):
         e = topo.cell_edges[:, k]
@@ -40,7 +57,6 @@ def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = N
         to_mid = frame_components(mid - c, mesh.cell_t1, mesh.cell_t2)
         out[:, k, R_D1 : R_D2 + 1] = to_mid
         inside = other >= 0
-        out[inside, k, R_PHI_NBR] = phi_cell[other[inside]]
         d = np.empty((n, 2))
         d[inside] = frame_components(c[other[inside]] - c[inside], mesh.cell_t1[inside], mesh.cell_t2[inside])
         # mirror of the centroid across the boundary edge: twice its offset along the normal

@@ -33,7 +33,8 @@ class Geometry(NamedTuple):
     edge_cells : (n_edge, 2) left and right cell of each edge (-1: none);
     cell_edges, cell_edge_side : (n_cell, 3) each cell's edges and its side of them
     (0 left, 1 right); rgeo : (n_cell, 3, N_RGEO) the order-2 reconstruction geometry
-    (a placeholder row at order 1); n_interior : edges [0, n_interior) are interior;
+    (at order 1 with wave propagation its column R_PHI_NBR only, (n_cell, 3, 1); a
+    placeholder row with the fractional-step scheme); n_interior : edges [0, n_interior) are interior;
     n_wall_end : edges [n_interior, n_wall_end) are walls.
     """
 

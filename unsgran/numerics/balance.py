@@ -24,10 +24,12 @@ from unsgran.numerics.gradient import ROUND_OFF
 
 
 @per_item
-def hydrostatic_fraction(prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cells, h_dry, second, c, kg):
+def hydrostatic_fraction(prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c, kg):
     """alpha of cell c (see the module docstring) with its pressure coefficient kg
     [m/s^2], over its neighbours thicker than h_dry [m]; 1 for a cell not thicker than
-    h_dry itself.
+    h_dry itself. The neighbours' potentials come from ``rgeo`` (``R_PHI_NBR``, at either
+    order: :func:`unsgran.mesh.reconstruction.neighbour_potential`), not from their
+    ``cgeo`` rows: without that gather the first-order prepare pass took half the time.
 
     The dry threshold is h_dry, as for the momentum, not 0: a neighbour's weight in the
     fit does not fade with its thickness, so a round-off residue (1e-17 m in one run, 0 in
@@ -45,8 +47,7 @@ def hydrostatic_fraction(prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cell
         o = edge_cells[cell_edges[c, k], 1 - cell_edge_side[c, k]]
         if o < 0 or prim[o, P_H] <= h_dry:
             continue
-        # at order 2 rgeo holds it (to the last bit): no gather of the neighbour's cgeo row
-        phi_o = rgeo[c, k, R_PHI_NBR] if second else cell_potential(cgeo, o)
+        phi_o = rgeo[c, k, R_PHI_NBR]
         if abs(phi_o - phi_c) <= ROUND_OFF * (abs(phi_o) + abs(phi_c)):
             continue
         dphi = (phi_o - phi_c) / kg

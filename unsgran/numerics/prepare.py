@@ -67,7 +67,7 @@ def prepare_pass(prim, geo, par, buf, quiet, inflow_start, inflow_state):
             kg = pressure_coefficient(prim, cgeo, epress, c, div)
             if fold != 0.0:
                 balance[c] = hydrostatic_fraction(
-                    prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cells, h_dry, second, c, kg
+                    prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c, kg
                 )
             if second and prim[c, P_H] > h_dry:
                 reconstruct_cell(
