@@ -40,12 +40,9 @@ from unsgran.layout import (
     RE_UN,
     RE_UT,
 )
+from unsgran.numerics.balance import ROUND_OFF, fraction, fraction_sums
 from unsgran.numerics.edge_flux import cell_potential, edge_potential
 from unsgran.numerics.frame import from_edge, to_edge
-
-# Relative round-off allowance of the hydrostatic test (head and potential are metres
-# against millimetres of h, so their sum carries round-off of that size).
-ROUND_OFF = 8 * 2.2e-16
 
 
 @per_item
@@ -53,7 +50,9 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
     """The limited reconstruction of one wet cell c, of pressure coefficient kg [m/s^2], at
     its three edges (see the module docstring). ``how`` = (h_dry, fold, pore): the dry
     thickness [m], 1 to reconstruct the head (wave propagation) or 0 for h, and whether
-    the material has a pore variable.
+    the material has a pore variable. Returns the cell's hydrostatic fraction alpha
+    (:func:`unsgran.numerics.balance.hydrostatic_fraction`, the same number), whose sums
+    it accumulates in its loop over the neighbours with wave propagation (1 without).
 
     One kg, the cell's own, serves for its neighbours' heads too: with each cell's own kg
     the potential term Phi/kg (metres, against millimetres of h) would differ between
@@ -63,7 +62,10 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
     h_dry, fold, pore = how
     inv_kg = fold / kg  # 1/kg [s^2/m] for the head; 0: h itself
     own_h = prim[c, P_H]
-    own0 = own_h + cell_potential(cgeo, c) * inv_kg  # the head eta_c = h_c + Phi_c / kg
+    phi_c = cell_potential(cgeo, c)
+    own0 = own_h + phi_c * inv_kg  # the head eta_c = h_c + Phi_c / kg
+    fits = fold != 0.0 and kg > 0.0  # alpha's fit (unsgran.numerics.balance), in this loop
+    a_num = a_den = 0.0
     own1 = prim[c, P_U1]
     own2 = prim[c, P_U2]
     own3 = prim[c, P_P]
@@ -84,6 +86,8 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         h_o = prim[o, P_H]
         if h_o <= h_dry:
             dry |= 1 << k
+        if fits:
+            a_num, a_den = fraction_sums(a_num, a_den, h_o, rgeo[c, k, R_PHI_NBR], own_h, phi_c, kg, h_dry)
         phi_o = rgeo[c, k, R_PHI_NBR] * inv_kg
         v0 = h_o + phi_o  # the head of o
         if side == 0:
@@ -160,6 +164,7 @@ def reconstruct_cell(c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo
         recon[e, side, RE_UN] = un
         recon[e, side, RE_UT] = ut
         recon[e, side, RE_P] = own3 + g30 * d1 + g31 * d2
+    return fraction(a_num, a_den)
 
 
 @per_item

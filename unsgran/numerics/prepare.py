@@ -11,7 +11,8 @@ its neighbours':
   divergence is not computed and ``P_DIV`` is 0: k, kg and everything after them are
   the same, and a first-order step costs about a fifth less;
 - with wave propagation (``par.fold`` != 0), the hydrostatic fraction alpha
-  (:mod:`unsgran.numerics.balance`), into ``buf.balance``;
+  (:mod:`unsgran.numerics.balance`), into ``buf.balance`` (at order 2 the reconstruction
+  of a wet cell computes it in its own loop over the neighbours);
 - at order 2, for a wet cell, the limited reconstruction at its edge midpoints
   (:mod:`unsgran.numerics.gradient`), into ``buf.recon``.
 
@@ -65,13 +66,15 @@ def prepare_pass(prim, geo, par, buf, quiet, inflow_start, inflow_state):
                     prim, cgeo, egeo, cell_edges, cell_edge_side, edge_cells, bounds, inflow_state, c
                 )
             kg = pressure_coefficient(prim, cgeo, epress, c, div)
-            if fold != 0.0:
+            if second and prim[c, P_H] > h_dry:  # alpha from the reconstruction's loop
+                alpha = reconstruct_cell(
+                    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, how, kg, recon
+                )
+                if fold != 0.0:
+                    balance[c] = alpha
+            elif fold != 0.0:
                 balance[c] = hydrostatic_fraction(
                     prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c, kg
-                )
-            if second and prim[c, P_H] > h_dry:
-                reconstruct_cell(
-                    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, how, kg, recon
                 )
             prim[c, P_DIV] = div
             prim[c, P_KG] = kg
