@@ -78,3 +78,17 @@ def test_second_order_example_speed_is_that_of_first_order(tmp_path, name, at_re
     assert 20.0 < v1 < 40.0, v1
     assert v2 <= 1.1 * v1, (v2, v1)
     assert (first.attrs["at_rest"], second.attrs["at_rest"]) == at_rest
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="a band of 24 cells in the bend (bed 14-17 deg, mu = 0.2) moves at a steady 0.15-0.55 m/s "
+    "against the deposit: each has moving neighbours, and the support reaches one ring "
+    "(docs/rheology.md, Coulomb vs Voellmy)",
+)
+def test_the_voellmy_example_comes_to_rest(tmp_path):
+    """examples/terrain_synthetic_voellmy.toml at order 1 comes to rest by 300 s (measured:
+    at 300 s 430 m^3, 2.7 % of the release, still moves, the same volume as at 200 s)."""
+    ds = _run_at_order("terrain_synthetic_voellmy", 1, tmp_path, 300.0)
+    assert ds.attrs["at_rest"] == 1, ds.attrs["moving_volume_m3"]
