@@ -5,7 +5,8 @@ A run compiles a pass for the first time while the callees it inlines come from 
 cache whenever its own file changed since the cache was written, or it is a pass no run
 with this cache needed before (a boundary kind, entrainment). The thread-count intrinsic
 in :func:`unsgran.numerics.blocks.block` is then linked before any parallel loop has
-started Numba's threading layer, which LLVM used to answer by aborting the process.
+started Numba's threading layer, which LLVM answers by aborting the process unless
+:mod:`unsgran.numerics.blocks` has started the layer at import.
 """
 
 from __future__ import annotations

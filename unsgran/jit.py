@@ -30,7 +30,7 @@ compiled code can depend on (:data:`KERNEL_SOURCES`), not to the function's own 
 alone, as Numba keys it: compiled code holds the values of the constants it reads
 (the ``layout`` columns, ...) and the code of the callees it inlines, so an entry whose
 own file did not change may still be stale after any other kernel source did (an
-upgrade, a pull). With Numba's own key such an entry was loaded, and read the arrays
+upgrade, a pull). Numba's own key would load such an entry, which then reads the arrays
 with another version's columns. Any change to those sources recompiles every kernel
 once (about 20 s).
 """
@@ -55,7 +55,7 @@ def kernel_files() -> list[Path]:
     files = []
     for name in KERNEL_SOURCES:
         path = _PACKAGE / name
-        files.extend(sorted(path.rglob("*.py")) if path.is_dir() else [path])
+        files.extend(path.rglob("*.py") if path.is_dir() else [path])
     return sorted(files)
 
 
@@ -93,7 +93,7 @@ class _KernelStamp:
 
 
 def _numba_class(name: str):
-    # public since Numba 0.61, with a leading underscore before
+    # public in Numba 0.68, with a leading underscore in 0.59
     return getattr(caching, name, None) or getattr(caching, "_" + name)
 
 

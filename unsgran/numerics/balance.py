@@ -33,7 +33,7 @@ def hydrostatic_fraction(prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cell
     [m/s^2], over its neighbours thicker than h_dry [m]; 1 for a cell not thicker than
     h_dry itself. The neighbours' potentials come from ``rgeo`` (``R_PHI_NBR``, at either
     order: :func:`unsgran.mesh.reconstruction.neighbour_potential`), not from their
-    ``cgeo`` rows: with that gather the first-order prepare pass took twice as long.
+    ``cgeo`` rows, whose gather would double the first-order prepare pass.
     At order 2 the reconstruction accumulates the same sums in its own loop over the
     neighbours (:func:`unsgran.numerics.gradient.reconstruct_cell`)."""
     h = prim[c, P_H]

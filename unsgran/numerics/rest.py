@@ -154,11 +154,11 @@ def rest_state(prim, geo, par, buf, c):
     force weighed: 0, 0)."""
     if prim[c, P_H] <= H_EPS:
         return FREE, 0.0, 0.0
-    still = at_rest(prim, c)
-    if not still and not hemmed_in(prim, geo, c):
+    resting = at_rest(prim, c)
+    if not resting and not hemmed_in(prim, geo, c):
         return FREE, 0.0, 0.0
     f1, f2 = weighed_force(prim, geo, par, buf, c)
-    if still and math.hypot(f1, f2) <= capacity(prim, geo, c):  # hypot: no overflow of the squares
+    if resting and math.hypot(f1, f2) <= capacity(prim, geo, c):  # hypot: no overflow of the squares
         return HELD, f1, f2
     return LEANS, f1, f2
 
