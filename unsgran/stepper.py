@@ -21,7 +21,8 @@ from unsgran.inflow import InflowEdges, hydrographs
 from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import neighbour_potential, reconstruction_geometry
 from unsgran.numerics import kernels
-from unsgran.numerics.args import Buffers, Geometry, Params
+from unsgran.numerics.active import block_map, no_skip, reach_arrays, skip_arrays
+from unsgran.numerics.args import Buffers, Geometry, Params, Skip
 from unsgran.numerics.options import Numerics
 from unsgran.numerics.packing import boundary_kinds, cell_geometry, edge_order, pack_edges
 from unsgran.physics.earth_pressure import active_passive
@@ -80,9 +81,16 @@ class Stepper:
         self.hold = self.folds and rheology is not None and rheology.static_friction() > 0.0
         self.work = Workspace.allocate(n, mesh.topology.n_edge, self.second, self.hold, touched_start)
         # cells the passes do not skip (see unsgran.numerics.active), and what they get:
-        # the quiet counts, or no_skip when nothing is quiet
+        # the quiet counts and busy blocks (skip_sets), or no_skip when nothing is quiet
         self.n_active = n
-        self.skip = self.work.quiet
+        self.skip_sets = skip_arrays(n, mesh.topology.n_edge)
+        self.no_skip = no_skip()
+        self.reach = reach_arrays(n)  # the active set's scratch
+        self.skip = self.skip_sets
+        # which blocks of cells and edges reach which (the active set's static part)
+        self.blocks = block_map(
+            self.cell_edges, self.cell_edge_side, self.edge_cells, int(self.n_interior), numerics.order
+        )
         self.held_arg = self.work.no_held  # what the cell pass holds: held, or none
         # the boundary kinds this mesh has, with their edges: one pass each
         kinds = [(k, *self.ranges[k.name]) for k in BOUNDARY_KINDS.values()]
@@ -111,6 +119,8 @@ class Stepper:
                 curves,
             )
         self.inflow_state = self.inflow.state if self.inflow is not None else np.zeros((0, L.N_INFLOW))
+        # material enters these cells from outside, which the active set does not see: never quiet
+        self.wake = self.inflow.wake.astype(np.int64) if self.inflow is not None else np.zeros(0, np.int64)
         # the first inflow edge: they run to the end of the edge list (unsgran.boundary_kinds)
         assert stop == start or stop == mesh.topology.n_edge
         self.inflow_start = start if stop > start else mesh.topology.n_edge
@@ -150,7 +160,7 @@ class Stepper:
     def init_primitives(self, state: State) -> None:
         """Compute ``state.prim`` from ``state.q``."""
         self.kernels.init_primitives(state.q, self.geo, self.par, state.prim)
-        self.prepare(state.prim, state.time, self.work.no_skip)
+        self.prepare(state.prim, state.time, self.no_skip)
 
     def warm_up(self, state: State) -> None:
         """Compile (or load from cache) every kernel by calling each once on ``state`` (an
@@ -168,21 +178,29 @@ class Stepper:
             self.average(state.q, state.q)
         if self.entraining:
             self.entrain(state, 0.0)
+        self.finite(state.q)
+
+    def finite(self, q: np.ndarray) -> bool:
+        """True if the state ``q`` a step has just computed is finite: the cells the step
+        computed are checked, the ones it skipped did not change."""
+        return bool(self.kernels.finite_cells(q, self.skip))
 
     def find_active(self, q: np.ndarray) -> None:
         """Count each cell's quiet steps for the coming step: the passes skip the cells quiet
         long enough (see :mod:`unsgran.numerics.active`)."""
-        w = self.work
-        self.n_active = self.kernels.active_sets(q, self.geo, self.numerics.order, w.quiet, w.held, w.mark)
-        self.skip = w.quiet if self.n_active < self.mesh.n_cell else w.no_skip
-        if self.inflow is not None:  # material enters these cells from outside: never quiet
-            w.quiet[self.inflow.wake] = 0
+        rings = self.numerics.order
+        sets = self.skip_sets
+        self.n_active = self.kernels.active_sets(q, self.geo, self.blocks, rings, sets, self.reach, self.wake)
+        self.skip = sets if self.n_active < self.mesh.n_cell else self.no_skip
 
     def state_changed(self) -> None:
         """Compute every cell in the next steps: after the state was set from outside, since
         the passes skip the cells that have been quiet for the last steps, and the
         buffers of the prepare pass may hold another state's values."""
-        self.work.quiet[:] = 0
+        skip = self.skip_sets
+        skip.quiet[:] = 0
+        skip.cells[:] = 1
+        skip.edges[:] = 1
         self.prepared = None
 
     # -- one step -------------------------------------------------------------------------
@@ -265,7 +283,7 @@ class Stepper:
         mass = self.work.eflux[:, L.F_MASS]
         return [sign * float(mass[start:stop].sum()) for _, start, stop, sign in self.budget]
 
-    def prepare(self, prim: np.ndarray, time: float, skip: np.ndarray) -> None:
+    def prepare(self, prim: np.ndarray, time: float, skip: Skip) -> None:
         """The prepare pass on ``prim`` (all cells but those ``skip`` marks quiet; the
         inflow edges' outside state at ``time`` [s]): its cells' divergence and pressure
         coefficient, with wave propagation their hydrostatic fraction, at order 2 their

@@ -229,7 +229,7 @@ class StepGuard(Policy):
             dt = sim.step(dt_limit)
         except NumericalError as err:
             dt = self._retry(sim, err, dt_limit, saved)
-        if not math.isfinite(float(state.q.sum())):
+        if not sim.stepper.finite(state.q):
             what = "non-finite values after the step"
             raise NumericalError(diagnose.state_fault(sim.mesh, state.q, state.time, state.steps, what, dt))
         if dt < dt_limit and dt < self.dt_floor:

@@ -2,8 +2,9 @@
 
 Nothing in a :class:`Workspace` carries over from one step to the next in a way a
 checkpoint would need: the edge results are recomputed by every step, the second buffers
-are overwritten, and the quiet-step counts (``quiet``) only let the passes skip cells
-whose result would not change (resetting them, as a restore does, computes everything).
+are overwritten. (The active set's quiet-step counts, :class:`unsgran.stepper.Stepper`'s,
+only let the passes skip cells whose result would not change: resetting them, as a
+restore does, computes everything.)
 """
 
 from __future__ import annotations
@@ -37,12 +38,10 @@ class Workspace:
     held: np.ndarray
     lean: np.ndarray
     mark: np.ndarray
-    quiet: np.ndarray
     balance: np.ndarray
     recon: np.ndarray
     no_peaks: np.ndarray
     no_held: np.ndarray
-    no_skip: np.ndarray
     no_prim: np.ndarray
 
     @classmethod
@@ -61,17 +60,16 @@ class Workspace:
         q2 : Heun's second stage's state (order 2 only; a placeholder row at order 1 saves
             32 B per cell).
         touched : the draining work list (``touched_start`` entries at first).
-        held : resting cells their static friction holds (rest pass); mark : scratch of
-            the active set, with held; quiet : steps each cell has been quiet (empty among
-            empty neighbours), uint8.
+        held : resting cells their static friction holds (rest pass); mark : the rest
+            pass's scratch (the held cells that hold their leaning neighbours' loads).
         lean : (n_cell, 3) the rest pass's scratch: a leaning cell's excess load and how
             much of it pushes through its edges (:mod:`unsgran.numerics.support`); a
             placeholder row where nothing is weighed at rest (``holds`` false: no static
             friction, or the fractional-step scheme).
         balance : (n_cell,) the hydrostatic fraction alpha of each cell (wave propagation).
         recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at order 1).
-        no_peaks, no_held, no_skip, no_prim : the empty arrays passed where a pass records
-            no peaks, holds no cell, skips none or writes no primitives.
+        no_peaks, no_held, no_prim : the empty arrays passed where a pass records no peaks,
+            holds no cell or writes no primitives.
         """
         n2 = n_cell if second_order else 1
         return cls(
@@ -84,11 +82,9 @@ class Workspace:
             held=np.zeros(n_cell, dtype=np.uint8),
             lean=np.zeros((n_cell if holds else 1, 3)),
             mark=np.zeros(n_cell, dtype=np.uint8),
-            quiet=np.zeros(n_cell, dtype=np.uint8),
             balance=np.ones(n_cell),
             recon=np.zeros((n_edge if second_order else 1, 2, L.N_RECON)),
             no_peaks=np.zeros(0),
             no_held=np.zeros(0, dtype=np.uint8),
-            no_skip=np.zeros(0, dtype=np.uint8),
             no_prim=np.zeros((0, L.N_PRIM)),
         )

@@ -89,3 +89,32 @@ class Buffers(NamedTuple):
     rate: np.ndarray
     balance: np.ndarray
     recon: np.ndarray
+
+
+class Skip(NamedTuple):
+    """What the passes of a step skip (:mod:`unsgran.numerics.active`): empty arrays, nothing.
+
+    quiet : (n_cell,) uint8, the steps each cell has been quiet in a row (a cell is skipped
+    once they reach ``QUIET_STEPS``); cells : (n_cell // BLOCK + 1,) uint8, per block of
+    ``BLOCK`` cells (:mod:`unsgran.numerics.blocks`) 1 if any of its cells is computed, 0 if
+    the pass may skip the whole block; edges : (n_edge // BLOCK + 1,) uint8, the same per
+    block of edges (1 for a block with a boundary edge, which is always computed).
+    """
+
+    quiet: np.ndarray
+    cells: np.ndarray
+    edges: np.ndarray
+
+
+class BlockMap(NamedTuple):
+    """Which blocks of cells and edges reach which (the static part of the active set,
+    :func:`unsgran.numerics.active.block_map`), as compressed rows (``indptr``,
+    ``indices``): ``reach_*`` lists for each block of cells the blocks of cells within the
+    active set's rings of its cells (itself included), ``edge_*`` for each block of edges
+    the blocks of cells of its interior edges.
+    """
+
+    reach_ptr: np.ndarray
+    reach_idx: np.ndarray
+    edge_ptr: np.ndarray
+    edge_idx: np.ndarray

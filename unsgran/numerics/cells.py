@@ -45,7 +45,7 @@ from unsgran.layout import (
     PH_SOURCE,
     H,
 )
-from unsgran.numerics.active import is_quiet
+from unsgran.numerics.active import idle, is_quiet
 from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.frame import from_edge, to_edge
 from unsgran.numerics.prefetch import prefetch_cell_edges
@@ -57,7 +57,7 @@ from unsgran.physics.sources import gravity_source
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def cell_pass(q, prim, geo, par, buf, held, quiet, dt, q_new, prim_new, h_max, speed_max):
+def cell_pass(q, prim, geo, par, buf, held, skip, dt, q_new, prim_new, h_max, speed_max):
     """Advance every cell but the quiet ones (see :func:`update_cell`,
     :mod:`unsgran.numerics.active`); returns the number of bad cells.
 
@@ -68,9 +68,12 @@ def cell_pass(q, prim, geo, par, buf, held, quiet, dt, q_new, prim_new, h_max, s
     n_cell = q.shape[0]
     record = h_max.shape[0] == n_cell and speed_max.shape[0] == n_cell
     cell_edges, egeo, eflux = geo.cell_edges, geo.egeo, buf.eflux
+    quiet, busy = skip.quiet, skip.cells
     bad = 0
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
+        if idle(busy, start):
+            continue
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue
@@ -83,6 +86,25 @@ def cell_pass(q, prim, geo, par, buf, held, quiet, dt, q_new, prim_new, h_max, s
                     speed_max[c] = speed
             bad += update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new)
     return bad
+
+
+@njit(cache=True, parallel=True)
+def finite_cells(q, skip):
+    """True if the state ``q`` of every cell a step computed is finite (the cells ``skip``
+    skipped, :class:`~unsgran.numerics.args.Skip`, did not change)."""
+    quiet, busy = skip.quiet, skip.cells
+    n_cell = q.shape[0]
+    bad = 0
+    for b in prange(n_blocks(n_cell)):
+        start, stop = block(b, n_cell)
+        count = 0
+        if not idle(busy, start):
+            for c in range(start, stop):
+                if not is_quiet(quiet, c):
+                    for j in range(q.shape[1]):
+                        count += 0 if math.isfinite(q[c, j]) else 1
+        bad += count
+    return bad == 0
 
 
 @njit(cache=True, error_model="numpy")
@@ -250,7 +272,7 @@ def set_primitives(prim, c, h, m1, m2, hp, h_dry, gn, rheo_kind, rheo, pore_kind
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def average_states(q, q1, q2, geo, par, quiet, q_new, prim_new):
+def average_states(q, q1, q2, geo, par, skip, q_new, prim_new):
     """Heun's final stage of every cell but the quiet ones: q_new = (q + q2) / 2, with
     primitives. ``q1`` is stage 1's state (it may be the same array as q_new).
 
@@ -265,9 +287,12 @@ def average_states(q, q1, q2, geo, par, quiet, q_new, prim_new):
     cgeo = geo.cgeo
     h_dry, rheo_kind, rheo = par.h_dry, par.rheo_kind, par.rheo
     pore_kind, pore = par.pore_kind, par.pore
+    quiet, busy = skip.quiet, skip.cells
     n_cell = q.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
+        if idle(busy, start):
+            continue
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue

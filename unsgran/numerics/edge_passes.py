@@ -6,7 +6,7 @@ from numba import njit, prange
 
 from unsgran.jit import per_item
 from unsgran.layout import C_INRAD, E_NL1, E_NL2, E_NR1, E_NR2, P_H, P_P, P_U1, P_U2
-from unsgran.numerics.active import quiet_edge
+from unsgran.numerics.active import idle, quiet_edge
 from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.boundaries import wall_side
 from unsgran.numerics.edge_flux import (
@@ -26,7 +26,7 @@ from unsgran.numerics.riemann import H_EPS
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def edge_pass_wp(prim, geo, par, buf, quiet):
+def edge_pass_wp(prim, geo, par, buf, skip):
     """Wave-propagation edge pass over the interior edges but those between two quiet cells
     (see :func:`wp_edge`, :mod:`unsgran.numerics.active`); returns the number of resting
     edges (:func:`unsgran.numerics.rest.is_resting_edge`; 0: the rest and release passes
@@ -34,10 +34,13 @@ def edge_pass_wp(prim, geo, par, buf, quiet):
     cgeo, egeo, edge_cells, n_interior = geo.cgeo, geo.egeo, geo.edge_cells, geo.n_interior
     h_dry, phys, second, solver = par.h_dry, par.phys, par.second, par.solver
     balance, recon, eflux, rate = buf.balance, buf.recon, buf.eflux, buf.rate
+    quiet, busy = skip.quiet, skip.edges
     resting = 0
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
         count = 0
+        if idle(busy, start):
+            continue
         for e in range(start, stop):
             if quiet_edge(quiet, edge_cells, e):
                 continue
@@ -50,15 +53,18 @@ def edge_pass_wp(prim, geo, par, buf, quiet):
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def edge_pass_fs(prim, geo, par, buf, quiet):
+def edge_pass_fs(prim, geo, par, buf, skip):
     """Fractional-step edge pass over the interior edges but those between two quiet cells:
     the homogeneous HLLC/HLL flux (``balance`` is not used). Returns 0 (no edge is weighed
     at rest: the explicit friction of the cell pass holds)."""
     cgeo, egeo, edge_cells, n_interior = geo.cgeo, geo.egeo, geo.edge_cells, geo.n_interior
     h_dry, phys, second, solver = par.h_dry, par.phys, par.second, par.solver
     recon, eflux, rate = buf.recon, buf.eflux, buf.rate
+    quiet, busy = skip.quiet, skip.edges
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
+        if idle(busy, start):
+            continue
         for e in range(start, stop):
             if quiet_edge(quiet, edge_cells, e):
                 continue

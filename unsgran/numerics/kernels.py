@@ -16,9 +16,8 @@ per-edge and per-cell function are compiled once each and inlined by LLVM
 every combination of seams, and Numba's on-disk cache (``NUMBA_CACHE_DIR``, by default
 ``__pycache__`` next to the modules) holds it for the next process.
 
-Numba keys a cached function on its own source file only: after editing a module whose
-functions a pass inlines (say :mod:`unsgran.numerics.riemann`), delete the cache
-(``make clean`` does) or touch the modules that call it.
+Every cache entry is keyed to the contents of all kernel sources (:mod:`unsgran.jit`),
+so a change to a function a pass inlines recompiles the pass.
 
 The two schemes differ in the interior edge pass and in the weight
 ``phys[PH_SOURCE]`` of the explicit cell source (0 for wave propagation, which folds
@@ -70,6 +69,7 @@ from unsgran.numerics.cells import (
     cell_pass,
     drain_outflows,
     entrain_pass,
+    finite_cells,
     init_primitives,
     recompute_cells,
 )
@@ -85,6 +85,7 @@ __all__ = [
     "edge_pass_fs",
     "edge_pass_wp",
     "entrain_pass",
+    "finite_cells",
     "inflow_pass",
     "init_primitives",
     "open_pass",

@@ -30,7 +30,7 @@ from __future__ import annotations
 from numba import njit, prange
 
 from unsgran.layout import P_DIV, P_H, P_KG
-from unsgran.numerics.active import is_quiet
+from unsgran.numerics.active import idle, is_quiet
 from unsgran.numerics.balance import hydrostatic_fraction
 from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.deformation import divergence, pressure_coefficient
@@ -40,10 +40,11 @@ from unsgran.physics.earth_pressure import depends_on_divergence
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def prepare_pass(prim, geo, par, buf, quiet, inflow_start, inflow_state):
+def prepare_pass(prim, geo, par, buf, skip, inflow_start, inflow_state):
     """Write the divergence and kg of every cell but the quiet ones into ``prim``, with
     wave propagation its alpha into ``buf.balance``, at order 2 its reconstruction into
-    ``buf.recon`` (see the module docstring). ``inflow_start``: the first inflow edge (the
+    ``buf.recon`` (see the module docstring); ``skip``: what it skips
+    (:class:`~unsgran.numerics.args.Skip`). ``inflow_start``: the first inflow edge (the
     inflow edges run to the end of the edge list), ``inflow_state``: their outside states
     (:mod:`unsgran.inflow`). ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`."""
     cgeo, egeo, rgeo = geo.cgeo, geo.egeo, geo.rgeo
@@ -52,10 +53,13 @@ def prepare_pass(prim, geo, par, buf, quiet, inflow_start, inflow_state):
     h_dry, epress, fold, second = par.h_dry, par.epress, par.fold, par.second
     how = (h_dry, fold, par.pore_var)  # what the reconstruction takes (reconstruct_cell)
     balance, recon = buf.balance, buf.recon
+    quiet, busy = skip.quiet, skip.cells
     deforms = depends_on_divergence(epress)
     n_cell = prim.shape[0]
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
+        if idle(busy, start):
+            continue
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue

@@ -63,7 +63,7 @@ from unsgran.layout import (
     P_U2,
     RE_H,
 )
-from unsgran.numerics.active import is_quiet, quiet_edge
+from unsgran.numerics.active import idle, is_quiet, quiet_edge
 from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.deformation import pressure_coefficient
 from unsgran.numerics.edge_flux import (
@@ -107,7 +107,7 @@ FREE, HELD, LEANS = 0, 1, 2
 
 
 @njit(cache=True, parallel=True)
-def rest_pass(prim, geo, par, buf, held, support, lean, quiet):
+def rest_pass(prim, geo, par, buf, held, support, lean, skip):
     """Which cells their static friction holds (``held`` (n_cell,) uint8: 1 held, 0 not);
     quiet cells are skipped (:mod:`unsgran.numerics.active`). ``support`` (n_cell,) uint8
     and ``lean`` (n_cell, 3) are scratch. ``geo``, ``par``, ``buf``:
@@ -120,9 +120,12 @@ def rest_pass(prim, geo, par, buf, held, support, lean, quiet):
     which leaning cells are supported (:func:`supported`). Where no cell leans, the
     weighing is all there is."""
     n_cell = prim.shape[0]
+    quiet, busy = skip.quiet, skip.cells
     n_leaning = 0
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
+        if idle(busy, start):
+            continue
         for c in range(start, stop):
             if not is_quiet(quiet, c):
                 state, f1, f2 = rest_state(prim, geo, par, buf, c)
@@ -134,12 +137,16 @@ def rest_pass(prim, geo, par, buf, held, support, lean, quiet):
         return
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
+        if idle(busy, start):
+            continue
         for c in range(start, stop):
             if not is_quiet(quiet, c):
                 holds = held[c] == HELD and holds_with_loads(prim, geo, par, buf, held, lean, c)
                 support[c] = 1 if holds else 0
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
+        if idle(busy, start):
+            continue
         for c in range(start, stop):
             if not is_quiet(quiet, c) and held[c] == LEANS:
                 held[c] = HELD if supported(prim, geo, support, lean, c) else FREE
@@ -433,7 +440,7 @@ def rest_fluctuation(prim, egeo, edge_cells, eflux, e, side):
 
 
 @njit(cache=True, parallel=True)
-def release_pass(prim, geo, buf, held, quiet):
+def release_pass(prim, geo, buf, held, skip):
     """Apply the rest test's outcome to the edges (the cell pass zeroes the momentum of
     the held cells).
 
@@ -442,9 +449,12 @@ def release_pass(prim, geo, buf, held, quiet):
     the edge carries nothing at all, not even a wave speed, so a body at rest does not
     limit the time step. Boundary edges of held cells carry nothing either."""
     edge_cells, n_interior, eflux, rate = geo.edge_cells, geo.n_interior, buf.eflux, buf.rate
+    quiet, busy = skip.quiet, skip.edges
     n_edge = edge_cells.shape[0]
     for b in prange(n_blocks(n_edge)):
         start, stop = block(b, n_edge)
+        if idle(busy, start):
+            continue
         for e in range(start, stop):
             left = edge_cells[e, 0]
             if e >= n_interior:
