@@ -6,7 +6,10 @@ is bit-for-bit the same over a number of steps, at given times of a case.
 For each time: the run is stepped to it, then ``--steps`` steps further, and a wet cell
 counts as unchanged if its whole state (h, the momentum, the pore variable) is the same
 after every one of them. Printed with the moving fraction of the volume and, for the
-cells that did change, their thickness and how much of it changed.
+cells that did change, their thickness and how much of it changed. With ``--rings``: the
+wet cells that stay unchanged and lie more than that many rings of neighbours away from
+every cell that changed (or every open edge), the part a step could skip if it skipped the
+cells whose neighbourhood of that radius did not change.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("case", help="case TOML file")
     ap.add_argument("--at", type=float, nargs="+", required=True, help="times [s], increasing")
     ap.add_argument("--steps", type=int, default=20, help="steps compared from each time")
+    ap.add_argument("--rings", type=int, nargs="*", default=[], help="dilation radii to report")
     args = ap.parse_args(argv)
     prepared = prepare(args.case)
     sim = prepared.sim
@@ -49,8 +53,29 @@ def main(argv: list[str] | None = None) -> int:
             rel = np.abs(sim.state.q[changed, 0] - h) / np.maximum(h, 1e-30)
             p10, p50, p90 = np.percentile(h, [10, 50, 90])
             line += f"  {p10:.3f}/{p50:.3f}/{p90:.3f}, {np.median(rel):.2f}"
+        for r in args.rings:
+            near = dilate(sim.stepper.geo, ~same, r)
+            far = wet & same & ~near
+            share = 100.0 * far.sum() / max(wet.sum(), 1)
+            line += f"\n{'':15s}beyond {r:2d} rings of a change: {far.sum():6d} ({share:5.1f} %)"
         print(line, flush=True)
     return 0
+
+
+def dilate(geo, seed: np.ndarray, rings: int) -> np.ndarray:
+    """The cells within ``rings`` rings of neighbours of a ``seed`` cell (boolean (n_cell,),
+    in the solver's cell order); a cell with an edge that is not interior counts as seed."""
+    interior = geo.cell_edges < geo.n_interior
+    side = geo.cell_edge_side
+    nbr = np.where(interior, geo.edge_cells[np.minimum(geo.cell_edges, geo.n_interior - 1), 1 - side], -1)
+    near = seed | (geo.cell_edges >= geo.n_wall_end).any(axis=1)
+    for _ in range(rings):
+        grown = near.copy()
+        for k in range(3):
+            ok = nbr[:, k] >= 0
+            grown[ok] |= near[nbr[ok, k]]
+        near = grown
+    return near
 
 
 if __name__ == "__main__":
