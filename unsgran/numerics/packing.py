@@ -20,10 +20,11 @@ __all__ = ["BOUNDARY_KINDS", "PackedEdges", "boundary_kinds", "cell_geometry", "
 
 
 class PackedEdges(NamedTuple):
-    """The solver's edge numbering: interior edges first, then the boundary edges kind by
-    kind (wall, open, inflow: the order of ``BOUNDARY_KINDS``), each kind's in mesh order,
-    so each edge pass is one range: ``ranges`` kind name -> (start, stop). ``n_interior``
-    and ``n_wall_end`` are the start and end of the wall edges. ``edge_cells``,
+    """The solver's edge numbering: interior edges first, in the order of their lower
+    cell, then the boundary edges kind by kind (wall, open, inflow: the order of
+    ``BOUNDARY_KINDS``), each kind's in mesh order, so each edge pass is one range:
+    ``ranges`` kind name -> (start, stop). ``n_interior`` and ``n_wall_end`` are the
+    start and end of the wall edges. ``edge_cells``,
     ``cell_edges`` and ``cell_edge_side`` as in :class:`unsgran.mesh.topology.Topology`, in
     that numbering; ``egeo`` (n_edge, N_EGEO) the edge geometry (``E_*`` in
     :mod:`unsgran.layout`); ``perm`` (n_edge,) the mesh's index of each solver edge."""
@@ -70,20 +71,25 @@ def edge_kinds(mesh: Mesh, kinds: dict[str, str]) -> np.ndarray:
 
 def edge_order(mesh: Mesh, kinds: dict[str, str]) -> np.ndarray:
     """(n_edge,) the mesh's index of each of the solver's edges (see :class:`PackedEdges`)."""
-    return _by_kind(edge_kinds(mesh, kinds))
+    return _by_kind(edge_kinds(mesh, kinds), mesh.topology.edge_cells)
 
 
-def _by_kind(kind: np.ndarray) -> np.ndarray:
+def _by_kind(kind: np.ndarray, edge_cells: np.ndarray) -> np.ndarray:
     """The solver's edge numbering from the kind of each mesh edge: interior, then each
-    boundary kind, each in mesh order (the one definition :func:`pack_edges` and :func:`edge_order` share)."""
-    return np.argsort(kind, kind="stable")
+    boundary kind (the one definition :func:`pack_edges` and :func:`edge_order` share).
+    The interior edges in the order of their lower cell (then the higher one), so that the
+    edges of a block of cells lie together and an edge pass meets the cells in their
+    order; the boundary edges of each kind in mesh order."""
+    low = np.where(kind == 0, edge_cells.min(axis=1), 0)
+    high = np.where(kind == 0, edge_cells.max(axis=1), 0)
+    return np.lexsort((high, low, kind))
 
 
 def pack_edges(mesh: Mesh, kinds: dict[str, str], edges: EdgeGeometry, g: float) -> PackedEdges:
     """The edges of ``mesh`` in the solver's numbering, with their geometry ``edges`` (the
     mesh's :meth:`Mesh.edge_geometry`) packed in that order; gravity g [m/s^2]."""
     kind = edge_kinds(mesh, kinds)
-    perm = _by_kind(kind)
+    perm = _by_kind(kind, mesh.topology.edge_cells)
     inverse = np.empty_like(perm)
     inverse[perm] = np.arange(len(perm))
     n_interior = int(np.count_nonzero(kind == 0))
