@@ -253,7 +253,17 @@ class Simulation:
         s, named, seen = self.stepper, {}, set()
         for part, held in (("state", vars(self.state)), ("stepper", vars(s)), ("work", vars(s.work))):
             for name, value in held.items():
-                if isinstance(value, np.ndarray) and id(value) not in seen:
-                    seen.add(id(value))
-                    named[f"{part}.{name}"] = value
+                for label, array in _members(name, value):
+                    if isinstance(array, np.ndarray) and id(array) not in seen:
+                        seen.add(id(array))
+                        named[f"{part}.{label}"] = array
         return named
+
+
+def _members(name: str, value: object) -> list[tuple[str, object]]:
+    """``value`` by ``name``, or the members of a tuple (a NamedTuple's by field: the
+    active set's arrays, the passes' grouped arguments) as ``name.field``."""
+    if not isinstance(value, tuple):
+        return [(name, value)]
+    fields = getattr(value, "_fields", None) or [str(i) for i in range(len(value))]
+    return [(f"{name}.{field}", member) for field, member in zip(fields, value, strict=True)]
