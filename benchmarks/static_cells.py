@@ -18,6 +18,7 @@ import argparse
 
 import numpy as np
 
+from unsgran.mesh.topology import cell_neighbours
 from unsgran.preparation import prepare
 
 
@@ -64,10 +65,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def dilate(geo, seed: np.ndarray, rings: int) -> np.ndarray:
     """The cells within ``rings`` rings of neighbours of a ``seed`` cell (boolean (n_cell,),
-    in the solver's cell order); a cell with an edge that is not interior counts as seed."""
-    interior = geo.cell_edges < geo.n_interior
-    side = geo.cell_edge_side
-    nbr = np.where(interior, geo.edge_cells[np.minimum(geo.cell_edges, geo.n_interior - 1), 1 - side], -1)
+    in the solver's cell order); a cell with an open or inflow edge counts as a seed."""
+    nbr = cell_neighbours(geo.cell_edges, geo.cell_edge_side, geo.edge_cells)
     near = seed | (geo.cell_edges >= geo.n_wall_end).any(axis=1)
     for _ in range(rings):
         grown = near.copy()

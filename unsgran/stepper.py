@@ -20,8 +20,9 @@ from unsgran.boundary_kinds import BOUNDARY_KINDS, INFLOW
 from unsgran.inflow import InflowEdges, hydrographs
 from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import neighbour_potential, reconstruction_geometry
+from unsgran.mesh.topology import cell_neighbours
 from unsgran.numerics import kernels
-from unsgran.numerics.active import block_map, no_skip, reach_arrays, skip_arrays
+from unsgran.numerics.active import block_map, compute_all, no_skip, reach_arrays, skip_arrays
 from unsgran.numerics.args import Buffers, Geometry, Params, Skip
 from unsgran.numerics.options import Numerics
 from unsgran.numerics.packing import boundary_kinds, cell_geometry, edge_order, pack_edges
@@ -88,9 +89,8 @@ class Stepper:
         self.reach = reach_arrays(n)  # the active set's scratch
         self.skip = self.skip_sets
         # which blocks of cells and edges reach which (the active set's static part)
-        self.blocks = block_map(
-            self.cell_edges, self.cell_edge_side, self.edge_cells, int(self.n_interior), numerics.order
-        )
+        neighbours = cell_neighbours(self.cell_edges, self.cell_edge_side, self.edge_cells)
+        self.blocks = block_map(neighbours, self.edge_cells, int(self.n_interior), numerics.order)
         self.held_arg = self.work.no_held  # what the cell pass holds: held, or none
         # the boundary kinds this mesh has, with their edges: one pass each
         kinds = [(k, *self.ranges[k.name]) for k in BOUNDARY_KINDS.values()]
@@ -197,10 +197,7 @@ class Stepper:
         """Compute every cell in the next steps: after the state was set from outside, since
         the passes skip the cells that have been quiet for the last steps, and the
         buffers of the prepare pass may hold another state's values."""
-        skip = self.skip_sets
-        skip.quiet[:] = 0
-        skip.cells[:] = 1
-        skip.edges[:] = 1
+        compute_all(self.skip_sets)
         self.prepared = None
 
     # -- one step -------------------------------------------------------------------------

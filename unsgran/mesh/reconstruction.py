@@ -8,6 +8,7 @@ import numpy as np
 from unsgran.layout import N_RGEO, R_C1, R_C2, R_D1, R_D2, R_PHI_NBR
 from unsgran.mesh.geometry import frame_components
 from unsgran.mesh.mesh import EdgeGeometry, Mesh
+from unsgran.mesh.topology import cell_neighbours
 
 
 def neighbour_potential(mesh: Mesh, g: float) -> np.ndarray:
@@ -20,7 +21,7 @@ def neighbour_potential(mesh: Mesh, g: float) -> np.ndarray:
     topo = mesh.topology
     gn = g * mesh.cell_normal[:, 2]
     phi_cell = g * mesh.cell_centroid[:, 2] + gn * mesh.cell_bed_offset
-    other = topo.edge_cells[topo.cell_edges, 1 - topo.cell_edge_side]  # (n_cell, 3)
+    other = cell_neighbours(topo.cell_edges, topo.cell_edge_side, topo.edge_cells)
     out = np.zeros((mesh.n_cell, 3, 1))
     inside = other >= 0
     out[inside, R_PHI_NBR] = phi_cell[other[inside]]
@@ -49,10 +50,11 @@ def reconstruction_geometry(mesh: Mesh, g: float, edges: EdgeGeometry | None = N
     out = np.zeros((n, 3, N_RGEO))
     out[:, :, R_PHI_NBR] = neighbour_potential(mesh, g)[:, :, 0]
     offsets = np.zeros((n, 3, 2))
+    neighbours = cell_neighbours(topo.cell_edges, topo.cell_edge_side, topo.edge_cells)
     for k in range(3):
         e = topo.cell_edges[:, k]
         side = topo.cell_edge_side[:, k]
-        other = topo.edge_cells[e, 1 - side]
+        other = neighbours[:, k]
         mid = edges.midpoint[e]
         to_mid = frame_components(mid - c, mesh.cell_t1, mesh.cell_t2)
         out[:, k, R_D1 : R_D2 + 1] = to_mid

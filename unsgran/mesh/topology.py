@@ -61,6 +61,13 @@ class Topology:
         return np.flatnonzero(self.edge_cells[:, 1] < 0)
 
 
+def cell_neighbours(cell_edges: np.ndarray, cell_edge_side: np.ndarray, edge_cells: np.ndarray) -> np.ndarray:
+    """(n_cell, 3) the cell across each local edge of each cell, -1 across a boundary edge
+    (whose cell is its left one), in the numbering of the arrays given (the mesh's or the
+    solver's)."""
+    return edge_cells[cell_edges, 1 - cell_edge_side]
+
+
 def build_topology(triangles: np.ndarray, n_node: int, source: str = "<memory>") -> Topology:
     """Edges, edge-to-cell and cell-to-edge maps; raises on non-manifold or mis-oriented meshes.
 

@@ -69,11 +69,21 @@ def idle(busy, start):
 
 def skip_arrays(n_cell: int, n_edge: int) -> Skip:
     """The arrays of :class:`~unsgran.numerics.args.Skip` with every item computed."""
-    return Skip(
-        quiet=np.zeros(n_cell, dtype=np.uint8),
-        cells=np.ones(n_cell // BLOCK + 1, dtype=np.uint8),
-        edges=np.ones(n_edge // BLOCK + 1, dtype=np.uint8),
+    skip = Skip(
+        quiet=np.empty(n_cell, dtype=np.uint8),
+        cells=np.empty(n_cell // BLOCK + 1, dtype=np.uint8),
+        edges=np.empty(n_edge // BLOCK + 1, dtype=np.uint8),
     )
+    compute_all(skip)
+    return skip
+
+
+def compute_all(skip: Skip) -> None:
+    """Set ``skip`` so that the next steps compute every cell and edge (no quiet steps
+    counted, every block busy)."""
+    skip.quiet[:] = 0
+    skip.cells[:] = 1
+    skip.edges[:] = 1
 
 
 def reach_arrays(n_cell: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -91,17 +101,18 @@ def no_skip() -> Skip:
     return Skip(quiet=empty, cells=empty, edges=empty)
 
 
-def block_map(cell_edges, cell_edge_side, edge_cells, n_interior: int, rings: int) -> BlockMap:
-    """The :class:`~unsgran.numerics.args.BlockMap` of a mesh (solver order) for an active
-    set of ``rings`` rings: per block of cells, the blocks of cells within ``rings``
-    neighbours of its cells; per block of edges, the blocks of its interior edges' cells."""
-    n_cell = len(cell_edges)
+def block_map(neighbours, edge_cells, n_interior: int, rings: int) -> BlockMap:
+    """The :class:`~unsgran.numerics.args.BlockMap` of a mesh (solver order: ``neighbours``
+    (n_cell, 3) the cell across each local edge, -1 across a boundary edge,
+    :func:`unsgran.mesh.topology.cell_neighbours`) for an active set of ``rings`` rings: per
+    block of cells, the blocks of cells within ``rings`` neighbours of its cells; per block
+    of edges, the blocks of its interior edges' cells."""
+    n_cell = len(neighbours)
     n_cb = n_cell // BLOCK + 1
     rows = np.repeat(np.arange(n_cell), 3)
-    edges = cell_edges.ravel()
-    inner = edges < n_interior
-    other = edge_cells[edges[inner], 1 - cell_edge_side.ravel()[inner]]
-    pairs = (np.ones(int(inner.sum())), (rows[inner] // BLOCK, other // BLOCK))
+    other = neighbours.ravel()
+    inner = other >= 0
+    pairs = (np.ones(int(inner.sum())), (rows[inner] // BLOCK, other[inner] // BLOCK))
     step = sparse.coo_matrix(pairs, shape=(n_cb, n_cb)).tocsr() + sparse.identity(n_cb, format="csr")
     reach = step
     for _ in range(rings - 1):
