@@ -10,6 +10,7 @@ from conftest import SCHEMES
 
 from unsgran.geometry import rectangle
 from unsgran.mesh import build_mesh
+from unsgran.numerics.active import RESTING
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 
@@ -49,5 +50,47 @@ def test_skipping_quiet_cells_is_bit_identical_to_computing_all(slope, scheme, o
     assert fewest < 0.3 * slope.n_cell, fewest  # the dry part was skipped
     assert idle_cells >= 8 and idle_edges >= 8, (idle_cells, idle_edges)  # much of it in blocks
     for name in ("q", "prim", "h_max", "speed_max", "eflux", "rate"):
+        assert np.array_equal(getattr(skipping, name), getattr(full, name)), name
+    assert skipping.time == full.time and skipping.outflow_volume == full.outflow_volume
+
+
+@pytest.fixture(scope="module")
+def gentle():
+    """Unstructured rectangle 3 m x 0.6 m on a 20-degree slope, ~4,700 triangles: a pile with
+    26 degrees of bed friction spreads and comes to rest on it."""
+    return build_mesh(rectangle(3.0, 0.6, 0.03, slope_deg=20.0), reorder=True)
+
+
+def _deposit(mesh, order: int, law: str) -> Simulation:
+    material = SavageHutter(phi_bed_deg=26.0, phi_int_deg=32.0, earth_pressure=law)
+    sim = Simulation(mesh, Model(material), Numerics(order=order), {"east": "open"})
+    c = mesh.cell_centroid
+    r2 = ((c[:, 0] - 0.8) / 0.3) ** 2 + ((c[:, 1] - 0.3) / 0.2) ** 2
+    sim.set_state(np.clip(0.05 * (1.0 - r2), 0.0, None))
+    return sim
+
+
+@pytest.mark.parametrize("law", ["hydrostatic", "savage-hutter"])
+@pytest.mark.parametrize("order", [1, 2])
+def test_skipping_resting_cells_is_bit_identical_to_computing_all(gentle, order, law):
+    """A pile that spreads and comes to rest: the cells at rest far from any change are
+    skipped (their fixed flags, the rest pass's weighing and the resting-edge counts of
+    the skipped edges carry over), and every value is that of a run computing every cell."""
+    skipping, full = _deposit(gentle, order, law), _deposit(gentle, order, law)
+    assert skipping.stepper.resting
+    resting_skipped = 0  # the most wet cells skipped as resting in a step
+    for _ in range(150):
+        skipping.step(1.0)
+        full.state_changed()
+        full.step(1.0)
+        skip = skipping.stepper.skip_sets
+        if skipping.stepper.skip is skip:
+            resting = (skip.quiet >= RESTING) & (skipping.q[:, 0] > 0.0)
+            resting_skipped = max(resting_skipped, int(resting.sum()))
+        for name in ("q", "prim", "eflux", "rate"):
+            assert np.array_equal(getattr(skipping, name), getattr(full, name)), name
+    wet = int((skipping.q[:, 0] > 0.0).sum())
+    assert resting_skipped > 0.05 * wet, (resting_skipped, wet)
+    for name in ("h_max", "speed_max"):
         assert np.array_equal(getattr(skipping, name), getattr(full, name)), name
     assert skipping.time == full.time and skipping.outflow_volume == full.outflow_volume

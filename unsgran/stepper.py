@@ -22,7 +22,14 @@ from unsgran.mesh import Mesh
 from unsgran.mesh.reconstruction import neighbour_potential, reconstruction_geometry
 from unsgran.mesh.topology import cell_neighbours
 from unsgran.numerics import kernels
-from unsgran.numerics.active import block_map, compute_all, no_skip, reach_arrays, skip_arrays
+from unsgran.numerics.active import (
+    block_map,
+    compute_all,
+    no_skip,
+    reach_arrays,
+    resting_rings,
+    skip_arrays,
+)
 from unsgran.numerics.args import Buffers, Geometry, Params, Skip
 from unsgran.numerics.options import Numerics
 from unsgran.numerics.packing import boundary_kinds, cell_geometry, edge_order, pack_edges
@@ -82,14 +89,19 @@ class Stepper:
         self.hold = self.folds and rheology is not None and rheology.static_friction() > 0.0
         self.work = Workspace.allocate(n, mesh.topology.n_edge, self.second, self.hold, touched_start)
         # cells the passes do not skip (see unsgran.numerics.active), and what they get:
-        # the quiet counts and busy blocks (skip_sets), or no_skip when nothing is quiet
+        # the quiet counts and busy blocks (skip_sets), or no_skip when nothing is skipped;
+        # resting cells are skipped where the rest pass weighs them and no pore variable
+        # changes with time
+        self.resting = self.hold and not model.has_pore_variable
+        self.rings = (numerics.order, resting_rings(numerics.order) if self.resting else 0)
         self.n_active = n
-        self.skip_sets = skip_arrays(n, mesh.topology.n_edge)
-        self.no_skip = no_skip()
-        self.reach = reach_arrays(n)  # the active set's scratch
+        n_edge = mesh.topology.n_edge
+        self.skip_sets = skip_arrays(n, n_edge, int(self.n_interior), self.resting)
+        self.no_skip = no_skip(self.skip_sets)
         self.skip = self.skip_sets
         # which blocks of cells and edges reach which (the active set's static part)
         neighbours = cell_neighbours(self.cell_edges, self.cell_edge_side, self.edge_cells)
+        self.reach = reach_arrays(neighbours, self.resting)  # the active set's scratch
         self.blocks = block_map(neighbours, self.edge_cells, int(self.n_interior), numerics.order)
         self.held_arg = self.work.no_held  # what the cell pass holds: held, or none
         # the boundary kinds this mesh has, with their edges: one pass each
@@ -167,7 +179,7 @@ class Stepper:
         empty one: the calls change nothing in it but the scratch arrays)."""
         w = self.work
         self.find_active(state.q)
-        self.state_changed()  # the warm-up counted a quiet step that no step took
+        self.state_changed()
         self.prepare(state.prim, state.time, self.skip)
         self.edges(state.prim, state.time)
         if self.hold:
@@ -179,6 +191,7 @@ class Stepper:
         if self.entraining:
             self.entrain(state, 0.0)
         self.finite(state.q)
+        self.state_changed()  # the calls counted a step that no step took
 
     def finite(self, q: np.ndarray) -> bool:
         """True if the state ``q`` a step has just computed is finite: the cells the step
@@ -188,9 +201,8 @@ class Stepper:
     def find_active(self, q: np.ndarray) -> None:
         """Count each cell's quiet steps for the coming step: the passes skip the cells quiet
         long enough (see :mod:`unsgran.numerics.active`)."""
-        rings = self.numerics.order
-        sets = self.skip_sets
-        self.n_active = self.kernels.active_sets(q, self.geo, self.blocks, rings, sets, self.reach, self.wake)
+        sets, k = self.skip_sets, self.kernels
+        self.n_active = k.active_sets(q, self.geo, self.blocks, self.rings, sets, self.reach, self.wake)
         self.skip = sets if self.n_active < self.mesh.n_cell else self.no_skip
 
     def state_changed(self) -> None:
@@ -310,12 +322,16 @@ class Stepper:
         self.held_arg = w.no_held
         if resting_edges and self.hold:
             self.release(prim)
+        elif self.hold:  # nothing is weighed: what a skipped cell's weighing would be
+            w.held[:] = 0
+            w.weighed[:] = 0
+            w.mark[:] = 0
 
     def release(self, prim: np.ndarray) -> None:
         """Weigh the resting cells' forces against their static friction and apply the
         outcome (see :mod:`unsgran.numerics.rest`); the cell pass then holds the held ones."""
         k, w = self.kernels, self.work
-        k.rest_pass(prim, self.geo, self.par, self.buf, w.held, w.mark, w.lean, self.skip)
+        k.rest_pass(prim, self.geo, self.par, self.buf, w.held, w.weighed, w.mark, w.lean, self.skip)
         k.release_pass(prim, self.geo, self.buf, w.held, self.skip)
         self.held_arg = w.held
 
@@ -355,7 +371,8 @@ class Stepper:
             cells = np.arange(self.mesh.n_cell, dtype=w.touched.dtype)
             w.touched = np.zeros(min(4 * n, touched_cap(self.mesh.n_cell)), dtype=w.touched.dtype)
         geo, par, buf = self.geo, self.par, self.buf
-        return k.recompute_cells(cells, q, prim, geo, par, buf, self.held_arg, dt, q_new, prim_new)
+        held, fixed = self.held_arg, self.skip.fixed
+        return k.recompute_cells(cells, q, prim, geo, par, buf, held, dt, q_new, prim_new, fixed)
 
     def average(self, q: np.ndarray, q2: np.ndarray) -> None:
         """Heun's average of ``q`` and the second stage ``q2`` into the new buffers, which

@@ -36,6 +36,7 @@ class Workspace:
     q2: np.ndarray
     touched: np.ndarray
     held: np.ndarray
+    weighed: np.ndarray
     lean: np.ndarray
     mark: np.ndarray
     balance: np.ndarray
@@ -60,8 +61,10 @@ class Workspace:
         q2 : Heun's second stage's state (order 2 only; a placeholder row at order 1 saves
             32 B per cell).
         touched : the draining work list (``touched_start`` entries at first).
-        held : resting cells their static friction holds (rest pass); mark : the rest
-            pass's scratch (the held cells that hold their leaning neighbours' loads).
+        held : resting cells their static friction holds (rest pass); weighed, mark : the
+            rest pass's scratch (what each cell's own weighing found, a placeholder where
+            nothing is weighed at rest; the held cells that hold their leaning neighbours'
+            loads).
         lean : (n_cell, 3) the rest pass's scratch: a leaning cell's excess load and how
             much of it pushes through its edges (:mod:`unsgran.numerics.support`); a
             placeholder row where nothing is weighed at rest (``holds`` false: no static
@@ -80,6 +83,7 @@ class Workspace:
             q2=np.zeros((n2, L.N_STATE)),
             touched=np.zeros(min(touched_start, touched_cap(n_cell)), dtype=np.int64),
             held=np.zeros(n_cell, dtype=np.uint8),
+            weighed=np.zeros(n_cell if holds else 1, dtype=np.uint8),
             lean=np.zeros((n_cell if holds else 1, 3)),
             mark=np.zeros(n_cell, dtype=np.uint8),
             balance=np.ones(n_cell),

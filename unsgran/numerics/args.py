@@ -92,18 +92,29 @@ class Buffers(NamedTuple):
 
 
 class Skip(NamedTuple):
-    """What the passes of a step skip (:mod:`unsgran.numerics.active`): empty arrays, nothing.
+    """What the passes of a step skip (:mod:`unsgran.numerics.active`), and what they record
+    for the active set of the next step.
 
-    quiet : (n_cell,) uint8, the steps each cell has been quiet in a row (a cell is skipped
-    once they reach ``QUIET_STEPS``); cells : (n_cell // BLOCK + 1,) uint8, per block of
-    ``BLOCK`` cells (:mod:`unsgran.numerics.blocks`) 1 if any of its cells is computed, 0 if
-    the pass may skip the whole block; edges : (n_edge // BLOCK + 1,) uint8, the same per
-    block of edges (1 for a block with a boundary edge, which is always computed).
+    quiet : (n_cell,) uint8, the steps each cell has been skippable in a row (a cell is
+    skipped once they reach ``QUIET_STEPS``); cells : (n_cell // BLOCK + 1,) uint8, per
+    block of ``BLOCK`` cells (:mod:`unsgran.numerics.blocks`) 1 if any of its cells is
+    computed, 0 if the pass may skip the whole block; edges : (n_edge // BLOCK + 1,) uint8,
+    the same per block of edges (1 for a block with a boundary edge, which is always
+    computed). Empty: nothing is skipped.
+
+    fixed : (n_cell,) uint8, written by the cell pass: 1 if the cell's last update was the
+    identity for any time step (a resting cell held or dry, with no mass crossing its
+    edges); resting : (n_interior // BLOCK + 1,) int64, written by the wave-propagation edge
+    pass: the resting edges of each block of interior edges. Both empty where the run does
+    not skip resting cells (:func:`unsgran.numerics.active.resting_rings`); the
+    :class:`Skip` that skips nothing records them too.
     """
 
     quiet: np.ndarray
     cells: np.ndarray
     edges: np.ndarray
+    fixed: np.ndarray
+    resting: np.ndarray
 
 
 class BlockMap(NamedTuple):
@@ -118,3 +129,25 @@ class BlockMap(NamedTuple):
     reach_idx: np.ndarray
     edge_ptr: np.ndarray
     edge_idx: np.ndarray
+
+
+class Reach(NamedTuple):
+    """The scratch of the active set's scan (:func:`unsgran.numerics.active.active_sets`).
+
+    mark, scratch : (n_cell,) uint8, the rings of material (each ring reads one and writes
+    the other); near : (n_cell // BLOCK + 1,) uint8, the blocks of cells the scan looks
+    at; where resting cells are skipped (else empty): nbr : (n_cell, 3) int32, the cell
+    across each local edge (-1 across a boundary edge); dist : (n_cell,) uint8, a fixed
+    cell's distance in rings from a cell that was not fixed in the last step, up to the
+    resting rings (255 further out; 0 for a cell not fixed next to a fixed one), queue :
+    (n_cell,) int32, the cells of the breadth-first search that finds it, seen : (1,)
+    int64, how many of them the last scan visited.
+    """
+
+    mark: np.ndarray
+    scratch: np.ndarray
+    near: np.ndarray
+    nbr: np.ndarray
+    dist: np.ndarray
+    queue: np.ndarray
+    seen: np.ndarray

@@ -84,7 +84,7 @@ def cell_pass(q, prim, geo, par, buf, held, skip, dt, q_new, prim_new, h_max, sp
                 speed = math.sqrt(prim[c, P_U1] ** 2 + prim[c, P_U2] ** 2)
                 if speed > speed_max[c]:
                     speed_max[c] = speed
-            bad += update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new)
+            bad += update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new, skip.fixed)
     return bad
 
 
@@ -108,17 +108,17 @@ def finite_cells(q, skip):
 
 
 @njit(cache=True, error_model="numpy")
-def recompute_cells(cells, q, prim, geo, par, buf, held, dt, q_new, prim_new):
+def recompute_cells(cells, q, prim, geo, par, buf, held, dt, q_new, prim_new, fixed):
     """Advance the listed cells again (after their edge fluxes changed); returns bad cells."""
     bad = 0
     for i in range(len(cells)):
         c = np.uint64(cells[i])  # unsigned, as in cell_pass: the same compiled update_cell
-        bad += update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new)
+        bad += update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new, fixed)
     return bad
 
 
 @per_item
-def update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new):
+def update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new, fixed):
     """Gather the edges into cell c, apply the cell sources and basal friction (``geo``,
     ``buf``, ``par``: the run's geometry, buffers and parameters, :mod:`unsgran.numerics.args`).
 
@@ -140,6 +140,12 @@ def update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new):
     pressure coefficient, which the prepare pass adds; with an empty prim_new (Heun's
     second stage, whose primitives :func:`average_states` computes from the average) only
     q_new. Returns 1 if the new state is negative or non-finite, else 0.
+
+    ``fixed`` (n_cell,) uint8, where not empty: set to 1 if the update is the identity
+    for any dt (no mass or pore flux crosses any edge, and the momentum was 0 and stays
+    0: held, dry, or a push its static friction exceeds; :mod:`unsgran.numerics.active`),
+    else 0; in Heun's second stage (an empty prim_new) cleared only, so that it says so
+    of both stages.
     """
     cgeo, egeo, cell_edges, cell_edge_side = geo.cgeo, geo.egeo, geo.cell_edges, geo.cell_edge_side
     eflux, balance = buf.eflux, buf.balance
@@ -149,8 +155,10 @@ def update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new):
     dp = 0.0
     dm1 = 0.0
     dm2 = 0.0
+    crossed = False  # mass or pore flux on an edge
     for k in range(3):
         e = cell_edges[c, k]
+        crossed |= (eflux[e, F_MASS] != 0.0) | (eflux[e, F_PORE] != 0.0)
         if cell_edge_side[c, k] == 0:
             dh -= eflux[e, F_MASS]
             dp -= eflux[e, F_PORE]
@@ -198,13 +206,25 @@ def update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new):
         keep = max(0.0, 1.0 - dt * tau / m_abs)
         m1 *= keep
         m2 *= keep
-    if h <= h_dry or (held.shape[0] != 0 and held[c] == 1):
+    stopped = h <= h_dry or (held.shape[0] != 0 and held[c] == 1)
+    if stopped:
         m1 = 0.0
         m2 = 0.0
     if h > h_dry and phys[PH_DRAG] > 0.0:  # -3 v_f mu u / (rho h), integrated exactly over the step
         decay = math.exp(-dt * phys[PH_DRAG] / (h * h))
         m1 *= decay
         m2 *= decay
+    if fixed.shape[0] != 0:
+        # the momentum stays 0 for any dt: held, dry, or the friction stops any step's push
+        # (tau A above it by far more than the round-off of the stop, 1e-15)
+        same = not crossed and unchanged(m1, q[c, HU]) and unchanged(m2, q[c, HV])
+        if same:
+            held_still = stopped or tau * area >= (1.0 + 1e-12) * math.sqrt(dm1 * dm1 + dm2 * dm2)
+            same = held_still and unchanged(h, q[c, H]) and unchanged(hp, q[c, HP])
+        if prim_new.shape[0] != 0:
+            fixed[c] = 1 if same else 0
+        elif not same:
+            fixed[c] = 0
     q_new[c, H] = h
     q_new[c, HU] = m1
     q_new[c, HV] = m2
@@ -214,6 +234,12 @@ def update_cell(c, q, prim, geo, buf, held, dt, par, q_new, prim_new):
     if h >= 0.0 and math.isfinite(h) and math.isfinite(m1) and math.isfinite(m2) and math.isfinite(hp):
         return 0
     return 1
+
+
+@per_item
+def unchanged(new, old):
+    """True if the value ``new`` has the bits of ``old`` (equal, and zeros of one sign)."""
+    return new == old and math.copysign(1.0, new) == math.copysign(1.0, old)
 
 
 @per_item

@@ -7,7 +7,7 @@ from numba import njit, prange
 from unsgran.jit import per_item
 from unsgran.layout import C_INRAD, E_NL1, E_NL2, E_NR1, E_NR2, P_H, P_P, P_U1, P_U2
 from unsgran.numerics.active import idle, quiet_edge
-from unsgran.numerics.blocks import block, n_blocks
+from unsgran.numerics.blocks import BLOCK, block, n_blocks
 from unsgran.numerics.boundaries import wall_side
 from unsgran.numerics.edge_flux import (
     admissible,
@@ -21,7 +21,7 @@ from unsgran.numerics.edge_flux import (
 )
 from unsgran.numerics.frame import to_edge, zero_edge
 from unsgran.numerics.prefetch import prefetch_edge
-from unsgran.numerics.rest import both_at_rest
+from unsgran.numerics.rest import both_at_rest, is_resting_edge
 from unsgran.numerics.riemann import H_EPS
 
 
@@ -30,24 +30,32 @@ def edge_pass_wp(prim, geo, par, buf, skip):
     """Wave-propagation edge pass over the interior edges but those between two quiet cells
     (see :func:`wp_edge`, :mod:`unsgran.numerics.active`); returns the number of resting
     edges (:func:`unsgran.numerics.rest.is_resting_edge`; 0: the rest and release passes
-    have nothing to do). ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`."""
+    have nothing to do), of the skipped edges too where ``skip`` records the resting edges
+    per block (``skip.resting``). ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`."""
     cgeo, egeo, edge_cells, n_interior = geo.cgeo, geo.egeo, geo.edge_cells, geo.n_interior
     h_dry, phys, second, solver = par.h_dry, par.phys, par.second, par.solver
     balance, recon, eflux, rate = buf.balance, buf.recon, buf.eflux, buf.rate
-    quiet, busy = skip.quiet, skip.edges
+    quiet, busy, counts = skip.quiet, skip.edges, skip.resting
+    every = counts.shape[0] != 0  # count the resting edges of the skipped edges too
     resting = 0
     for b in prange(n_blocks(n_interior)):
         start, stop = block(b, n_interior)
-        count = 0
+        count = 0  # a reduction of Numba's parfors is summed at the loop body's own level
         if idle(busy, start):
-            continue
-        for e in range(start, stop):
-            if quiet_edge(quiet, edge_cells, e):
-                continue
-            prefetch_edge(e, n_interior, edge_cells, prim, cgeo)
-            count += wp_edge(
-                e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, solver, eflux, rate
-            )
+            if every:  # as the block's last pass counted them: none of its cells changed
+                count = counts[start // BLOCK]
+        else:
+            for e in range(start, stop):
+                if quiet_edge(quiet, edge_cells, e):
+                    if every and is_resting_edge(prim, edge_cells, n_interior, e):
+                        count += 1
+                    continue
+                prefetch_edge(e, n_interior, edge_cells, prim, cgeo)
+                count += wp_edge(
+                    e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, solver, eflux, rate
+                )
+            if every:
+                counts[start // BLOCK] = count
         resting += count
     return resting
 

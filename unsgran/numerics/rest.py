@@ -107,33 +107,38 @@ FREE, HELD, LEANS = 0, 1, 2
 
 
 @njit(cache=True, parallel=True)
-def rest_pass(prim, geo, par, buf, held, support, lean, skip):
+def rest_pass(prim, geo, par, buf, held, weighed, support, lean, skip):
     """Which cells their static friction holds (``held`` (n_cell,) uint8: 1 held, 0 not);
-    quiet cells are skipped (:mod:`unsgran.numerics.active`). ``support`` (n_cell,) uint8
-    and ``lean`` (n_cell, 3) are scratch. ``geo``, ``par``, ``buf``:
-    :mod:`unsgran.numerics.args`.
+    the cells ``skip`` marks are skipped (:mod:`unsgran.numerics.active`). ``weighed``,
+    ``support`` (n_cell,) uint8 and ``lean`` (n_cell, 3) are scratch. ``geo``, ``par``,
+    ``buf``: :mod:`unsgran.numerics.args`.
 
     Three sweeps over the cells, each reading only what the sweep before wrote: each
-    cell's own weighing (:func:`rest_state`), which stores a leaning cell's excess load
-    and its push through its edges in ``lean`` (:func:`leaning_load`); which held cells
-    also hold the loads of the cells leaning on them (:func:`holds_with_loads`); and
-    which leaning cells are supported (:func:`supported`). Where no cell leans, the
-    weighing is all there is."""
+    cell's own weighing (:func:`rest_state`, into ``weighed``), which stores a leaning
+    cell's excess load and its push through its edges in ``lean`` (:func:`leaning_load`);
+    which held cells also hold the loads of the cells leaning on them
+    (:func:`holds_with_loads`, into ``support``); and which leaning cells are supported
+    (:func:`supported`). Where no cell leans, the weighing is all there is; where the
+    passes skip resting cells (``skip.fixed`` not empty), the second sweep runs anyway, so
+    that every computed cell's ``support`` is that of its state, which a skipped
+    neighbour's sweep would read."""
     n_cell = prim.shape[0]
     quiet, busy = skip.quiet, skip.cells
     n_leaning = 0
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
-        if idle(busy, start):
-            continue
-        for c in range(start, stop):
-            if not is_quiet(quiet, c):
-                state, f1, f2 = rest_state(prim, geo, par, buf, c)
-                held[c] = state
-                if state == LEANS:
-                    lean[c, 0], lean[c, 1], lean[c, 2] = leaning_load(prim, geo, f1, f2, c)
-                    n_leaning += 1
-    if n_leaning == 0:
+        count = 0  # a reduction of Numba's parfors is summed at the loop body's own level
+        if not idle(busy, start):
+            for c in range(start, stop):
+                if not is_quiet(quiet, c):
+                    state, f1, f2 = rest_state(prim, geo, par, buf, c)
+                    weighed[c] = state
+                    held[c] = HELD if state == HELD else FREE
+                    if state == LEANS:
+                        lean[c, 0], lean[c, 1], lean[c, 2] = leaning_load(prim, geo, f1, f2, c)
+                        count += 1
+        n_leaning += count
+    if n_leaning == 0 and skip.fixed.shape[0] == 0:
         return
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
@@ -141,14 +146,16 @@ def rest_pass(prim, geo, par, buf, held, support, lean, skip):
             continue
         for c in range(start, stop):
             if not is_quiet(quiet, c):
-                holds = held[c] == HELD and holds_with_loads(prim, geo, par, buf, held, lean, c)
+                holds = weighed[c] == HELD and holds_with_loads(prim, geo, par, buf, weighed, lean, c)
                 support[c] = 1 if holds else 0
+    if n_leaning == 0:
+        return
     for b in prange(n_blocks(n_cell)):
         start, stop = block(b, n_cell)
         if idle(busy, start):
             continue
         for c in range(start, stop):
-            if not is_quiet(quiet, c) and held[c] == LEANS:
+            if not is_quiet(quiet, c) and weighed[c] == LEANS:
                 held[c] = HELD if supported(prim, geo, support, lean, c) else FREE
 
 
@@ -275,10 +282,11 @@ def leaning_load(prim, geo, f1, f2, c):
 
 
 @per_item
-def holds_with_loads(prim, geo, par, buf, held, lean, c):
+def holds_with_loads(prim, geo, par, buf, weighed, lean, c):
     """True if the held cell c still holds with the loads of its leaning neighbours
-    added, each the share of its excess that pushes through their shared edge (``lean``:
-    what :func:`leaning_load` gave each leaning cell)."""
+    (``weighed``: what :func:`rest_state` found for each cell) added, each the share of its
+    excess that pushes through their shared edge (``lean``: what :func:`leaning_load` gave
+    each leaning cell)."""
     f1 = 0.0
     f2 = 0.0
     loaded = False
@@ -288,7 +296,7 @@ def holds_with_loads(prim, geo, par, buf, held, lean, c):
             continue
         side = 1 - geo.cell_edge_side[c, k]  # the neighbour's side of the edge
         o = geo.edge_cells[e, side]
-        if held[o] != LEANS or lean[o, 2] <= 0.0:
+        if weighed[o] != LEANS or lean[o, 2] <= 0.0:
             continue
         r1 = lean[o, 0]
         r2 = lean[o, 1]
