@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import SCHEMES
+from conftest import SCHEMES, earth_pressure_laws
 
 from unsgran.geometry import rectangle
 from unsgran.mesh import build_mesh
@@ -61,8 +61,8 @@ def gentle():
     return build_mesh(rectangle(3.0, 0.6, 0.03, slope_deg=20.0), reorder=True)
 
 
-def _deposit(mesh, order: int, law: str) -> Simulation:
-    material = SavageHutter(phi_bed_deg=26.0, phi_int_deg=32.0, earth_pressure=law)
+def _deposit(mesh, order: int, law: str, rate: float) -> Simulation:
+    material = SavageHutter(phi_bed_deg=26.0, phi_int_deg=32.0, earth_pressure=law, earth_pressure_rate=rate)
     sim = Simulation(mesh, Model(material), Numerics(order=order), {"east": "open"})
     c = mesh.cell_centroid
     r2 = ((c[:, 0] - 0.8) / 0.3) ** 2 + ((c[:, 1] - 0.3) / 0.2) ** 2
@@ -70,13 +70,13 @@ def _deposit(mesh, order: int, law: str) -> Simulation:
     return sim
 
 
-@pytest.mark.parametrize("law", ["hydrostatic", "savage-hutter"])
+@pytest.mark.parametrize(("law", "rate"), earth_pressure_laws(100.0))  # the paper cases' blend rate
 @pytest.mark.parametrize("order", [1, 2])
-def test_skipping_resting_cells_is_bit_identical_to_computing_all(gentle, order, law):
+def test_skipping_resting_cells_is_bit_identical_to_computing_all(gentle, order, law, rate):
     """A pile that spreads and comes to rest: the cells at rest far from any change are
     skipped (their fixed flags, the rest pass's weighing and the resting-edge counts of
     the skipped edges carry over), and every value is that of a run computing every cell."""
-    skipping, full = _deposit(gentle, order, law), _deposit(gentle, order, law)
+    skipping, full = _deposit(gentle, order, law, rate), _deposit(gentle, order, law, rate)
     assert skipping.stepper.resting
     resting_skipped = 0  # the most wet cells skipped as resting in a step
     for _ in range(150):
