@@ -11,6 +11,7 @@ from conftest import SCHEMES, earth_pressure_laws
 from unsgran.geometry import rectangle
 from unsgran.mesh import build_mesh
 from unsgran.numerics.active import RESTING
+from unsgran.physics.entrainment import ConstantRate
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 
@@ -61,22 +62,35 @@ def gentle():
     return build_mesh(rectangle(3.0, 0.6, 0.03, slope_deg=20.0), reorder=True)
 
 
-def _deposit(mesh, order: int, law: str, rate: float) -> Simulation:
+def _deposit(mesh, order: int, law: str, rate: float, erodible: float = 0.0) -> Simulation:
+    """A pile that spreads and comes to rest; with an ``erodible`` depth [m], on a bed that
+    erodes at 1 cm/s under moving material."""
     material = SavageHutter(phi_bed_deg=26.0, phi_int_deg=32.0, earth_pressure=law, earth_pressure_rate=rate)
-    sim = Simulation(mesh, Model(material), Numerics(order=order), {"east": "open"})
+    model = Model(material, entrainment=ConstantRate(rate=0.01) if erodible else None)
+    sim = Simulation(mesh, model, Numerics(order=order), {"east": "open"})
     c = mesh.cell_centroid
     r2 = ((c[:, 0] - 0.8) / 0.3) ** 2 + ((c[:, 1] - 0.3) / 0.2) ** 2
     sim.set_state(np.clip(0.05 * (1.0 - r2), 0.0, None))
+    if erodible:
+        sim.set_erodible(erodible)
     return sim
 
 
-@pytest.mark.parametrize(("law", "rate"), earth_pressure_laws(100.0))  # the paper cases' blend rate
-@pytest.mark.parametrize("order", [1, 2])
-def test_skipping_resting_cells_is_bit_identical_to_computing_all(gentle, order, law, rate):
-    """A pile that spreads and comes to rest: the cells at rest far from any change are
-    skipped (their fixed flags, the rest pass's weighing and the resting-edge counts of
-    the skipped edges carry over), and every value is that of a run computing every cell."""
-    skipping, full = _deposit(gentle, order, law, rate), _deposit(gentle, order, law, rate)
+RESTING_CASES = [
+    pytest.param(order, *law.values, 0.0, id=f"{order}-{law.id}")
+    for order in (1, 2)
+    for law in earth_pressure_laws(100.0)
+] + [pytest.param(1, "hydrostatic", 0.0, 0.005, id="1-erodible")]
+
+
+@pytest.mark.parametrize(("order", "law", "rate", "erodible"), RESTING_CASES)
+def test_skipping_resting_cells_is_bit_identical_to_computing_all(gentle, order, law, rate, erodible):
+    """A pile that spreads and comes to rest (at both orders under every earth-pressure law
+    at the paper cases' blend rate, and on an erodible bed): the cells at rest far from any
+    change are skipped (their fixed flags, the rest pass's weighing and the resting-edge
+    counts of the skipped edges carry over), and every value is that of a run computing
+    every cell."""
+    skipping, full = (_deposit(gentle, order, law, rate, erodible) for _ in range(2))
     assert skipping.stepper.resting
     resting_skipped = 0  # the most wet cells skipped as resting in a step
     for _ in range(150):
