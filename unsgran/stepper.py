@@ -207,8 +207,9 @@ class Stepper:
 
     def state_changed(self) -> None:
         """Compute every cell in the next steps: after the state was set from outside, since
-        the passes skip the cells that have been quiet for the last steps, and the
-        buffers of the prepare pass may hold another state's values."""
+        the passes skip the cells that have been quiet for the last steps or were fixed in
+        the last one (the fixed flags are cleared too), and the buffers of the prepare
+        pass may hold another state's values."""
         compute_all(self.skip_sets)
         self.prepared = None
 
