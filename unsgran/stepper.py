@@ -31,6 +31,7 @@ from unsgran.numerics.active import (
     skip_arrays,
 )
 from unsgran.numerics.args import Buffers, Geometry, Params, Skip
+from unsgran.numerics.lanes import allocate as allocate_lanes
 from unsgran.numerics.options import Numerics
 from unsgran.numerics.packing import boundary_kinds, cell_geometry, edge_order, pack_edges
 from unsgran.physics.earth_pressure import active_passive
@@ -161,7 +162,7 @@ class Stepper:
             pore_var=bool(model.has_pore_variable),
         )
         w = self.work
-        self.buf = Buffers(w.eflux, w.rate, w.balance, w.recon)
+        self.buf = Buffers(w.eflux, w.rate, w.balance, w.recon, *allocate_lanes())
 
     @property
     def edge_perm(self) -> np.ndarray:

@@ -82,13 +82,17 @@ class Buffers(NamedTuple):
     eflux : (n_edge, N_EFLUX) the edge passes' fluxes; rate : (n_edge,) [1/s] their wave
     speeds over the cell inradius; balance : (n_cell,) the hydrostatic fraction of each
     cell; recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at
-    order 1).
+    order 1); x, y, lanes : the interior edge passes' SIMD lanes per thread, their inputs,
+    their results and their edges (:mod:`unsgran.numerics.lanes`).
     """
 
     eflux: np.ndarray
     rate: np.ndarray
     balance: np.ndarray
     recon: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    lanes: np.ndarray
 
 
 class Skip(NamedTuple):

@@ -185,7 +185,7 @@ def inflow_pass(prim, geo, par, buf, start, stop, inflow_state):
     The cell's side is its own state at the edge at both orders, with (``fold`` = 1, wave
     propagation) the source of its half cell h (Phi_e - Phi_c), as an open edge has it;
     its fluctuation is F(q_c, q_out) - f(q_c) + s_c as on an interior edge
-    (:func:`unsgran.numerics.edge_flux.midpoint_edge`), and the mass and pore fluxes are
+    (:func:`unsgran.numerics.lanes.lane_fluxes`), and the mass and pore fluxes are
     F's, left (the cell) -> right (outside): negative where material enters. Where the
     flow outside is supercritical into the domain F is the flux of the outside state,
     exactly what the hydrograph prescribes; where it is not, the cell's state takes part

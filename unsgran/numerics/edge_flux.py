@@ -2,10 +2,12 @@
 
 Fractional step: the homogeneous Riemann flux between the two centroid states
 (:func:`plain_edge`). Wave propagation, both orders: the fluctuation into each side is
-``F(q_eL, q_eR) - f(q_c) + s_c`` (:func:`midpoint_edge`), with F the Riemann flux between
-the two sides' states at the edge and s_c the gravity and bed source of the half cell
-between the centroid and the edge; first order takes the balanced edge states of
-:func:`balanced_state`, second order the reconstructed midpoint states.
+``F(q_eL, q_eR) - f(q_c) + s_c`` (:func:`unsgran.numerics.lanes.lane_fluxes`), with F the
+Riemann flux between the two sides' states at the edge and s_c the gravity and bed source
+of the half cell between the centroid and the edge; first order takes the balanced edge
+states of :func:`balanced_states`, second order the reconstructed midpoint states
+(:func:`reconstructed_states`, also the fractional step's second order, without the
+source).
 """
 
 from __future__ import annotations
@@ -25,8 +27,6 @@ from unsgran.layout import (
     E_NR2,
     E_PHI,
     F_DIV,
-    F_DL,
-    F_DR,
     F_MASS,
     F_ML1,
     F_ML2,
@@ -48,7 +48,7 @@ from unsgran.layout import (
     RE_UT,
 )
 from unsgran.numerics.frame import from_edge, to_edge
-from unsgran.numerics.riemann import physical_flux, riemann
+from unsgran.numerics.riemann import riemann
 
 
 @per_item
@@ -135,7 +135,7 @@ def balanced_states(e, prim, cgeo, egeo, edge_cells, balance):
     """First-order wave-propagation edge states: the balanced edge thickness and half-cell
     source of each side (:func:`balanced_state`) with the centroid velocities and pore
     variables, as ``(h_e, u_n, u_t, p, s)`` of the left side then of the right side, the
-    arguments :func:`midpoint_edge` takes."""
+    arguments :func:`unsgran.numerics.lanes.load_lane` takes."""
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     phi_star = max(cell_potential(cgeo, left), cell_potential(cgeo, right))
@@ -159,7 +159,7 @@ def reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, fold):
     prepare pass, ``recon``, see :mod:`unsgran.numerics.gradient`) with the sources of the half cells
     between centroid and edge midpoint, (h_c + h_e)/2 (Phi_e - Phi_c) (times ``fold``: 0
     for the fractional-step scheme), as :func:`balanced_states` returns them. A lake at
-    rest gives zero on every edge (see :func:`midpoint_edge`)."""
+    rest gives zero on every edge (see :func:`unsgran.numerics.lanes.lane_fluxes`)."""
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     hle = recon[e, 0, RE_H]
@@ -172,65 +172,29 @@ def reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, fold):
 
 
 @per_item
-def midpoint_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, states, solver, eflux, rate):
-    """The edge between the two sides' states at the edge, ``states`` = (h_e, u_n, u_t,
-    p, s) of the left side then of the right side (thickness [m], velocities in the edge
-    frame [m/s], pore variable, and the source [m^3/s^2] of the side's half cell along
-    the normal left -> right, as :func:`half_cell_source`), as :func:`balanced_states`
-    and :func:`reconstructed_states` return them.
-
-    Per side the fluctuation is F - f(q_c) + s_c along the cell's outward normal, with F
-    the Riemann flux between the two edge states at the same point (no potential between
-    them) and f(q_c) the flux of the cell's own centroid state.
-    """
-    hle, unle, utle, ple, sl, hre, unre, utre, pre, sr = states
-    left = edge_cells[e, 0]
-    right = edge_cells[e, 1]
-    nl1 = egeo[e, E_NL1]
-    nl2 = egeo[e, E_NL2]
-    nr1 = egeo[e, E_NR1]
-    nr2 = egeo[e, E_NR2]
-    hl = prim[left, P_H]
-    hr = prim[right, P_H]
-    kgl = prim[left, P_KG]
-    kgr = prim[right, P_KG]
-    am_h, am_n, am_t, am_p, ap_h, ap_n, ap_t, ap_p, smax = riemann(
-        solver, hle, unle, utle, ple, kgl, hre, unre, utre, pre, kgr
-    )
-    fe0, fe1, fe2, fe3 = physical_flux(hle, unle, utle, ple, kgl)
-    flux_n = fe1 + am_n
-    flux_t = fe2 + am_t
-    unl, utl = to_edge(prim[left, P_U1], prim[left, P_U2], nl1, nl2)
-    unr, utr = to_edge(prim[right, P_U1], prim[right, P_U2], nr1, nr2)
-    fl0, fl1, fl2, fl3 = physical_flux(hl, unl, utl, prim[left, P_P], kgl)
-    fr0, fr1, fr2, fr3 = physical_flux(hr, unr, utr, prim[right, P_P], kgr)
-    length = egeo[e, E_LEN]
-    normals = (nl1, nl2, nr1, nr2)
-    fluctuations = (flux_n - fl1 + sl, flux_t - fl2, fr1 - flux_n - sr, fr2 - flux_t)
-    store_edge(eflux, e, length, fe0 + am_h, fe3 + am_p, fluctuations, normals)
-    eflux[e, F_DL] = length * am_n
-    eflux[e, F_DR] = length * ap_n
-    velocities = (unl, utl, unr, utr)
-    sides = (left, right)
-    finish_edge(eflux, rate, e, prim, cgeo, egeo, sides, h_dry, phys, velocities, normals, smax)
-
-
-@per_item
-def store_edge(eflux, e, length, mass_flux, pore_flux, fluctuations, normals):
-    """Store edge e's fluxes per unit length [m^2/s] times its length: the mass and pore
+def side_fluxes(length, mass_flux, pore_flux, fluctuations, normals):
+    """Edge fluxes per unit length [m^2/s] times the edge's length: the mass and pore
     fluxes left -> right and the momentum ``fluctuations`` (normal and tangential into the
     left side, then into the right side, edge frame), rotated into each side's frame with
-    ``normals`` (nl1, nl2, nr1, nr2)."""
+    ``normals`` (nl1, nl2, nr1, nr2); as (mass, pore, ml1, ml2, mr1, mr2), the columns
+    F_MASS to F_MR2 of ``eflux``."""
     am_n, am_t, ap_n, ap_t = fluctuations
     nl1, nl2, nr1, nr2 = normals
     ml1, ml2 = from_edge(am_n, am_t, nl1, nl2)
     mr1, mr2 = from_edge(ap_n, ap_t, nr1, nr2)
-    eflux[e, F_MASS] = length * mass_flux
-    eflux[e, F_PORE] = length * pore_flux
-    eflux[e, F_ML1] = length * ml1
-    eflux[e, F_ML2] = length * ml2
-    eflux[e, F_MR1] = length * mr1
-    eflux[e, F_MR2] = length * mr2
+    return length * mass_flux, length * pore_flux, length * ml1, length * ml2, length * mr1, length * mr2
+
+
+@per_item
+def store_edge(eflux, e, length, mass_flux, pore_flux, fluctuations, normals):
+    """Store edge e's :func:`side_fluxes` in its row of ``eflux``."""
+    mass, pore, ml1, ml2, mr1, mr2 = side_fluxes(length, mass_flux, pore_flux, fluctuations, normals)
+    eflux[e, F_MASS] = mass
+    eflux[e, F_PORE] = pore
+    eflux[e, F_ML1] = ml1
+    eflux[e, F_ML2] = ml2
+    eflux[e, F_MR1] = mr1
+    eflux[e, F_MR2] = mr2
 
 
 @per_item
@@ -240,41 +204,65 @@ def driving_stress(prim, cgeo, c):
 
 
 @per_item
+def edge_means(length, velocities, sig_l, sig_r):
+    """(F_DIV, F_UT, F_SIG): the edge means of the normal and tangential velocity and of
+    the driving stress (``velocities`` (unl, utl, unr, utr) [m/s] in the edge frame;
+    ``sig_l``, ``sig_r``: :func:`driving_stress` of each side) times the edge's length,
+    which the cell gradients sum."""
+    unl, utl, unr, utr = velocities
+    return 0.5 * length * (unl + unr), 0.5 * length * (utl + utr), 0.5 * length * (sig_l + sig_r)
+
+
+@per_item
+def viscous_exchange(eflux, rate, e, k, nu, sides, velocities, normals, rate_scale):
+    """Add the viscous momentum exchange to edge e's fluctuations and its stability rate
+    2 nu / r^2 to its rate: two-point differences of the velocity across the edge (in
+    the edge frame, shared by both sides, ``velocities`` (unl, utl, unr, utr) [m/s]) times
+    each side's own thickness (``sides``: (h_l, h_r) [m]), with k = nu L / d [m^3/s] (nu
+    [m^2/s] the viscosity, L the edge length, d the distance of the centroids) and
+    ``rate_scale`` 1 / the smaller inradius [1/m]."""
+    unl, utl, unr, utr = velocities
+    nl1, nl2, nr1, nr2 = normals
+    hl, hr = sides
+    dun = unr - unl
+    dut = utr - utl
+    a1, a2 = from_edge(dun, dut, nl1, nl2)
+    b1, b2 = from_edge(dun, dut, nr1, nr2)
+    eflux[e, F_ML1] -= k * hl * a1  # the cell pass subtracts fluctuations
+    eflux[e, F_ML2] -= k * hl * a2
+    eflux[e, F_MR1] += k * hr * b1
+    eflux[e, F_MR2] += k * hr * b2
+    rate[e] += 2.0 * nu * rate_scale * rate_scale
+
+
+@per_item
 def finish_edge(eflux, rate, e, prim, cgeo, egeo, sides, h_dry, phys, velocities, normals, smax):
-    """Edge means for the cell gradients, viscous momentum exchange, and the edge's rate.
+    """Edge means for the cell gradients (:func:`edge_means`), viscous momentum exchange
+    (:func:`viscous_exchange`), and the edge's rate.
 
     ``sides``: the left and right cell; ``velocities``: (unl, utl, unr, utr) [m/s], both
     sides' velocities in the edge frame; ``normals``: (nl1, nl2, nr1, nr2); ``smax``: the
     fastest wave speed [m/s]. The edge's rate [1/s] is smax over the smaller inradius.
 
     Viscous diffusion v_f mu h lap(u) / rho is explicit: two-point differences of the
-    velocity across the edge (in the edge frame, shared by both sides) times each side's
-    own thickness; it adds 2 nu / r^2 to the edge's stability rate.
+    velocity across the edge times each side's own thickness, between two sides thicker
+    than ``h_dry``.
     """
     left, right = sides
-    unl, utl, unr, utr = velocities
-    nl1, nl2, nr1, nr2 = normals
     length = egeo[e, E_LEN]
     rate_scale = 1.0 / min(cgeo[left, C_INRAD], cgeo[right, C_INRAD])
-    wave_rate = smax * rate_scale
-    eflux[e, F_DIV] = 0.5 * length * (unl + unr)
-    eflux[e, F_UT] = 0.5 * length * (utl + utr)
-    eflux[e, F_SIG] = 0.5 * length * (driving_stress(prim, cgeo, left) + driving_stress(prim, cgeo, right))
+    sig_l = driving_stress(prim, cgeo, left)
+    div, ut, sig = edge_means(length, velocities, sig_l, driving_stress(prim, cgeo, right))
+    eflux[e, F_DIV] = div
+    eflux[e, F_UT] = ut
+    eflux[e, F_SIG] = sig
+    rate[e] = smax * rate_scale
     nu = phys[PH_VISC]
     hl = prim[left, P_H]
     hr = prim[right, P_H]
     if nu > 0.0 and hl > h_dry and hr > h_dry:
         k = nu * length / egeo[e, E_DIST]
-        dun = unr - unl
-        dut = utr - utl
-        a1, a2 = from_edge(dun, dut, nl1, nl2)
-        b1, b2 = from_edge(dun, dut, nr1, nr2)
-        eflux[e, F_ML1] -= k * hl * a1  # the cell pass subtracts fluctuations
-        eflux[e, F_ML2] -= k * hl * a2
-        eflux[e, F_MR1] += k * hr * b1
-        eflux[e, F_MR2] += k * hr * b2
-        wave_rate += 2.0 * nu * rate_scale * rate_scale
-    rate[e] = wave_rate
+        viscous_exchange(eflux, rate, e, k, nu, (hl, hr), velocities, normals, rate_scale)
 
 
 @per_item

@@ -1,4 +1,9 @@
-"""The interior edge passes of the two schemes (parallel over edges)."""
+"""The interior edge passes of the two schemes (parallel over edges).
+
+The edges between two edge states are computed a block at a time in SIMD lanes
+(:mod:`unsgran.numerics.lanes`); the others (two empty sides, a wall to the wet side, the
+fractional step's first order) one by one as the pass meets them.
+"""
 
 from __future__ import annotations
 
@@ -15,11 +20,11 @@ from unsgran.numerics.edge_flux import (
     balanced_states,
     blocked,
     cell_potential,
-    midpoint_edge,
     plain_edge,
     reconstructed_states,
 )
 from unsgran.numerics.frame import to_edge, zero_edge
+from unsgran.numerics.lanes import flush_lanes, load_lane, thread
 from unsgran.numerics.prefetch import prefetch_edge
 from unsgran.numerics.rest import both_at_rest, is_resting_edge
 from unsgran.numerics.riemann import H_EPS
@@ -45,15 +50,33 @@ def edge_pass_wp(prim, geo, par, buf, skip):
             if every:  # as the block's last pass counted them: none of its cells changed
                 count = counts[start // BLOCK]
         else:
+            lanes = (buf.x, buf.y, buf.lanes, thread())
+            n = 0
             for e in range(start, stop):
                 if quiet_edge(quiet, edge_cells, e):
                     if every and is_resting_edge(prim, edge_cells, n_interior, e):
                         count += 1
                     continue
                 prefetch_edge(e, n_interior, edge_cells, prim, cgeo)
-                count += wp_edge(
-                    e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, solver, eflux, rate
+                rests, queued = wp_edge(
+                    e,
+                    prim,
+                    cgeo,
+                    egeo,
+                    edge_cells,
+                    h_dry,
+                    balance,
+                    recon,
+                    second,
+                    solver,
+                    eflux,
+                    rate,
+                    lanes,
+                    n,
                 )
+                count += rests
+                n += queued
+            flush_lanes(solver, lanes, n, egeo, h_dry, phys, eflux, rate)
             if every:
                 counts[start // BLOCK] = count
         resting += count
@@ -73,6 +96,8 @@ def edge_pass_fs(prim, geo, par, buf, skip):
         start, stop = block(b, n_interior)
         if idle(busy, start):
             continue
+        lanes = (buf.x, buf.y, buf.lanes, thread())
+        n = 0
         for e in range(start, stop):
             if quiet_edge(quiet, edge_cells, e):
                 continue
@@ -84,19 +109,23 @@ def edge_pass_fs(prim, geo, par, buf, skip):
                 continue
             if second and prim[left, P_H] > h_dry and prim[right, P_H] > h_dry and admissible(e, recon):
                 states = reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, 0.0)
-                midpoint_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, states, solver, eflux, rate)
+                load_lane(lanes, n, e, prim, cgeo, egeo, edge_cells, states)
+                n += 1
                 continue
             plain_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, solver, eflux, rate)
+        flush_lanes(solver, lanes, n, egeo, h_dry, phys, eflux, rate)
     return 0
 
 
 @per_item
-def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second, solver, eflux, rate):
-    """One interior edge of the wave-propagation scheme; returns 1 for a resting edge
-    (:func:`unsgran.numerics.rest.is_resting_edge`), else 0.
+def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, balance, recon, second, solver, eflux, rate, lanes, n):
+    """One interior edge of the wave-propagation scheme; returns (resting, queued): 1 for
+    a resting edge (:func:`unsgran.numerics.rest.is_resting_edge`), else 0, and 1 if the
+    edge went into lane n of ``lanes`` = (x, y, edges, t), the lane buffers of thread t
+    (:mod:`unsgran.numerics.lanes`), which the pass computes and stores after its block.
 
     Every edge is computed as in motion: per side F - f(q_c) + s_c
-    (:func:`unsgran.numerics.edge_flux.midpoint_edge`), at first order between the
+    (:func:`unsgran.numerics.lanes.lane_fluxes`), at first order between the
     balanced edge states (:func:`balanced_states`), at second order between the
     reconstructed midpoint states where both sides are wet and admissible. Static
     friction acts afterwards, cell by cell (:func:`unsgran.numerics.rest.rest_pass`). A dry
@@ -111,7 +140,7 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
     hr = prim[right, P_H]
     if hl <= H_EPS and hr <= H_EPS:
         zero_edge(eflux, rate, e)
-        return 0
+        return 0, 0
     resting = 1 if both_at_rest(prim, left, right) else 0
     if hr <= h_dry or hl <= h_dry:
         # only a side with material can be blocked (for an empty side against a neighbour at
@@ -132,14 +161,14 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, balance, recon, second
             emerged_wall(
                 e, c, side, un, ut, prim, cgeo, egeo, balance, second, rate_scale, solver, eflux, rate
             )
-            return resting
+            return resting, 0
     # one call of the edge flux for both orders: each Riemann call site compiles every solver
     if second and hl > h_dry and hr > h_dry and admissible(e, recon):
         states = reconstructed_states(e, prim, cgeo, egeo, edge_cells, recon, 1.0)
     else:
         states = balanced_states(e, prim, cgeo, egeo, edge_cells, balance)
-    midpoint_edge(e, prim, cgeo, egeo, edge_cells, h_dry, phys, states, solver, eflux, rate)
-    return resting
+    load_lane(lanes, n, e, prim, cgeo, egeo, edge_cells, states)
+    return resting, 1
 
 
 @per_item
