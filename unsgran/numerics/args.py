@@ -82,8 +82,9 @@ class Buffers(NamedTuple):
     eflux : (n_edge, N_EFLUX) the edge passes' fluxes; rate : (n_edge,) [1/s] their wave
     speeds over the cell inradius; balance : (n_cell,) the hydrostatic fraction of each
     cell; recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at
-    order 1); x, y, lanes : the interior edge passes' SIMD lanes per thread, their inputs,
-    their results and their edges (:mod:`unsgran.numerics.lanes`).
+    order 1); x, y, lanes : the SIMD lanes per thread of the interior edge passes and of
+    the reconstruction, their inputs, their results and their edges or cells
+    (:mod:`unsgran.numerics.lanes`).
     """
 
     eflux: np.ndarray

@@ -35,7 +35,7 @@ def hydrostatic_fraction(prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cell
     order: :func:`unsgran.mesh.reconstruction.neighbour_potential`), not from their
     ``cgeo`` rows, whose gather would double the first-order prepare pass.
     At order 2 the reconstruction accumulates the same sums in its own loop over the
-    neighbours (:func:`unsgran.numerics.gradient.reconstruct_cell`)."""
+    neighbours (:func:`unsgran.numerics.gradient.reconstruct_lane`)."""
     h = prim[c, P_H]
     if h <= h_dry or kg <= 0.0:
         return 1.0

@@ -18,14 +18,17 @@ pass therefore computes them in three loops per block of edges
 3. :func:`store_lanes`: the results go to the edges' rows of ``eflux`` and ``rate``,
    with the viscous exchange where the material has a viscosity.
 
+The prepare pass computes the order-2 reconstruction in lanes of cells the same way
+(:mod:`unsgran.numerics.gradient`), in the same buffers (:func:`allocate`).
+
 A SIMD lane computes exactly what the scalar code computes (IEEE square roots,
 divisions and selects, in the same order; no fast-math): the passes' results do not
 depend on which edges share a vector. The Riemann solver's kind is chosen once per
 block, outside the loop, so that the loop holds one solver only.
 
-``x``: (threads, N_IN, ROW) and ``y``: (threads, N_OUT, ROW) float64, C-contiguous
+``x``: (threads, rows, ROW) and ``y``: (threads, rows, ROW) float64, C-contiguous
 (a view of fewer columns would have a stride LLVM does not know, and no SIMD loop),
-``edges``: (threads, BLOCK) int32, the edge of each lane; ``t`` is the thread's index
+``edges``: (threads, BLOCK) int32, the edge (or cell) of each lane; ``t`` is the thread's index
 (:func:`thread`). A parallel pass gives each block of edges to one thread, which fills
 its lanes, computes and stores them before its next block.
 """
@@ -67,6 +70,7 @@ from unsgran.layout import (
 from unsgran.numerics.blocks import BLOCK  # also starts the threading layer (thread ids)
 from unsgran.numerics.edge_flux import driving_stress, edge_means, side_fluxes, viscous_exchange
 from unsgran.numerics.frame import to_edge
+from unsgran.numerics.gradient import N_CELL_IN, N_CELL_OUT
 from unsgran.numerics.riemann import HLL, HLLC, physical_flux, riemann
 
 # Rows of a lane's inputs: the two edge states (h_e [m], u_n, u_t [m/s], p, s [m^3/s^2]
@@ -93,12 +97,15 @@ N_OUT = N_EFLUX + 1
 
 
 def allocate(threads: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The lane buffers ``(x, y, edges)`` of a run, for ``threads`` threads (default: as
-    many as Numba may start, ``numba.config.NUMBA_NUM_THREADS``): 324 B per lane, 83 kB
-    per thread, whatever the mesh."""
+    """The lane buffers ``(x, y, items)`` of a run, for ``threads`` threads (default: as
+    many as Numba may start, ``numba.config.NUMBA_NUM_THREADS``), shared by the interior
+    edge passes (edge lanes, this module) and the prepare pass (cell lanes of the
+    reconstruction, :mod:`unsgran.numerics.gradient`), which never run at the same time:
+    as many input and result rows as the larger of the two needs, 123 kB per thread,
+    whatever the mesh."""
     n = numba.config.NUMBA_NUM_THREADS if threads is None else threads
-    x = np.zeros((n, N_IN, ROW))
-    y = np.zeros((n, N_OUT, ROW))
+    x = np.zeros((n, max(N_IN, N_CELL_IN), ROW))
+    y = np.zeros((n, max(N_OUT, N_CELL_OUT), ROW))
     return x, y, np.zeros((n, BLOCK), dtype=np.int32)
 
 

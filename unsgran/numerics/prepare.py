@@ -14,7 +14,9 @@ its neighbours':
   (:mod:`unsgran.numerics.balance`), into ``buf.balance`` (at order 2 the reconstruction
   of a wet cell computes it in its own loop over the neighbours);
 - at order 2, for a wet cell, the limited reconstruction at its edge midpoints
-  (:mod:`unsgran.numerics.gradient`), into ``buf.recon``.
+  (:mod:`unsgran.numerics.gradient`), into ``buf.recon``: the pass gathers the wet cells
+  of a block into SIMD lanes (:mod:`unsgran.numerics.lanes`) and reconstructs them in
+  one vector loop after the block.
 
 Alpha and the reconstruction take the cell's own kg only (never a neighbour's), which
 this pass has just computed, and read of the neighbours only thickness, velocities and
@@ -34,7 +36,8 @@ from unsgran.numerics.active import idle, is_quiet
 from unsgran.numerics.balance import hydrostatic_fraction
 from unsgran.numerics.blocks import block, n_blocks
 from unsgran.numerics.deformation import divergence, pressure_coefficient
-from unsgran.numerics.gradient import reconstruct_cell
+from unsgran.numerics.gradient import load_cell, reconstruct_lanes
+from unsgran.numerics.lanes import thread
 from unsgran.numerics.prefetch import prefetch_neighbours
 from unsgran.physics.earth_pressure import depends_on_divergence
 
@@ -51,7 +54,7 @@ def prepare_pass(prim, geo, par, buf, skip, inflow_start, inflow_state):
     cell_edges, cell_edge_side, edge_cells = geo.cell_edges, geo.cell_edge_side, geo.edge_cells
     bounds = (geo.n_interior, geo.n_wall_end, inflow_start)  # the edge ranges (divergence)
     h_dry, epress, fold, second = par.h_dry, par.epress, par.fold, par.second
-    how = (h_dry, fold, par.pore_var)  # what the reconstruction takes (reconstruct_cell)
+    how = (h_dry, fold, par.pore_var)  # what the reconstruction takes (reconstruct_lane)
     balance, recon = buf.balance, buf.recon
     quiet, busy = skip.quiet, skip.cells
     deforms = depends_on_divergence(epress)
@@ -60,6 +63,8 @@ def prepare_pass(prim, geo, par, buf, skip, inflow_start, inflow_state):
         start, stop = block(b, n_cell)
         if idle(busy, start):
             continue
+        lanes = (buf.x, buf.y, buf.lanes, thread())
+        n = 0
         for c in range(start, stop):
             if is_quiet(quiet, c):
                 continue
@@ -71,14 +76,12 @@ def prepare_pass(prim, geo, par, buf, skip, inflow_start, inflow_state):
                 )
             kg = pressure_coefficient(prim, cgeo, epress, c, div)
             if second and prim[c, P_H] > h_dry:  # alpha from the reconstruction's loop
-                alpha = reconstruct_cell(
-                    c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, how, kg, recon
-                )
-                if fold != 0.0:
-                    balance[c] = alpha
+                load_cell(lanes, n, c, prim, cgeo, cell_edges, cell_edge_side, edge_cells, egeo, rgeo, kg)
+                n += 1
             elif fold != 0.0:
                 balance[c] = hydrostatic_fraction(
                     prim, cgeo, rgeo, cell_edges, cell_edge_side, edge_cells, h_dry, c, kg
                 )
             prim[c, P_DIV] = div
             prim[c, P_KG] = kg
+        reconstruct_lanes(lanes, n, how, cell_edges, cell_edge_side, fold, recon, balance)
