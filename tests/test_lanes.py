@@ -5,15 +5,20 @@ and the scheme's formulas give it, one edge at a time, whichever edges share its
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 from conftest import G, with_bed_offset
+from numba import njit, prange
 
 from unsgran import layout as L
 from unsgran.geometry import rectangle
 from unsgran.mesh import build_mesh
-from unsgran.numerics.riemann import hll, hllc
+from unsgran.numerics.gradient import reconstruct_lanes
+from unsgran.numerics.lanes import allocate as allocate_lanes
+from unsgran.numerics.lanes import compute_lanes
+from unsgran.numerics.riemann import HLLC, hll, hllc
 from unsgran.physics.model import IversonDenlinger, Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
 
@@ -154,3 +159,40 @@ def test_lanes_give_each_wet_edge_the_scalar_flux(bumpy, material, riemann, orde
         row, rate = _expected(e, st, prim, order, solver, nu)
         assert np.array_equal(st.buf.eflux[e], row), (e, st.buf.eflux[e] - row)
         assert st.buf.rate[e] == rate, e
+
+
+# Compiled as the passes are (a parallel loop, NumPy's error model): outside a parallel
+# loop Numba 0.68 leaves math.sqrt a call of libm's sqrt, which LLVM does not vectorise.
+@njit(cache=False, parallel=True, error_model="numpy")
+def _edge_loop(solver, lanes, n):
+    for _ in prange(1):
+        compute_lanes(solver, lanes, n)
+
+
+@njit(cache=False, parallel=True, error_model="numpy")
+def _cell_loop(lanes, n, how, cell_edges, cell_edge_side, recon, balance):
+    for _ in prange(1):
+        reconstruct_lanes(lanes, n, how, cell_edges, cell_edge_side, 1.0, recon, balance)
+
+
+def _vector_ops(dispatcher) -> set[str]:
+    """The vector square roots and divisions in the optimised LLVM IR of ``dispatcher``'s
+    one compiled signature (with the per-item functions it inlines)."""
+    ir = dispatcher.inspect_llvm(dispatcher.signatures[0])
+    return set(re.findall(r"llvm\.sqrt\.v\d+f64", ir)) | set(re.findall(r"fdiv(?: \w+)* <\d+ x double>", ir))
+
+
+def test_the_lane_loops_compile_to_simd():
+    """Each lane loop is vectorised (an x86-64 or ARM target has at least 2 float64 lanes):
+    a branch LLVM cannot turn into a select, or a buffer whose stride it does not know,
+    would leave the scalar loop, the results unchanged and the edge pass slower."""
+    x, y, items = allocate_lanes(1)
+    lanes = (x, y, items, 0)
+    _edge_loop(HLLC, lanes, 0)
+    edge_ops = _vector_ops(_edge_loop)
+    assert any(op.startswith("llvm.sqrt") for op in edge_ops), edge_ops  # the wave speeds
+    assert any(op.startswith("fdiv") for op in edge_ops), edge_ops
+    geometry = np.zeros((1, 3), dtype=np.int32)
+    how = (1e-6, 1.0, False)
+    _cell_loop(lanes, 0, how, geometry, geometry.astype(np.uint8), np.zeros((1, 2, 4)), np.zeros(1))
+    assert any(op.startswith("fdiv") for op in _vector_ops(_cell_loop))  # the limiters

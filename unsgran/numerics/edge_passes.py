@@ -40,6 +40,7 @@ def edge_pass_wp(prim, geo, par, buf, skip):
     cgeo, egeo, edge_cells, n_interior = geo.cgeo, geo.egeo, geo.edge_cells, geo.n_interior
     h_dry, phys, second, solver = par.h_dry, par.phys, par.second, par.solver
     balance, recon, eflux, rate = buf.balance, buf.recon, buf.eflux, buf.rate
+    how = (balance, recon, second, solver)  # what the edge states are made of (wp_edge)
     quiet, busy, counts = skip.quiet, skip.edges, skip.resting
     every = counts.shape[0] != 0  # count the resting edges of the skipped edges too
     resting = 0
@@ -58,24 +59,9 @@ def edge_pass_wp(prim, geo, par, buf, skip):
                         count += 1
                     continue
                 prefetch_edge(e, n_interior, edge_cells, prim, cgeo)
-                rests, queued = wp_edge(
-                    e,
-                    prim,
-                    cgeo,
-                    egeo,
-                    edge_cells,
-                    h_dry,
-                    balance,
-                    recon,
-                    second,
-                    solver,
-                    eflux,
-                    rate,
-                    lanes,
-                    n,
-                )
-                count += rests
-                n += queued
+                r = wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, lanes, n)
+                count += r[0]  # a resting edge
+                n += r[1]  # queued into lane n
             flush_lanes(solver, lanes, n, egeo, h_dry, phys, eflux, rate)
             if every:
                 counts[start // BLOCK] = count
@@ -118,11 +104,13 @@ def edge_pass_fs(prim, geo, par, buf, skip):
 
 
 @per_item
-def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, balance, recon, second, solver, eflux, rate, lanes, n):
+def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, lanes, n):
     """One interior edge of the wave-propagation scheme; returns (resting, queued): 1 for
     a resting edge (:func:`unsgran.numerics.rest.is_resting_edge`), else 0, and 1 if the
     edge went into lane n of ``lanes`` = (x, y, edges, t), the lane buffers of thread t
     (:mod:`unsgran.numerics.lanes`), which the pass computes and stores after its block.
+    ``how`` = (balance, recon, second, solver): each cell's hydrostatic fraction, the
+    order-2 reconstruction, whether to use it, the Riemann solver's kind.
 
     Every edge is computed as in motion: per side F - f(q_c) + s_c
     (:func:`unsgran.numerics.lanes.lane_fluxes`), at first order between the
@@ -134,6 +122,7 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, balance, recon, second, solv
     own state and the non-hydrostatic part of its half cell's gravity); at second order
     with its own state and no source.
     """
+    balance, recon, second, solver = how
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
     hl = prim[left, P_H]

@@ -3,8 +3,8 @@
 An interior edge between two edge states (:func:`unsgran.numerics.edge_flux.balanced_states`
 at first order, :func:`unsgran.numerics.edge_flux.reconstructed_states` at second order)
 is a Riemann problem of a few hundred instructions with five square roots and several
-divisions. Computed one edge after the other, those take most of an edge pass. An edge
-pass therefore computes them in three loops per block of edges
+divisions; computed one edge after the other, those took most of the edge pass. The
+edge passes therefore compute them in three loops per block of edges
 (:data:`unsgran.numerics.blocks.BLOCK`):
 
 1. :func:`load_lane` (per edge, as the pass meets it): the edge's states, its cells'
@@ -119,9 +119,9 @@ def thread():
 @per_item
 def load_lane(lanes, j, e, prim, cgeo, egeo, edge_cells, states):
     """Gather interior edge e into lane j of ``lanes`` = (x, y, edges, t), the buffers of
-    thread t: its two edge states (``states``,
-    as :func:`unsgran.numerics.edge_flux.balanced_states` returns them) and what the
-    fluxes read of its cells and its geometry."""
+    thread t: its two edge states (``states``, as
+    :func:`unsgran.numerics.edge_flux.balanced_states` returns them) and what the fluxes
+    read of its cells and its geometry."""
     x, _, edges, t = lanes
     left = edge_cells[e, 0]
     right = edge_cells[e, 1]
@@ -200,10 +200,11 @@ def lane_fluxes(kind, xt, yt, j):
 
 
 @per_item
-def compute_lanes(solver, x, y, t, n):
-    """Compute lanes [0, n) of thread t (:func:`lane_fluxes`) with the Riemann solver of
-    kind ``solver``, chosen here so that each loop holds one solver, which LLVM compiles
-    to SIMD instructions."""
+def compute_lanes(solver, lanes, n):
+    """Compute lanes [0, n) of ``lanes`` = (x, y, edges, t) (:func:`lane_fluxes`) with the
+    Riemann solver of kind ``solver``, chosen here so that each loop holds one solver,
+    which LLVM compiles to SIMD instructions."""
+    x, y, _, t = lanes
     xt = x[t]
     yt = y[t]
     if solver == HLL:
@@ -217,10 +218,9 @@ def compute_lanes(solver, x, y, t, n):
 @per_item
 def store_lanes(lanes, n, egeo, h_dry, phys, eflux, rate):
     """Store the results of lanes [0, n) of ``lanes`` = (x, y, edges, t), the buffers of
-    thread t, in their edges' rows of ``eflux`` and
-    ``rate``, and add the viscous exchange between two sides thicker than ``h_dry``
-    where the material has a viscosity (``phys[PH_VISC]``,
-    :func:`unsgran.numerics.edge_flux.viscous_exchange`)."""
+    thread t, in their edges' rows of ``eflux`` and ``rate``, and add the viscous
+    exchange between two sides thicker than ``h_dry`` where the material has a viscosity
+    (``phys[PH_VISC]``, :func:`unsgran.numerics.edge_flux.viscous_exchange`)."""
     x, y, edges, t = lanes
     xt = x[t]
     yt = y[t]
@@ -243,6 +243,5 @@ def flush_lanes(solver, lanes, n, egeo, h_dry, phys, eflux, rate):
     """Compute and store lanes [0, n) of ``lanes`` = (x, y, edges, t)
     (:func:`compute_lanes`, :func:`store_lanes`)."""
     if n > 0:
-        x, y, edges, t = lanes
-        compute_lanes(solver, x, y, t, n)
+        compute_lanes(solver, lanes, n)
         store_lanes(lanes, n, egeo, h_dry, phys, eflux, rate)
