@@ -3,7 +3,7 @@
 An interior edge between two edge states (:func:`unsgran.numerics.edge_flux.balanced_states`
 at first order, :func:`unsgran.numerics.edge_flux.reconstructed_states` at second order)
 is a Riemann problem of a few hundred instructions with five square roots and several
-divisions; computed one edge after the other, those took most of the edge pass. The
+divisions; computed one edge after the other, those take most of an edge pass. The
 edge passes therefore compute them in three loops per block of edges
 (:data:`unsgran.numerics.blocks.BLOCK`):
 
