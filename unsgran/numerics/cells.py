@@ -1,5 +1,6 @@
 """The cell passes: gather the edges into each cell, apply the sources and basal
-friction, update the primitives; Heun's average, entrainment and the positivity drain.
+friction, update the primitives; Heun's average. (After a step: the positivity drain,
+:mod:`unsgran.numerics.drain`, and the entrainment pass, :mod:`unsgran.numerics.entrain`.)
 """
 
 from __future__ import annotations
@@ -47,10 +48,9 @@ from unsgran.layout import (
 )
 from unsgran.numerics.active import idle, is_quiet
 from unsgran.numerics.blocks import block, n_blocks
-from unsgran.numerics.frame import from_edge, to_edge
+from unsgran.numerics.frame import from_edge
 from unsgran.numerics.prefetch import prefetch_cell_edges
 from unsgran.physics.earth_pressure import active_passive
-from unsgran.physics.entrainment import erosion_rate
 from unsgran.physics.pore import pore_ratio, pore_relax
 from unsgran.physics.rheology import basal_stress
 from unsgran.physics.sources import gravity_source
@@ -350,116 +350,3 @@ def init_primitives(q, geo, par, prim):
     for c in range(np.uint64(q.shape[0])):
         h, m1, m2, hp = q[c, H], q[c, HU], q[c, HV], q[c, HP]
         set_primitives(prim, c, h, m1, m2, hp, h_dry, cgeo[c, C_GN], rheo_kind, rheo, pore_kind, pore)
-
-
-@njit(cache=True, parallel=True, error_model="numpy")
-def entrain_pass(q, prim, geo, par, ero, dt, erodible, eroded):
-    """Entrain erodible bed into every wet, moving cell over a step dt [s], in place.
-
-    The depth dt * rate (:func:`unsgran.physics.entrainment.erosion_rate`, from the basal
-    shear stress of the rheology at the cell's speed) is capped by what is left of the
-    cell's erodible depth ``erodible`` [m]; ``eroded`` [m] accumulates it. The entrained
-    material joins the flow at rest: h grows, the momentum stays (so the flow slows), the
-    pore variable keeps its specific value. The bed itself does not move
-    (docs/entrainment.md). Runs after a whole step, on an accepted state; ``ero`` holds
-    the entrainment law's parameters (:mod:`unsgran.physics.entrainment`).
-    """
-    cgeo = geo.cgeo
-    h_dry, rheo_kind, rheo = par.h_dry, par.rheo_kind, par.rheo
-    pore_kind, pore = par.pore_kind, par.pore
-    n_cell = q.shape[0]
-    for b in prange(n_blocks(n_cell)):
-        start, stop = block(b, n_cell)
-        for c in range(start, stop):
-            h = q[c, H]
-            left = erodible[c] - eroded[c]
-            if h <= h_dry or left <= 0.0:
-                continue
-            u1 = prim[c, P_U1]
-            u2 = prim[c, P_U2]
-            speed = math.sqrt(u1 * u1 + u2 * u2)
-            if speed == 0.0:
-                continue
-            gn = cgeo[c, C_GN]
-            centripetal = cgeo[c, C_K11] * u1 * u1 + 2.0 * cgeo[c, C_K12] * u1 * u2 + cgeo[c, C_K22] * u2 * u2
-            sigma = (1.0 - prim[c, P_LAM]) * h * max(gn + centripetal, 0.0)
-            depth = dt * erosion_rate(basal_stress(rheo_kind, h, speed, sigma, rheo), speed, ero)
-            if depth <= 0.0:
-                continue
-            if depth >= left:
-                depth = left
-                eroded[c] = erodible[c]
-            else:
-                eroded[c] = min(eroded[c] + depth, erodible[c])
-            h_new = h + depth
-            hp = q[c, HP] * (h_new / h)
-            q[c, H] = h_new
-            q[c, HP] = hp
-            m1 = q[c, HU]
-            m2 = q[c, HV]
-            set_primitives(prim, c, h_new, m1, m2, hp, h_dry, gn, rheo_kind, rheo, pore_kind, pore)
-
-
-@njit(cache=True, error_model="numpy")
-def drain_outflows(q, prim, geo, eflux, dt, q_new, touched):
-    """Scale down the outflows of every cell that would empty below zero in this step.
-
-    Each such cell keeps exactly what it has plus its inflow; the flux it no longer sends
-    is not received either, so volume stays conserved. The mass it keeps keeps its
-    momentum (the cell's velocity at the edge, ``prim``): the withheld mass flux times
-    that velocity comes off the momentum that leaves it and off the momentum the
-    neighbour receives, so a neighbour does not get the momentum of mass it does not get
-    (which accelerated thin cells behind a drained one to twice the flow's speed).
-    Starts from the cells the cell pass left negative (``q_new[:, H] < 0``) and follows
-    the neighbours that lose inflow (they may then need draining too). Writes the cells
-    whose fluxes changed into ``touched`` (with repeats) and returns how many entries it
-    wrote.
-    """
-    cgeo, egeo = geo.cgeo, geo.egeo
-    cell_edges, cell_edge_side = geo.cell_edges, geo.cell_edge_side
-    edge_cells = geo.edge_cells
-    n_cell = q.shape[0]
-    stack = [c for c in range(n_cell) if not q_new[c, H] >= 0.0]
-    n_touched = 0
-    while len(stack) > 0:
-        c = stack.pop()
-        inflow = 0.0
-        outflow = 0.0
-        for k in range(3):
-            e = cell_edges[c, k]
-            out = eflux[e, F_MASS] if cell_edge_side[c, k] == 0 else -eflux[e, F_MASS]
-            if out > 0.0:
-                outflow += out
-            else:
-                inflow -= out
-        available = q[c, H] * cgeo[c, C_AREA] / dt + inflow
-        if n_touched < len(touched) and not q_new[c, H] >= 0.0:
-            touched[n_touched] = c  # re-checked even if nothing needs scaling
-            n_touched += 1
-        if outflow <= available:
-            continue
-        theta = max(available, 0.0) / outflow * (1.0 - 1e-12)  # stay just inside
-        for k in range(3):
-            e = cell_edges[c, k]
-            side = cell_edge_side[c, k]
-            if (eflux[e, F_MASS] > 0.0) == (side == 0) and eflux[e, F_MASS] != 0.0:
-                withheld = (1.0 - theta) * eflux[e, F_MASS]  # left -> right [m^3/s]
-                if side == 0:
-                    un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], egeo[e, E_NL1], egeo[e, E_NL2])
-                else:
-                    un, ut = to_edge(prim[c, P_U1], prim[c, P_U2], egeo[e, E_NR1], egeo[e, E_NR2])
-                m1, m2 = from_edge(withheld * un, withheld * ut, egeo[e, E_NL1], egeo[e, E_NL2])
-                eflux[e, F_ML1] -= m1  # the cell pass subtracts fluctuations
-                eflux[e, F_ML2] -= m2
-                eflux[e, F_MASS] *= theta
-                eflux[e, F_PORE] *= theta
-                other = edge_cells[e, 1 - side]
-                if other >= 0:
-                    m1, m2 = from_edge(withheld * un, withheld * ut, egeo[e, E_NR1], egeo[e, E_NR2])
-                    eflux[e, F_MR1] += m1
-                    eflux[e, F_MR2] += m2
-                    stack.append(other)
-                    if n_touched < len(touched):
-                        touched[n_touched] = other
-                        n_touched += 1
-    return n_touched

@@ -56,24 +56,19 @@ Where they live (one responsibility each):
   (:mod:`~unsgran.numerics.support`);
 - :mod:`~unsgran.numerics.edge_passes`: the interior edge passes of the two schemes;
 - :mod:`~unsgran.numerics.boundaries`: the wall and open edge passes;
-- :mod:`~unsgran.numerics.cells`: the cell passes, Heun's average, entrainment and the
-  positivity drain.
+- :mod:`~unsgran.numerics.cells`: the cell passes and Heun's average;
+- :mod:`~unsgran.numerics.drain`: the positivity drain;
+- :mod:`~unsgran.numerics.entrain`: the entrainment pass.
 """
 
 from __future__ import annotations
 
 from unsgran.numerics.active import active_sets
 from unsgran.numerics.boundaries import inflow_pass, open_pass, wall_pass
-from unsgran.numerics.cells import (
-    average_states,
-    cell_pass,
-    drain_outflows,
-    entrain_pass,
-    finite_cells,
-    init_primitives,
-    recompute_cells,
-)
+from unsgran.numerics.cells import average_states, cell_pass, finite_cells, init_primitives, recompute_cells
+from unsgran.numerics.drain import drain_outflows
 from unsgran.numerics.edge_passes import edge_pass_fs, edge_pass_wp
+from unsgran.numerics.entrain import entrain_pass
 from unsgran.numerics.prepare import prepare_pass
 from unsgran.numerics.rest import release_pass, rest_pass
 
