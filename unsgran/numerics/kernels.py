@@ -52,8 +52,9 @@ Where they live (one responsibility each):
 - :mod:`~unsgran.numerics.edge_flux`: the flux of one interior edge (first order and
   reconstructed);
 - :mod:`~unsgran.numerics.rest`: static friction of resting material (rest and release
-  passes), with the support of leaning cells by their held neighbours
-  (:mod:`~unsgran.numerics.support`);
+  passes), with the forces of a resting cell's edges
+  (:mod:`~unsgran.numerics.rest_forces`) and the support of leaning cells by their held
+  neighbours (:mod:`~unsgran.numerics.support`);
 - :mod:`~unsgran.numerics.edge_passes`: the interior edge passes of the two schemes;
 - :mod:`~unsgran.numerics.boundaries`: the wall and open edge passes;
 - :mod:`~unsgran.numerics.cells`: the cell passes and Heun's average;
