@@ -9,8 +9,10 @@ import pytest
 from conftest import SCHEMES, earth_pressure_laws
 
 from unsgran.geometry import rectangle
+from unsgran.layout import P_H, P_U1, P_U2
 from unsgran.mesh import build_mesh
 from unsgran.numerics.active import RESTING
+from unsgran.numerics.riemann import H_EPS
 from unsgran.physics.entrainment import ConstantRate
 from unsgran.physics.model import Model, SavageHutter
 from unsgran.solver import Numerics, Simulation
@@ -108,3 +110,28 @@ def test_skipping_resting_cells_is_bit_identical_to_computing_all(gentle, order,
     for name in ("h_max", "speed_max"):
         assert np.array_equal(getattr(skipping, name), getattr(full, name)), name
     assert skipping.time == full.time and skipping.outflow_volume == full.outflow_volume
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_the_rest_test_reads_only_what_the_step_wrote(gentle, order):
+    """The rest test divides a resting edge's pressure jump from ``buf.split``, as the
+    step's own edge pass wrote it: with ``split`` overwritten by NaN before every step, a
+    pile that spreads and comes to rest evolves bit for bit as without. An edge the pass
+    computes outside the lanes, such as a wet cell's wall against a thin neighbour whose
+    bed lies above its surface, must write its split row too (0: no Riemann problem
+    between two edge states), and the pile has such edges between resting cells."""
+    poisoned, plain = (_deposit(gentle, order, "hydrostatic", 0.0) for _ in range(2))
+    st = plain.stepper
+    left, right = st.geo.edge_cells[: st.geo.n_interior].T
+    thin_margins = 0  # most resting edges between a wet cell and a thin neighbour, in a step
+    for _ in range(150):
+        poisoned.stepper.buf.split[:] = np.nan
+        poisoned.step(1.0)
+        plain.step(1.0)
+        assert np.array_equal(poisoned.q, plain.q) and np.array_equal(poisoned.prim, plain.prim)
+        h, still = plain.prim[:, P_H], (plain.prim[:, P_U1] == 0.0) & (plain.prim[:, P_U2] == 0.0)
+        thin = (h > H_EPS) & (h <= st.par.h_dry)
+        wet = h > st.par.h_dry
+        resting = still[left] & still[right] & ((thin[left] & wet[right]) | (wet[left] & thin[right]))
+        thin_margins = max(thin_margins, int(resting.sum()))
+    assert thin_margins > 0

@@ -42,7 +42,7 @@ def _unrotate(vn, vt, n1, n2):
 
 
 def _expected(e, st, prim, order, solver, nu):
-    """Edge e's eflux row and rate, one edge at a time in Python floats (IEEE double, the
+    """Edge e's eflux row, split row and rate, one edge at a time in Python floats (IEEE double, the
     operations of the scheme in the kernels' order): the balanced or reconstructed edge
     states, the scalar solver, the fluctuations F - f(q_c) + s_c rotated into each side."""
     cgeo, egeo = st.geo.cgeo, st.geo.egeo
@@ -108,7 +108,7 @@ def _expected(e, st, prim, order, solver, nu):
         return float(cgeo[c, L.C_GN]) * h[c] * (1.0 - float(prim[c, L.P_LAM]))
 
     row[L.F_SIG] = 0.5 * length * (stress(left) + stress(right))
-    row[L.F_DL], row[L.F_DR] = length * am_n, length * ap_n
+    split = np.array([length * am_n, length * ap_n])  # (SP_L, SP_R)
     rate_scale = 1.0 / min(float(cgeo[left, L.C_INRAD]), float(cgeo[right, L.C_INRAD]))
     rate = smax * rate_scale
     if nu > 0.0:
@@ -121,7 +121,7 @@ def _expected(e, st, prim, order, solver, nu):
         row[L.F_MR1] += k * h[right] * b1
         row[L.F_MR2] += k * h[right] * b2
         rate += 2.0 * nu * rate_scale * rate_scale
-    return row, rate
+    return row, split, rate
 
 
 MATERIALS = {
@@ -155,9 +155,11 @@ def test_lanes_give_each_wet_edge_the_scalar_flux(bumpy, material, riemann, orde
     assert wet.size > 500, wet.size  # several blocks' worth of lanes
     moving = np.hypot(prim[:, L.P_U1], prim[:, L.P_U2])
     assert math.isfinite(moving.max()) and moving.max() > 0.1
+    assert st.buf.split.shape == (st.buf.eflux.shape[0], L.N_SPLIT)  # static friction: the rest test's split
     for e in wet:
-        row, rate = _expected(e, st, prim, order, solver, nu)
+        row, split, rate = _expected(e, st, prim, order, solver, nu)
         assert np.array_equal(st.buf.eflux[e], row), (e, st.buf.eflux[e] - row)
+        assert np.array_equal(st.buf.split[e], split), (e, st.buf.split[e] - split)
         assert st.buf.rate[e] == rate, e
 
 

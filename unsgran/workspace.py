@@ -41,6 +41,7 @@ class Workspace:
     mark: np.ndarray
     balance: np.ndarray
     recon: np.ndarray
+    split: np.ndarray
     no_peaks: np.ndarray
     no_held: np.ndarray
     no_prim: np.ndarray
@@ -62,15 +63,18 @@ class Workspace:
             32 B per cell).
         touched : the draining work list (``touched_start`` entries at first).
         held : resting cells their static friction holds (rest pass); weighed, mark : the
-            rest pass's scratch (what each cell's own weighing found, a placeholder where
-            nothing is weighed at rest; the held cells that hold their leaning neighbours'
-            loads).
+            rest pass's scratch (what each cell's own weighing found; the held cells that
+            hold their leaning neighbours' loads). All three are placeholders where nothing
+            is weighed at rest (``holds`` false).
         lean : (n_cell, 3) the rest pass's scratch: a leaning cell's excess load and how
             much of it pushes through its edges (:mod:`unsgran.numerics.support`); a
             placeholder row where nothing is weighed at rest (``holds`` false: no static
             friction, or the fractional-step scheme).
         balance : (n_cell,) the hydrostatic fraction alpha of each cell (wave propagation).
         recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at order 1).
+        split : (n_edge, N_SPLIT) how the Riemann solver divides each interior edge's
+            interface-pressure jump, for the rest test (a placeholder, (0, N_SPLIT), where
+            nothing is weighed at rest).
         no_peaks, no_held, no_prim : the empty arrays passed where a pass records no peaks,
             holds no cell or writes no primitives.
         """
@@ -82,12 +86,13 @@ class Workspace:
             rate=np.zeros(n_edge),
             q2=np.zeros((n2, L.N_STATE)),
             touched=np.zeros(min(touched_start, touched_cap(n_cell)), dtype=np.int64),
-            held=np.zeros(n_cell, dtype=np.uint8),
+            held=np.zeros(n_cell if holds else 1, dtype=np.uint8),
             weighed=np.zeros(n_cell if holds else 1, dtype=np.uint8),
             lean=np.zeros((n_cell if holds else 1, 3)),
-            mark=np.zeros(n_cell, dtype=np.uint8),
+            mark=np.zeros(n_cell if holds else 1, dtype=np.uint8),
             balance=np.ones(n_cell),
             recon=np.zeros((n_edge if second_order else 1, 2, L.N_RECON)),
+            split=np.zeros((n_edge if holds else 0, L.N_SPLIT)),
             no_peaks=np.zeros(0),
             no_held=np.zeros(0, dtype=np.uint8),
             no_prim=np.zeros((0, L.N_PRIM)),

@@ -44,7 +44,16 @@ def cell_frames(nodes: np.ndarray, triangles: np.ndarray, source: str = "<memory
     t1[weak] = ey - normal[weak, 1:2] * normal[weak]
     t1 = _unit(t1)
     t2 = np.cross(normal, t1)
-    return 0.5 * twice_area, (p0 + p1 + p2) / 3.0, normal, t1, t2
+    return 0.5 * twice_area, _centroids(p0, p1, p2), normal, t1, t2
+
+
+def cell_centroids(nodes: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(n, 3) centroid of each triangle [m], bit for bit that of :func:`cell_frames`."""
+    return _centroids(*(nodes[triangles[:, k]] for k in range(3)))
+
+
+def _centroids(p0: np.ndarray, p1: np.ndarray, p2: np.ndarray) -> np.ndarray:
+    return (p0 + p1 + p2) / 3.0
 
 
 def frame_components(vectors: np.ndarray, t1: np.ndarray, t2: np.ndarray) -> np.ndarray:

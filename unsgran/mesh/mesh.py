@@ -41,7 +41,7 @@ class Mesh:
     interior edges and otherwise an index into ``group_names``.
 
     The mesh keeps its nodes, topology and the cell arrays that outputs use at every
-    output (area, centroid, tangent frame); the rest of the geometry (normals,
+    output (area, tangent frame); the rest of the geometry (centroids, normals,
     perimeters, inradii, curvature, bed-offset fields, edge geometry) is computed from
     the nodes on each access by the same functions as always, so it is bit for bit what
     the solver uses but held only by the :class:`unsgran.solver.Simulation`'s packed
@@ -61,7 +61,6 @@ class Mesh:
     triangles: np.ndarray
     topology: Topology
     cell_area: np.ndarray
-    cell_centroid: np.ndarray
     cell_t1: np.ndarray
     cell_t2: np.ndarray
     node_bed_offset: np.ndarray
@@ -109,6 +108,11 @@ class Mesh:
         return self.cells_in_file_order(self.file_node[self.triangles])
 
     # -- geometry computed on access ----------------------------------------------------
+    @property
+    def cell_centroid(self) -> np.ndarray:
+        """(n_cell, 3) centroid of each cell [m] (as :func:`unsgran.mesh.geometry.cell_frames`)."""
+        return geo.cell_centroids(self.nodes, self.triangles)
+
     @property
     def cell_normal(self) -> np.ndarray:
         """(n_cell, 3) unit normal of each cell, pointing away from the ground."""
@@ -283,7 +287,6 @@ def build_mesh(raw: RawMesh, reorder: bool = False) -> Mesh:
         triangles=as_index(tri, "node indices", src),
         topology=topo,
         cell_area=area,
-        cell_centroid=centroid,
         cell_t1=t1,
         cell_t2=t2,
         node_bed_offset=offset,

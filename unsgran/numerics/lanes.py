@@ -49,8 +49,6 @@ from unsgran.layout import (
     E_NR1,
     E_NR2,
     F_DIV,
-    F_DL,
-    F_DR,
     F_MASS,
     F_ML1,
     F_ML2,
@@ -66,6 +64,8 @@ from unsgran.layout import (
     P_U1,
     P_U2,
     PH_VISC,
+    SP_L,
+    SP_R,
 )
 from unsgran.numerics.blocks import BLOCK  # also starts the threading layer (thread ids)
 from unsgran.numerics.edge_flux import driving_stress, edge_means, side_fluxes, viscous_exchange
@@ -91,9 +91,11 @@ N_IN = 28
 #: apart, 2 kB, would put the lanes of one edge in a few cache sets, which they would
 #: thrash: each lane's loads and stores touch one line of every row)
 ROW = BLOCK + 8
-#: Rows of a lane's results: the edge's ``eflux`` row (the same columns), then its rate [1/s]
-Y_RATE = N_EFLUX
-N_OUT = N_EFLUX + 1
+#: Rows of a lane's results: the edge's ``eflux`` row (the same columns), then its
+#: ``split`` row and its rate [1/s]
+Y_SPLIT = N_EFLUX
+Y_RATE = Y_SPLIT + 2
+N_OUT = Y_RATE + 1
 
 
 def allocate(threads: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -194,8 +196,8 @@ def lane_fluxes(kind, xt, yt, j):
     yt[F_DIV, j] = div
     yt[F_UT, j] = ut
     yt[F_SIG, j] = sig
-    yt[F_DL, j] = length * am_n
-    yt[F_DR, j] = length * ap_n
+    yt[Y_SPLIT + SP_L, j] = length * am_n
+    yt[Y_SPLIT + SP_R, j] = length * ap_n
     yt[Y_RATE, j] = smax * (1.0 / xt[X_INRAD, j])
 
 
@@ -216,19 +218,25 @@ def compute_lanes(solver, lanes, n):
 
 
 @per_item
-def store_lanes(lanes, n, egeo, h_dry, phys, eflux, rate):
+def store_lanes(lanes, n, egeo, h_dry, phys, buf):
     """Store the results of lanes [0, n) of ``lanes`` = (x, y, edges, t), the buffers of
-    thread t, in their edges' rows of ``eflux`` and ``rate``, and add the viscous
+    thread t, in their edges' rows of ``buf.eflux``, ``buf.rate`` and (where it is not a
+    placeholder) ``buf.split``, and add the viscous
     exchange between two sides thicker than ``h_dry`` where the material has a viscosity
     (``phys[PH_VISC]``, :func:`unsgran.numerics.edge_flux.viscous_exchange`)."""
     x, y, edges, t = lanes
     xt = x[t]
     yt = y[t]
+    eflux, rate, split = buf.eflux, buf.rate, buf.split
+    splits = split.shape[0] != 0
     nu = phys[PH_VISC]
     for j in range(n):
         e = edges[t, j]
         for k in range(N_EFLUX):
             eflux[e, k] = yt[k, j]
+        if splits:
+            split[e, SP_L] = yt[Y_SPLIT + SP_L, j]
+            split[e, SP_R] = yt[Y_SPLIT + SP_R, j]
         rate[e] = yt[Y_RATE, j]
         if nu > 0.0 and xt[X_HL, j] > h_dry and xt[X_HR, j] > h_dry:
             velocities = (xt[X_UNL, j], xt[X_UTL, j], xt[X_UNR, j], xt[X_UTR, j])
@@ -239,9 +247,9 @@ def store_lanes(lanes, n, egeo, h_dry, phys, eflux, rate):
 
 
 @per_item
-def flush_lanes(solver, lanes, n, egeo, h_dry, phys, eflux, rate):
+def flush_lanes(solver, lanes, n, egeo, h_dry, phys, buf):
     """Compute and store lanes [0, n) of ``lanes`` = (x, y, edges, t)
     (:func:`compute_lanes`, :func:`store_lanes`)."""
     if n > 0:
         compute_lanes(solver, lanes, n)
-        store_lanes(lanes, n, egeo, h_dry, phys, eflux, rate)
+        store_lanes(lanes, n, egeo, h_dry, phys, buf)
