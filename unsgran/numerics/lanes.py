@@ -13,9 +13,10 @@ edge passes therefore compute them in three loops per block of edges
 2. :func:`compute_lanes`: one loop over the lanes, with no gathers and no branches that
    LLVM cannot turn into selects, which it compiles to SIMD instructions (8 lanes of
    float64 with AVX-512, 4 with AVX2); it writes each lane's results (the edge's
-   ``eflux`` row and its rate) into the thread's result buffer ``y[t]`` (a separate
-   array, so that LLVM knows the loop's writes do not touch its reads);
-3. :func:`store_lanes`: the results go to the edges' rows of ``eflux`` and ``rate``,
+   ``eflux`` and ``split`` rows and its rate) into the thread's result buffer ``y[t]``
+   (a separate array, so that LLVM knows the loop's writes do not touch its reads);
+3. :func:`store_lanes`: the results go to the edges' rows of ``eflux``, ``rate`` and
+   (where the rest test runs) ``split``,
    with the viscous exchange where the material has a viscosity.
 
 The prepare pass computes the order-2 reconstruction in lanes of cells the same way
