@@ -9,7 +9,7 @@ import pytest
 from conftest import SCHEMES, earth_pressure_laws
 
 from unsgran.geometry import rectangle
-from unsgran.layout import P_H, P_U1, P_U2
+from unsgran.layout import F_DL, F_DR, P_H, P_U1, P_U2
 from unsgran.mesh import build_mesh
 from unsgran.numerics.active import RESTING
 from unsgran.numerics.riemann import H_EPS
@@ -114,18 +114,18 @@ def test_skipping_resting_cells_is_bit_identical_to_computing_all(gentle, order,
 
 @pytest.mark.parametrize("order", [1, 2])
 def test_the_rest_test_reads_only_what_the_step_wrote(gentle, order):
-    """The rest test divides a resting edge's pressure jump from ``buf.split``, as the
-    step's own edge pass wrote it: with ``split`` overwritten by NaN before every step, a
-    pile that spreads and comes to rest evolves bit for bit as without. An edge the pass
-    computes outside the lanes, such as a wet cell's wall against a thin neighbour whose
-    bed lies above its surface, must write its split row too (0: no Riemann problem
-    between two edge states), and the pile has such edges between resting cells."""
+    """The rest test divides a resting edge's pressure jump as the step's own edge pass
+    wrote it (``eflux``'s F_DL, F_DR): with those columns overwritten by NaN before every
+    step, a pile that spreads and comes to rest evolves bit for bit as without. An edge
+    the pass computes outside the lanes, such as a wet cell's wall against a thin
+    neighbour whose bed lies above its surface, must write them too (0: no Riemann
+    problem between two edge states), and the pile has such edges between resting cells."""
     poisoned, plain = (_deposit(gentle, order, "hydrostatic", 0.0) for _ in range(2))
     st = plain.stepper
     left, right = st.geo.edge_cells[: st.geo.n_interior].T
     thin_margins = 0  # most resting edges between a wet cell and a thin neighbour, in a step
     for _ in range(150):
-        poisoned.stepper.buf.split[:] = np.nan
+        poisoned.stepper.buf.eflux[:, F_DL : F_DR + 1] = np.nan
         poisoned.step(1.0)
         plain.step(1.0)
         assert np.array_equal(poisoned.q, plain.q) and np.array_equal(poisoned.prim, plain.prim)

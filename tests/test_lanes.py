@@ -42,7 +42,7 @@ def _unrotate(vn, vt, n1, n2):
 
 
 def _expected(e, st, prim, order, solver, nu):
-    """Edge e's eflux row, split row and rate, one edge at a time in Python floats (IEEE double, the
+    """Edge e's eflux row and rate, one edge at a time in Python floats (IEEE double, the
     operations of the scheme in the kernels' order): the balanced or reconstructed edge
     states, the scalar solver, the fluctuations F - f(q_c) + s_c rotated into each side."""
     cgeo, egeo = st.geo.cgeo, st.geo.egeo
@@ -96,7 +96,7 @@ def _expected(e, st, prim, order, solver, nu):
     flux_n, flux_t = fe1 + am_n, fe2 + am_t
     ml1, ml2 = _unrotate(flux_n - fl[1] + sl, flux_t - fl[2], nl1, nl2)
     mr1, mr2 = _unrotate(fr[1] - flux_n - sr, fr[2] - flux_t, nr1, nr2)
-    row = np.zeros(L.N_EFLUX)
+    row = np.zeros(st.buf.eflux.shape[1])  # with the rest test's columns where it runs
     row[L.F_MASS] = length * (fe0 + am_h)
     row[L.F_PORE] = length * (fe3 + am_p)
     row[L.F_ML1], row[L.F_ML2] = length * ml1, length * ml2
@@ -108,7 +108,8 @@ def _expected(e, st, prim, order, solver, nu):
         return float(cgeo[c, L.C_GN]) * h[c] * (1.0 - float(prim[c, L.P_LAM]))
 
     row[L.F_SIG] = 0.5 * length * (stress(left) + stress(right))
-    split = np.array([length * am_n, length * ap_n])  # (SP_L, SP_R)
+    if row.size == L.N_EFLUX_REST:
+        row[L.F_DL], row[L.F_DR] = length * am_n, length * ap_n
     rate_scale = 1.0 / min(float(cgeo[left, L.C_INRAD]), float(cgeo[right, L.C_INRAD]))
     rate = smax * rate_scale
     if nu > 0.0:
@@ -121,7 +122,7 @@ def _expected(e, st, prim, order, solver, nu):
         row[L.F_MR1] += k * h[right] * b1
         row[L.F_MR2] += k * h[right] * b2
         rate += 2.0 * nu * rate_scale * rate_scale
-    return row, split, rate
+    return row, rate
 
 
 MATERIALS = {
@@ -155,11 +156,10 @@ def test_lanes_give_each_wet_edge_the_scalar_flux(bumpy, material, riemann, orde
     assert wet.size > 500, wet.size  # several blocks' worth of lanes
     moving = np.hypot(prim[:, L.P_U1], prim[:, L.P_U2])
     assert math.isfinite(moving.max()) and moving.max() > 0.1
-    assert st.buf.split.shape == (st.buf.eflux.shape[0], L.N_SPLIT)  # static friction: the rest test's split
+    assert st.buf.eflux.shape[1] == L.N_EFLUX_REST  # static friction: the rest test's columns
     for e in wet:
-        row, split, rate = _expected(e, st, prim, order, solver, nu)
+        row, rate = _expected(e, st, prim, order, solver, nu)
         assert np.array_equal(st.buf.eflux[e], row), (e, st.buf.eflux[e] - row)
-        assert np.array_equal(st.buf.split[e], split), (e, st.buf.split[e] - split)
         assert st.buf.rate[e] == rate, e
 
 

@@ -82,7 +82,7 @@ N_RGEO = 5
 RE_H, RE_UN, RE_UT, RE_P = 0, 1, 2, 3
 N_RECON = 4
 
-# Per-edge results of the edge pass ``eflux`` (n_edge, 9):
+# Per-edge results of the edge pass ``eflux`` (n_edge, 9; 11 where the rest test runs):
 (
     F_MASS,  # volume flux left -> right times edge length [m^3/s]
     F_PORE,  # flux of h*p left -> right times edge length
@@ -93,15 +93,13 @@ N_RECON = 4
     F_DIV,  # mean normal velocity at the edge times length [m^2/s] (div u, grad u)
     F_UT,  # mean tangential velocity at the edge times length [m^2/s] (grad u)
     F_SIG,  # mean g_n h (1 - lambda) at the edge times length [m^3/s^2] (its gradient)
-) = range(9)
-N_EFLUX = 9
-# Where the rest test runs (wave propagation, a material with static friction), the
-# interior edge passes also write ``split`` (n_edge, 2): the Riemann solver's own normal
-# fluctuations between the two edge states, into the left (SP_L) and the right side
-# (SP_R), in the edge frame, times length: how it divides the jump of the interface
-# pressure, which the rest test divides anew (a placeholder without static friction)
-SP_L, SP_R = 0, 1
-N_SPLIT = 2
+    # where the rest test runs (wave propagation, a material with static friction) only:
+    F_DL,  # the Riemann solver's own normal fluctuations between the two edge states, into
+    F_DR,  # the left and the right side (edge frame), times length: how it divides the
+    # jump of the interface pressure, which the rest test divides anew
+) = range(11)
+N_EFLUX = 9  # the columns of every run
+N_EFLUX_REST = 11  # with the rest test's two
 
 # The state outside each inflow edge ``inflow_state`` (n_inflow_edge, 5), in the order of
 # the inflow edges, set from the hydrographs at the time of every stage (with the normal

@@ -162,7 +162,7 @@ class Stepper:
             pore_var=bool(model.has_pore_variable),
         )
         w = self.work
-        self.buf = Buffers(w.eflux, w.rate, w.balance, w.recon, w.split, *allocate_lanes())
+        self.buf = Buffers(w.eflux, w.rate, w.balance, w.recon, *allocate_lanes())
 
     @property
     def edge_perm(self) -> np.ndarray:

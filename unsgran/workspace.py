@@ -41,7 +41,6 @@ class Workspace:
     mark: np.ndarray
     balance: np.ndarray
     recon: np.ndarray
-    split: np.ndarray
     no_peaks: np.ndarray
     no_held: np.ndarray
     no_prim: np.ndarray
@@ -58,7 +57,9 @@ class Workspace:
         """The arrays of a run on ``n_cell`` cells and ``n_edge`` edges.
 
         q_new, prim_new : the other buffer of the state, swapped with it every step.
-        eflux (n_edge, N_EFLUX), rate (n_edge,) [1/s] : the edge passes' results.
+        eflux (n_edge, N_EFLUX), rate (n_edge,) [1/s] : the edge passes' results; where
+            something is weighed at rest, eflux has the rest test's two columns more
+            (N_EFLUX_REST, :mod:`unsgran.layout`).
         q2 : Heun's second stage's state (order 2 only; a placeholder row at order 1 saves
             32 B per cell).
         touched : the draining work list (``touched_start`` entries at first).
@@ -72,9 +73,6 @@ class Workspace:
             friction, or the fractional-step scheme).
         balance : (n_cell,) the hydrostatic fraction alpha of each cell (wave propagation).
         recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at order 1).
-        split : (n_edge, N_SPLIT) how the Riemann solver divides each interior edge's
-            interface-pressure jump, for the rest test (a placeholder, (0, N_SPLIT), where
-            nothing is weighed at rest).
         no_peaks, no_held, no_prim : the empty arrays passed where a pass records no peaks,
             holds no cell or writes no primitives.
         """
@@ -82,7 +80,7 @@ class Workspace:
         return cls(
             q_new=np.zeros((n_cell, L.N_STATE)),
             prim_new=np.zeros((n_cell, L.N_PRIM)),
-            eflux=np.zeros((n_edge, L.N_EFLUX)),
+            eflux=np.zeros((n_edge, L.N_EFLUX_REST if holds else L.N_EFLUX)),
             rate=np.zeros(n_edge),
             q2=np.zeros((n2, L.N_STATE)),
             touched=np.zeros(min(touched_start, touched_cap(n_cell)), dtype=np.int64),
@@ -92,7 +90,6 @@ class Workspace:
             mark=np.zeros(n_cell if holds else 1, dtype=np.uint8),
             balance=np.ones(n_cell),
             recon=np.zeros((n_edge if second_order else 1, 2, L.N_RECON)),
-            split=np.zeros((n_edge if holds else 0, L.N_SPLIT)),
             no_peaks=np.zeros(0),
             no_held=np.zeros(0, dtype=np.uint8),
             no_prim=np.zeros((0, L.N_PRIM)),

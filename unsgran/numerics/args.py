@@ -79,12 +79,11 @@ class Buffers(NamedTuple):
     """The scratch arrays the passes write and read back within a step
     (:class:`unsgran.workspace.Workspace`).
 
-    eflux : (n_edge, N_EFLUX) the edge passes' fluxes; rate : (n_edge,) [1/s] their wave
+    eflux : (n_edge, N_EFLUX), with the rest test's columns (n_edge, N_EFLUX_REST), the
+    edge passes' fluxes; rate : (n_edge,) [1/s] their wave
     speeds over the cell inradius; balance : (n_cell,) the hydrostatic fraction of each
     cell; recon : (n_edge, 2, N_RECON) the order-2 edge reconstruction (a placeholder at
-    order 1); split : (n_edge, N_SPLIT) the Riemann solver's division of each interior
-    edge's interface-pressure jump, for the rest test (empty where nothing rests,
-    :mod:`unsgran.layout`); x, y, lanes : the SIMD lanes per thread of the interior edge passes and of
+    order 1); x, y, lanes : the SIMD lanes per thread of the interior edge passes and of
     the reconstruction, their inputs, their results and their edges or cells
     (:mod:`unsgran.numerics.lanes`).
     """
@@ -93,7 +92,6 @@ class Buffers(NamedTuple):
     rate: np.ndarray
     balance: np.ndarray
     recon: np.ndarray
-    split: np.ndarray
     x: np.ndarray
     y: np.ndarray
     lanes: np.ndarray

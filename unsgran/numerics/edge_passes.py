@@ -10,7 +10,7 @@ from __future__ import annotations
 from numba import njit, prange
 
 from unsgran.jit import per_item
-from unsgran.layout import C_INRAD, E_NL1, E_NL2, E_NR1, E_NR2, P_H, P_P, P_U1, P_U2, SP_L, SP_R
+from unsgran.layout import C_INRAD, E_NL1, E_NL2, E_NR1, E_NR2, P_H, P_P, P_U1, P_U2
 from unsgran.numerics.active import idle, quiet_edge
 from unsgran.numerics.blocks import BLOCK, block, n_blocks
 from unsgran.numerics.boundaries import wall_side
@@ -39,7 +39,7 @@ def edge_pass_wp(prim, geo, par, buf, skip):
     per block (``skip.resting``). ``geo``, ``par``, ``buf``: :mod:`unsgran.numerics.args`."""
     cgeo, egeo, edge_cells, n_interior = geo.cgeo, geo.egeo, geo.edge_cells, geo.n_interior
     h_dry, phys, second, solver = par.h_dry, par.phys, par.second, par.solver
-    balance, recon, eflux, rate, split = buf.balance, buf.recon, buf.eflux, buf.rate, buf.split
+    balance, recon, eflux, rate = buf.balance, buf.recon, buf.eflux, buf.rate
     how = (balance, recon, second, solver)  # what the edge states are made of (wp_edge)
     quiet, busy, counts = skip.quiet, skip.edges, skip.resting
     every = counts.shape[0] != 0  # count the resting edges of the skipped edges too
@@ -59,7 +59,7 @@ def edge_pass_wp(prim, geo, par, buf, skip):
                         count += 1
                     continue
                 prefetch_edge(e, n_interior, edge_cells, prim, cgeo)
-                r = wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, split, lanes, n)
+                r = wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, lanes, n)
                 count += r[0]  # a resting edge
                 n += r[1]  # queued into lane n
             flush_lanes(solver, lanes, n, egeo, h_dry, phys, buf)
@@ -104,7 +104,7 @@ def edge_pass_fs(prim, geo, par, buf, skip):
 
 
 @per_item
-def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, split, lanes, n):
+def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, lanes, n):
     """One interior edge of the wave-propagation scheme; returns (resting, queued): 1 for
     a resting edge (:func:`unsgran.numerics.rest.is_resting_edge`), else 0, and 1 if the
     edge went into lane n of ``lanes`` = (x, y, edges, t), the lane buffers of thread t
@@ -120,8 +120,7 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, split, lan
     neighbour whose bed the wet side cannot reach (:func:`blocked`) is a wall to it
     (:func:`unsgran.numerics.boundaries.wall_side`): at first order as a wall edge (its
     own state and the non-hydrostatic part of its half cell's gravity); at second order
-    with its own state and no source. An edge not computed in a lane has no Riemann
-    problem between two edge states: its ``split`` row (where there is one) is 0.
+    with its own state and no source.
     """
     balance, recon, second, solver = how
     left = edge_cells[e, 0]
@@ -130,7 +129,6 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, split, lan
     hr = prim[right, P_H]
     if hl <= H_EPS and hr <= H_EPS:
         zero_edge(eflux, rate, e)
-        clear_split(split, e)
         return 0, 0
     resting = 1 if both_at_rest(prim, left, right) else 0
     if hr <= h_dry or hl <= h_dry:
@@ -152,7 +150,6 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, split, lan
             emerged_wall(
                 e, c, side, un, ut, prim, cgeo, egeo, balance, second, rate_scale, solver, eflux, rate
             )
-            clear_split(split, e)
             return resting, 0
     # one call of the edge flux for both orders: each Riemann call site compiles every solver
     if second and hl > h_dry and hr > h_dry and admissible(e, recon):
@@ -161,14 +158,6 @@ def wp_edge(e, prim, cgeo, egeo, edge_cells, h_dry, how, eflux, rate, split, lan
         states = balanced_states(e, prim, cgeo, egeo, edge_cells, balance)
     load_lane(lanes, n, e, prim, cgeo, egeo, edge_cells, states)
     return resting, 1
-
-
-@per_item
-def clear_split(split, e):
-    """Edge e divides no interface-pressure jump (``split``: none where it is a placeholder)."""
-    if split.shape[0] != 0:
-        split[e, SP_L] = 0.0
-        split[e, SP_R] = 0.0
 
 
 @per_item

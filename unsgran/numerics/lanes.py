@@ -13,10 +13,9 @@ edge passes therefore compute them in three loops per block of edges
 2. :func:`compute_lanes`: one loop over the lanes, with no gathers and no branches that
    LLVM cannot turn into selects, which it compiles to SIMD instructions (8 lanes of
    float64 with AVX-512, 4 with AVX2); it writes each lane's results (the edge's
-   ``eflux`` and ``split`` rows and its rate) into the thread's result buffer ``y[t]``
+   ``eflux`` row and its rate) into the thread's result buffer ``y[t]``
    (a separate array, so that LLVM knows the loop's writes do not touch its reads);
-3. :func:`store_lanes`: the results go to the edges' rows of ``eflux``, ``rate`` and
-   (where the rest test runs) ``split``,
+3. :func:`store_lanes`: the results go to the edges' rows of ``eflux`` and ``rate``,
    with the viscous exchange where the material has a viscosity.
 
 The prepare pass computes the order-2 reconstruction in lanes of cells the same way
@@ -50,6 +49,8 @@ from unsgran.layout import (
     E_NR1,
     E_NR2,
     F_DIV,
+    F_DL,
+    F_DR,
     F_MASS,
     F_ML1,
     F_ML2,
@@ -58,15 +59,13 @@ from unsgran.layout import (
     F_PORE,
     F_SIG,
     F_UT,
-    N_EFLUX,
+    N_EFLUX_REST,
     P_H,
     P_KG,
     P_P,
     P_U1,
     P_U2,
     PH_VISC,
-    SP_L,
-    SP_R,
 )
 from unsgran.numerics.blocks import BLOCK  # also starts the threading layer (thread ids)
 from unsgran.numerics.edge_flux import driving_stress, edge_means, side_fluxes, viscous_exchange
@@ -92,10 +91,9 @@ N_IN = 28
 #: apart, 2 kB, would put the lanes of one edge in a few cache sets, which they would
 #: thrash: each lane's loads and stores touch one line of every row)
 ROW = BLOCK + 8
-#: Rows of a lane's results: the edge's ``eflux`` row (the same columns), then its
-#: ``split`` row and its rate [1/s]
-Y_SPLIT = N_EFLUX
-Y_RATE = Y_SPLIT + 2
+#: Rows of a lane's results: the edge's ``eflux`` row (the same columns, the rest test's
+#: too), then its rate [1/s]
+Y_RATE = N_EFLUX_REST
 N_OUT = Y_RATE + 1
 
 
@@ -197,8 +195,8 @@ def lane_fluxes(kind, xt, yt, j):
     yt[F_DIV, j] = div
     yt[F_UT, j] = ut
     yt[F_SIG, j] = sig
-    yt[Y_SPLIT + SP_L, j] = length * am_n
-    yt[Y_SPLIT + SP_R, j] = length * ap_n
+    yt[F_DL, j] = length * am_n
+    yt[F_DR, j] = length * ap_n
     yt[Y_RATE, j] = smax * (1.0 / xt[X_INRAD, j])
 
 
@@ -221,23 +219,19 @@ def compute_lanes(solver, lanes, n):
 @per_item
 def store_lanes(lanes, n, egeo, h_dry, phys, buf):
     """Store the results of lanes [0, n) of ``lanes`` = (x, y, edges, t), the buffers of
-    thread t, in their edges' rows of ``buf.eflux``, ``buf.rate`` and (where it is not a
-    placeholder) ``buf.split``, and add the viscous
+    thread t, in their edges' rows of ``buf.eflux`` (as many columns as it has: the rest
+    test's where it runs) and ``buf.rate``, and add the viscous
     exchange between two sides thicker than ``h_dry`` where the material has a viscosity
     (``phys[PH_VISC]``, :func:`unsgran.numerics.edge_flux.viscous_exchange`)."""
     x, y, edges, t = lanes
     xt = x[t]
     yt = y[t]
-    eflux, rate, split = buf.eflux, buf.rate, buf.split
-    splits = split.shape[0] != 0
+    eflux, rate = buf.eflux, buf.rate
     nu = phys[PH_VISC]
     for j in range(n):
         e = edges[t, j]
-        for k in range(N_EFLUX):
+        for k in range(eflux.shape[1]):
             eflux[e, k] = yt[k, j]
-        if splits:
-            split[e, SP_L] = yt[Y_SPLIT + SP_L, j]
-            split[e, SP_R] = yt[Y_SPLIT + SP_R, j]
         rate[e] = yt[Y_RATE, j]
         if nu > 0.0 and xt[X_HL, j] > h_dry and xt[X_HR, j] > h_dry:
             velocities = (xt[X_UNL, j], xt[X_UTL, j], xt[X_UNR, j], xt[X_UTR, j])

@@ -222,7 +222,7 @@ def weighed_force(prim, geo, par, buf, c):
         if flat and (e >= n_interior or resting):
             g1, g2 = flat_fluctuation(prim, cgeo, egeo, edge_cells, n_interior, e, side, prim[c, P_KG])
         elif resting and prim[edge_cells[e, 1 - side], P_H] > H_EPS:
-            g1, g2 = rest_fluctuation(prim, egeo, edge_cells, eflux, buf.split, e, side)
+            g1, g2 = rest_fluctuation(prim, egeo, edge_cells, eflux, e, side)
         elif side == 0:
             g1 = eflux[e, F_ML1]
             g2 = eflux[e, F_ML2]

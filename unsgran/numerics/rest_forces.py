@@ -23,6 +23,8 @@ from unsgran.layout import (
     E_NL2,
     E_NR1,
     E_NR2,
+    F_DL,
+    F_DR,
     F_ML1,
     F_ML2,
     F_MR1,
@@ -30,8 +32,6 @@ from unsgran.layout import (
     P_H,
     P_KG,
     P_TAUS,
-    SP_L,
-    SP_R,
 )
 from unsgran.numerics.edge_flux import (
     admissible,
@@ -122,15 +122,15 @@ def friction_share(prim, edge_cells, e, side):
 
 
 @per_item
-def rest_fluctuation(prim, egeo, edge_cells, eflux, split, e, side):
+def rest_fluctuation(prim, egeo, edge_cells, eflux, e, side):
     """The fluctuation of resting edge e into the cell on ``side`` (in its frame) as the
     rest test weighs it: the edge pass's own, with the jump of the interface pressure
-    (``split``'s SP_L + SP_R, the Riemann solver's fluctuations between the two edge states) divided
+    (``F_DL + F_DR``, the Riemann solver's fluctuations between the two edge states) divided
     between the two cells in proportion to their static friction capacities (half each if
     both are 0) instead of by wave speeds. The rest of the fluctuation, the cell's own
     edge pressure against its centroid's and the gravity of its half cell, stays its own."""
-    d_l = split[e, SP_L]
-    d_r = split[e, SP_R]
+    d_l = eflux[e, F_DL]
+    d_r = eflux[e, F_DR]
     share = friction_share(prim, edge_cells, e, side)
     if side == 0:
         d1, d2 = from_edge(share * (d_l + d_r) - d_l, 0.0, egeo[e, E_NL1], egeo[e, E_NL2])
