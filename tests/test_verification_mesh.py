@@ -58,6 +58,16 @@ def test_base_mesh_is_valid():
     assert mesh.group_names == ("west", "east", "south", "north")
 
 
+def test_centroids_are_the_node_means_of_each_cell():
+    """The centroids computed on access, of all cells and of one, are the means of each
+    triangle's three nodes, bit for bit the same either way."""
+    mesh = build_mesh(base(), reorder=True)
+    centroids = mesh.cell_centroid
+    np.testing.assert_allclose(centroids, mesh.nodes[mesh.triangles].mean(axis=1), rtol=0, atol=1e-15)
+    for c in range(mesh.n_cell):
+        assert np.array_equal(mesh.centroid_of(c), centroids[c])
+
+
 def test_repeated_node_in_a_triangle():
     raw = base()
     tri = raw.triangles.copy()

@@ -42,7 +42,7 @@ def first_bad(mesh: Mesh, bad: np.ndarray) -> int:
 def describe_cell(mesh: Mesh, q: np.ndarray, c: int) -> str:
     """Solver cell ``c``, its state in ``q`` and its neighbours', named by the file's ids."""
     nbrs = neighbours(mesh, c)
-    xyz = mesh.cell_centroid[c].round(5).tolist()
+    xyz = mesh.centroid_of(c).round(5).tolist()
     return (
         f"cell {file_ids(mesh, c)} at {xyz} has state (h, hu, hv, hp) = {q[c].tolist()}, "
         f"neighbours {[file_ids(mesh, n) for n in nbrs]}: {[q[n].tolist() for n in nbrs]}"
@@ -60,7 +60,7 @@ def step_fault(
     message = (
         f"numerical fault at t = {time:.6g} s, step {step}, dt = {dt:.3g} s: "
         f"{bad.size} cells with negative or non-finite state, first cell {file_ids(mesh, c)} at "
-        f"{mesh.cell_centroid[c].round(5).tolist()}: before {q[c].tolist()}, after {q_new[c].tolist()}; "
+        f"{mesh.centroid_of(c).round(5).tolist()}: before {q[c].tolist()}, after {q_new[c].tolist()}; "
         f"neighbours {[file_ids(mesh, n) for n in nbrs]}: {[q[n].tolist() for n in nbrs]}. {ADVICE}"
     )
     return NumericalError(message, dt=dt, cells=tuple(file_ids(mesh, bad)[:10].tolist()))

@@ -169,7 +169,7 @@ class SpeedBound:
             if film.size == 0:
                 return None
             worst = int(film[np.argmax(speed[film])])
-            xyz = sim.mesh.cell_centroid[worst].round(3).tolist()
+            xyz = sim.mesh.centroid_of(worst).round(3).tolist()
             return (
                 f"unsgran: at t = {sim.time:.6g} s, {film.size} cells thinner than "
                 f"{self.min_thickness:.3g} m ({file_ids(sim.mesh, film)[:10].tolist()}) move faster than the "

@@ -77,6 +77,7 @@ class Workspace:
             holds no cell or writes no primitives.
         """
         n2 = n_cell if second_order else 1
+        n_rest = n_cell if holds else 1  # the rest pass's arrays: placeholders without it
         return cls(
             q_new=np.zeros((n_cell, L.N_STATE)),
             prim_new=np.zeros((n_cell, L.N_PRIM)),
@@ -84,10 +85,10 @@ class Workspace:
             rate=np.zeros(n_edge),
             q2=np.zeros((n2, L.N_STATE)),
             touched=np.zeros(min(touched_start, touched_cap(n_cell)), dtype=np.int64),
-            held=np.zeros(n_cell if holds else 1, dtype=np.uint8),
-            weighed=np.zeros(n_cell if holds else 1, dtype=np.uint8),
-            lean=np.zeros((n_cell if holds else 1, 3)),
-            mark=np.zeros(n_cell if holds else 1, dtype=np.uint8),
+            held=np.zeros(n_rest, dtype=np.uint8),
+            weighed=np.zeros(n_rest, dtype=np.uint8),
+            lean=np.zeros((n_rest, 3)),
+            mark=np.zeros(n_rest, dtype=np.uint8),
             balance=np.ones(n_cell),
             recon=np.zeros((n_edge if second_order else 1, 2, L.N_RECON)),
             no_peaks=np.zeros(0),

@@ -113,6 +113,11 @@ class Mesh:
         """(n_cell, 3) centroid of each cell [m] (as :func:`unsgran.mesh.geometry.cell_frames`)."""
         return geo.cell_centroids(self.nodes, self.triangles)
 
+    def centroid_of(self, c: int) -> np.ndarray:
+        """(3,) centroid of solver cell ``c`` [m], that of :attr:`cell_centroid` without
+        computing every cell's (messages name a few cells)."""
+        return geo.cell_centroids(self.nodes, self.triangles[c : c + 1])[0]
+
     @property
     def cell_normal(self) -> np.ndarray:
         """(n_cell, 3) unit normal of each cell, pointing away from the ground."""
