@@ -3,9 +3,11 @@
 # demo and bench the core with the paper extra, the others every extra ('.[test]').
 #
 #   make demo [ARGS="--quick"]   the paper's test problems -> paper-out/
-#   make test                    every test, the slow validation runs too (what CI runs)
+#   make test                    every test, the slow validation runs too (what CI runs);
+#                                installs QGIS first where it can (make qgis); QGIS=0 skips that
 #   make test-fast               skip the tests marked slow
-#   make test-qgis               the QGIS test (installs Debian's python3-qgis + qgis with apt if missing)
+#   make test-qgis               only the QGIS tests
+#   make qgis                    Debian's python3-qgis + qgis with apt-get, if QGIS is missing
 #   make qgis-plugin             build/unsgran_qgis.zip, for QGIS's "Install from ZIP"
 #   make lint                    ruff check + ruff format --check
 #   make bench [ARGS=...]        triangle-updates/s (benchmarks/throughput.py --help)
@@ -22,12 +24,12 @@ ARGS   ?=
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help venv demo test test-fast test-qgis qgis-plugin lint format bench bench-anuga clean distclean
+.PHONY: help venv demo test test-fast test-qgis qgis qgis-plugin lint format bench bench-anuga clean distclean
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 QGIS_PYTHON ?= /usr/bin/python3
 
 help:
-	@echo "make demo [ARGS=--quick] | test | test-fast | test-qgis | qgis-plugin | lint | bench [ARGS=...] | bench-anuga [ARGS=...] | clean | distclean"
+	@echo "make demo [ARGS=--quick] | test | test-fast | test-qgis | qgis | qgis-plugin | lint | bench [ARGS=...] | bench-anuga [ARGS=...] | clean | distclean"
 
 venv: $(STAMP)
 
@@ -75,17 +77,33 @@ $(STAMP): pyproject.toml
 demo: $(DEMO_STAMP)
 	$(BIN)/unsgran paper --out paper-out $(ARGS)
 
-test: $(STAMP)
-	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
+# QGIS=0: do not install QGIS (its tests are then skipped, with the reason).
+QGIS ?= 1
+test: $(STAMP) $(if $(filter 0,$(QGIS)),,qgis)
+	UNSGRAN_QGIS_PYTHON=$(QGIS_PYTHON) $(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow" $(PYTEST_ARGS)
 
-# QGIS's Python bindings are built for the system Python: the test runs them in a subprocess.
-test-qgis: $(STAMP)
-	@$(QGIS_PYTHON) -c 'import qgis.core' 2>/dev/null || { \
+# QGIS's Python bindings are built for the system Python: the tests run them in a subprocess.
+# Installed with apt-get where there is one and we may use it (root, or sudo without a
+# password); elsewhere make says so and the QGIS tests are skipped with that reason.
+qgis:
+	@if $(QGIS_PYTHON) -c 'import qgis.core' 2>/dev/null; then :; \
+	elif ! command -v apt-get >/dev/null 2>&1; then \
+	  echo "note: QGIS is not installed for $(QGIS_PYTHON) and there is no apt-get:" \
+	       "the QGIS tests will be skipped (install QGIS with its Python bindings to run them)"; \
+	elif [ -n "$(SUDO)" ] && ! sudo -n true 2>/dev/null; then \
+	  echo "note: QGIS is not installed for $(QGIS_PYTHON); run 'sudo apt-get install" \
+	       "python3-qgis qgis' to run the QGIS tests (they will be skipped)"; \
+	else \
 	  echo "QGIS not found for $(QGIS_PYTHON); installing python3-qgis and qgis with apt-get"; \
-	  $(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y python3-qgis qgis; }
+	  { $(SUDO) apt-get update -q && \
+	    $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q python3-qgis qgis; } || \
+	  echo "note: apt-get could not install QGIS (see above): the QGIS tests will be skipped"; \
+	fi
+
+test-qgis: $(STAMP) qgis
 	UNSGRAN_QGIS_PYTHON=$(QGIS_PYTHON) $(BIN)/python -m pytest -q -s tests/test_qgis.py tests/test_qgis_command.py $(PYTEST_ARGS)
 
 qgis-plugin:

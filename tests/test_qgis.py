@@ -3,8 +3,9 @@
 The QGIS part runs in a subprocess with the system Python (Debian's python3-qgis is built
 for /usr/bin/python3, not for the venv): tests/qgis_check.py registers the provider, runs
 its four algorithms (which call unsgran through a wrapper of this venv's Python), opens
-result.nc as a mesh layer and reports what QGIS sees. Skipped where QGIS is not installed;
-``make test-qgis`` installs it (apt) and runs this file.
+result.nc as a mesh layer and reports what QGIS sees. Skipped where QGIS is not installed
+(``make test`` and ``make test-qgis`` install it with apt where they can), unless
+``UNSGRAN_REQUIRE_QGIS=1`` (CI sets it): then a missing QGIS fails the run.
 """
 
 from __future__ import annotations
@@ -46,10 +47,18 @@ def qgis_missing() -> str | None:
     return None
 
 
+MISSING = qgis_missing()
+REQUIRED = os.environ.get("UNSGRAN_REQUIRE_QGIS", "") not in ("", "0")
+
 pytestmark = [
     pytest.mark.slow,
-    pytest.mark.skipif(qgis_missing() is not None, reason=str(qgis_missing())),
+    pytest.mark.skipif(MISSING is not None and not REQUIRED, reason=str(MISSING)),
 ]
+
+
+def test_qgis_is_there():
+    """Where QGIS is required (CI), its absence is a failure, not a skip."""
+    assert MISSING is None, f"UNSGRAN_REQUIRE_QGIS is set, but {MISSING}"
 
 
 def local(xi, eta) -> np.ndarray:
