@@ -13,10 +13,12 @@ Pairs compared (issue 7):
 - ``order 1``: unsgran order 1 (HLLC, forward Euler) vs ANUGA ``DE0`` with every
   limiter beta set to 0 (its first-order setting);
 - ``order 2``: unsgran order 2 (limited reconstruction, Heun SSP-RK2) vs ANUGA's default
-  ``DE0`` (limited reconstruction, forward Euler).
+  ``DE0`` (limited reconstruction, forward Euler);
+- ``order 2 RK2`` (no target, for context): the same unsgran order 2 vs ANUGA ``DE1``
+  (limited reconstruction, RK2 time stepping at CFL 1: two stages a step, as Heun's).
 
 One triangle-update is one cell advanced by one time step; unsgran's two Heun stages
-count as one update (as ANUGA's single DE0 stage does), every triangle counts, wet or
+count as one update (as ANUGA's single DE0 stage does, and DE1's two), every triangle counts, wet or
 dry. A *run* starts from the dam at rest and goes to the simulated time ``--t-throughput``;
 its wall time covers the time loop only (ANUGA: ``domain.evolve``; the domain is built
 afresh before each run, untimed; unsgran: ``Simulation.step`` from a reset state). The
@@ -77,8 +79,13 @@ CONFIGS = {
     "anuga-DE0-beta0": ("anuga", "beta0"),
     "unsgran-o2": ("unsgran", 2),
     "anuga-DE0": ("anuga", "DE0"),
+    "anuga-DE1": ("anuga", "DE1"),
 }
-PAIRS = (("order 1", "unsgran-o1", "anuga-DE0-beta0"), ("order 2", "unsgran-o2", "anuga-DE0"))
+PAIRS = (
+    ("order 1", "unsgran-o1", "anuga-DE0-beta0"),
+    ("order 2", "unsgran-o2", "anuga-DE0"),
+    ("order 2 RK2", "unsgran-o2", "anuga-DE1"),
+)
 TARGETS = {"order 1": 4.0, "order 2": 1.5}  # issue 23: unsgran / ANUGA throughput, same mesh and threads
 
 
@@ -186,7 +193,7 @@ class AnugaCase:
     def domain(self):
         anuga = self.anuga
         d = anuga.Domain(self.points, self.triangles)  # boundary edges tagged "exterior"
-        d.set_flow_algorithm("DE0")
+        d.set_flow_algorithm("DE1" if self.setting == "DE1" else "DE0")
         if self.setting == "beta0":
             d.set_betas(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         d.set_store(False)
@@ -315,7 +322,7 @@ def throughput(
                             "n_cell": n,
                             "ratio_of_medians": by[(ours, t)].median / by[(theirs, t)].median,
                             "median_of_round_ratios": statistics.median(per_round),
-                            "target": TARGETS[label],
+                            "target": TARGETS.get(label),
                         }
                     )
         del cases
@@ -538,12 +545,16 @@ def main(argv: list[str] | None = None) -> int:
             )
         print("\nunsgran / ANUGA throughput")
         for q in ratios:
-            ok = "meets" if q["ratio_of_medians"] >= q["target"] else "below"
+            if q["target"] is None:
+                verdict = "no target"
+            else:
+                ok = "meets" if q["ratio_of_medians"] >= q["target"] else "below"
+                verdict = f"{ok} target >= {q['target']}"
             print(
-                f"  {q['pair']:8} {q['unsgran']} / {q['anuga']:16} {q['threads']} thr {q['n_cell']:7d} cells:"
+                f"  {q['pair']:11} {q['unsgran']} / {q['anuga']:16} {q['threads']} thr"
+                f" {q['n_cell']:7d} cells:"
                 f" {q['ratio_of_medians']:.2f}"
-                f" (median of per-round ratios {q['median_of_round_ratios']:.2f});"
-                f" {ok} target >= {q['target']}"
+                f" (median of per-round ratios {q['median_of_round_ratios']:.2f}); {verdict}"
             )
     if not args.no_error:
         pts = error_at_cost(
