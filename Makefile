@@ -27,6 +27,8 @@ PYTEST_ARGS ?=
 .PHONY: help venv demo test test-fast test-qgis qgis qgis-plugin lint format bench bench-anuga clean distclean
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 QGIS_PYTHON ?= /usr/bin/python3
+# apt-get waits this long for another apt or dpkg (an unattended upgrade) to let go of its lock
+APT_WAIT := -o DPkg::Lock::Timeout=300
 
 help:
 	@echo "make demo [ARGS=--quick] | test | test-fast | test-qgis | qgis | qgis-plugin | lint | bench [ARGS=...] | bench-anuga [ARGS=...] | clean | distclean"
@@ -98,8 +100,8 @@ qgis:
 	       "python3-qgis qgis' to run the QGIS tests (they will be skipped)"; \
 	else \
 	  echo "QGIS not found for $(QGIS_PYTHON); installing python3-qgis and qgis with apt-get"; \
-	  { $(SUDO) apt-get update -q && \
-	    $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -q python3-qgis qgis; } || \
+	  { $(SUDO) apt-get $(APT_WAIT) update -q && \
+	    $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get $(APT_WAIT) install -y -q python3-qgis qgis; } || \
 	  echo "note: apt-get could not install QGIS (see above): the QGIS tests will be skipped"; \
 	fi
 
