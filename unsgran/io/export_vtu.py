@@ -12,11 +12,11 @@ from __future__ import annotations
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-import meshio
 import numpy as np
 import xarray as xr
 
-from unsgran.io.atomic import atomic_path, write_text_atomic
+from unsgran.io.atomic import write_text_atomic
+from unsgran.io.vtu import VtuFrames
 
 NAME = "result"
 
@@ -28,22 +28,25 @@ def write_vtu_series(ds: xr.Dataset, folder: str | Path, name: str = NAME) -> Pa
     points = np.column_stack(
         [ds["mesh2d_node_x"].values, ds["mesh2d_node_y"].values, ds["mesh2d_node_z"].values]
     ).astype(np.float64)
-    cells = [("triangle", ds["mesh2d_face_nodes"].values.astype(np.int64))]
-    point_data = {"bed_elevation": ds["bed_elevation"].values.astype(np.float64)}
-    static = {name: [ds[name].values.astype(np.float64)] for name in ("h_max", "speed_max")}
-    entries = []
     has_velocity = all(f"velocity_{a}" in ds for a in "xyz")  # [output] variables may leave
-    for k, t in enumerate(ds["time"].values):  # velocity or speed out
-        cell_data = {"h": [ds["h"].values[k].astype(np.float64)], **static}
+    has_speed = "speed" in ds  # velocity or speed out
+    frames = VtuFrames(
+        points,
+        ds["mesh2d_face_nodes"].values.astype(np.int64),
+        static_point={"bed_elevation": ds["bed_elevation"].values.astype(np.float64)},
+        static_cell={k: ds[k].values.astype(np.float64) for k in ("h_max", "speed_max")},
+        cell_order=["h", "h_max", "speed_max", "velocity", "speed"],
+    )
+    entries = []
+    for k, t in enumerate(ds["time"].values):
+        cell_data = {"h": ds["h"].values[k].astype(np.float64)}
         if has_velocity:
             velocity = np.column_stack([ds[f"velocity_{a}"].values[k] for a in "xyz"])
-            cell_data["velocity"] = [velocity.astype(np.float64)]
-        if "speed" in ds:
-            cell_data["speed"] = [ds["speed"].values[k].astype(np.float64)]
+            cell_data["velocity"] = velocity.astype(np.float64)
+        if has_speed:
+            cell_data["speed"] = ds["speed"].values[k].astype(np.float64)
         file = f"{name}_{k:04d}.vtu"
-        mesh = meshio.Mesh(points, cells, point_data=point_data, cell_data=cell_data)
-        with atomic_path(folder / file) as temporary:
-            meshio.write(temporary, mesh, file_format="vtu")
+        frames.write(folder / file, cell_data)
         entries.append(f'    <DataSet timestep="{float(t)!r}" group="" part="0" file={quoteattr(file)}/>')
     pvd = (
         '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
