@@ -315,6 +315,27 @@ def test_render_writes_pictures_animation_and_maps(run, tmp_path):
     assert maps == {"peak_thickness", "peak_speed", "peak_pressure", "deposit_thickness", "arrival_time"}
 
 
+def test_boundary_segments_are_the_edges_of_one_face():
+    pytest.importorskip("matplotlib")
+    from unsgran.viz.maps import boundary_segments
+
+    nx, ny = 7, 5  # a structured grid of 2 nx ny triangles: 2 (nx + ny) boundary edges
+    i = (np.arange(nx)[None, :] + (nx + 1) * np.arange(ny)[:, None]).ravel()
+    faces = np.concatenate(
+        [np.column_stack([i, i + 1, i + nx + 2]), np.column_stack([i, i + nx + 2, i + nx + 1])]
+    )
+    faces = np.random.default_rng(1).permutation(faces)
+    segments = boundary_segments(faces)
+    assert len(segments) == 2 * (nx + ny)
+    assert np.all(segments[:, 0] < segments[:, 1])
+    node_row, node_col = np.divmod(segments, nx + 1)
+    on_side = (node_row == 0) | (node_row == ny) | (node_col == 0) | (node_col == nx)
+    assert on_side.all()
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    unique, count = np.unique(edges, axis=0, return_counts=True)
+    assert np.array_equal(segments, unique[count == 1])
+
+
 @pytest.mark.parametrize(
     ("value", "expected"),
     [(4.5, 4.0), (9.99, 8.0), (10.0, 10.0), (0.37, 0.3), (2.6, 2.5), (1.49, 1.2), (1.19, 1.0)],

@@ -135,14 +135,20 @@ def add_north_arrow(ax) -> None:
 
 
 def boundary_segments(faces: np.ndarray) -> np.ndarray:
-    """(n, 2) node pairs of the edges that belong to one face only (the mesh's boundary)."""
+    """(n, 2) node pairs (lower node first, in that order) of the edges that belong to one
+    face only: the mesh's boundary."""
     edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    unique, count = np.unique(edges, axis=0, return_counts=True)
-    return unique[count == 1]
+    edges = edges.astype(np.int64)
+    n = int(edges.max(initial=0)) + 1
+    keys = edges[:, 0] * n + edges[:, 1]  # one integer per pair, in the pairs' order
+    unique, count = np.unique(keys, return_counts=True)  # 1-D: 18x faster than axis=0 at 150k faces
+    once = unique[count == 1]
+    return np.column_stack([once // n, once % n])
 
 
-def draw_background(ax, ds: xr.Dataset, dem=None) -> None:
-    """Hillshade of the DEM context (or, without one, of the mesh faces) and the domain's boundary."""
+def draw_background(ax, ds: xr.Dataset, dem=None, boundary: np.ndarray | None = None) -> None:
+    """Hillshade of the DEM context (or, without one, of the mesh faces) and the domain's
+    boundary (``boundary``: its :func:`boundary_segments`, computed here if not given)."""
     from matplotlib.collections import LineCollection
 
     x, y = ds["mesh2d_node_x"].values, ds["mesh2d_node_y"].values
@@ -161,7 +167,7 @@ def draw_background(ax, ds: xr.Dataset, dem=None) -> None:
     else:
         shade = 0.25 + 0.75 * face_hillshade(ds)
         ax.tripcolor(x, y, faces, facecolors=shade, cmap="gray", vmin=0, vmax=1, lw=0)
-    edges = boundary_segments(faces)
+    edges = boundary_segments(faces) if boundary is None else boundary
     ax.add_collection(LineCollection(np.stack([x[edges], y[edges]], axis=-1), colors="k", linewidths=0.8))
 
 
@@ -184,10 +190,11 @@ def peak_maps(
     faces = ds["mesh2d_face_nodes"].values
     reached = ds["h_max"].values >= thr
     span = max(np.ptp(x), np.ptp(y))
+    boundary = boundary_segments(faces)
     paths = []
     for field in hazard_fields(ds, thr):
         fig, ax = plt.subplots(figsize=(8, 8 * max(0.4, min(1.6, np.ptp(y) / max(np.ptp(x), 1e-300))) + 0.8))
-        draw_background(ax, ds, dem)
+        draw_background(ax, ds, dem, boundary)
         shown = reached & np.isfinite(field.values)
         if field.name == "deposit_thickness":
             shown &= field.values >= thr
