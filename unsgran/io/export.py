@@ -215,13 +215,22 @@ def face_index(ds: xr.Dataset, grid: Raster) -> np.ndarray:
 
 
 def face_index_xy(x: np.ndarray, y: np.ndarray, faces: np.ndarray, grid: Raster) -> np.ndarray:
-    """:func:`face_index` from node coordinates [m] and (n_face, 3) node indices."""
-    from matplotlib.tri import Triangulation
+    """:func:`face_index` from node coordinates [m] and (n_face, 3) node indices (a centre
+    on an edge shared by two faces: the lower-numbered one, :mod:`unsgran.mesh.locate`)."""
+    from unsgran.mesh.locate import faces_on_grid
 
-    xc, yc = grid.cell_centres()
-    xx, yy = np.meshgrid(xc, yc)
-    finder = Triangulation(x, y, np.asarray(faces, dtype=np.int64)).get_trifinder()
-    return np.asarray(finder(xx, yy), dtype=np.int64)
+    n_row, n_col = grid.values.shape
+    return faces_on_grid(
+        np.ascontiguousarray(x, dtype=np.float64),
+        np.ascontiguousarray(y, dtype=np.float64),
+        np.ascontiguousarray(faces, dtype=np.int64),
+        float(grid.x0),
+        float(grid.y0),
+        float(grid.dx),
+        float(grid.dy),
+        n_row,
+        n_col,
+    )
 
 
 def on_grid(values: np.ndarray, index: np.ndarray) -> np.ndarray:

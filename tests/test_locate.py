@@ -1,0 +1,69 @@
+"""The triangle under each grid cell centre (unsgran.mesh.locate), against matplotlib's
+trifinder and against the definition where a centre lies on shared edges."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from unsgran.mesh.locate import faces_on_grid
+
+
+def structured(nx: int, ny: int, size: float = 1.0):
+    x, y = np.meshgrid(np.arange(nx + 1) * size, np.arange(ny + 1) * size)
+    i = (np.arange(nx)[None, :] + (nx + 1) * np.arange(ny)[:, None]).ravel()
+    faces = np.concatenate(
+        [np.column_stack([i, i + 1, i + nx + 2]), np.column_stack([i, i + nx + 2, i + nx + 1])]
+    )
+    return x.ravel().astype(float), y.ravel().astype(float), faces.astype(np.int64)
+
+
+def contains(x, y, face, px, py) -> bool:
+    """Closed-triangle test in exact rational arithmetic (Python ints from the floats' ratios)."""
+    from fractions import Fraction as F
+
+    (ax, bx, cx), (ay, by, cy) = (F(v) for v in x[face]), (F(v) for v in y[face])
+    px, py = F(px), F(py)
+    w = [(bx - ax) * (py - ay) - (by - ay) * (px - ax), (cx - bx) * (py - by) - (cy - by) * (px - bx)]
+    w.append((ax - cx) * (py - cy) - (ay - cy) * (px - cx))
+    return all(v >= 0 for v in w) or all(v <= 0 for v in w)
+
+
+def test_agrees_with_matplotlib_on_an_unstructured_mesh():
+    pytest.importorskip("matplotlib")
+    from matplotlib.tri import Triangulation
+
+    rng = np.random.default_rng(4)
+    pts = rng.random((400, 2)) * [30.0, 20.0]
+    tri = Triangulation(pts[:, 0], pts[:, 1])  # Delaunay, irrational-looking coordinates
+    faces = tri.triangles.astype(np.int64)
+    x0, y0, dx, dy, n_row, n_col = -1.3, 21.7, 0.37, 0.29, 80, 90
+    got = faces_on_grid(pts[:, 0], pts[:, 1], faces, x0, y0, dx, dy, n_row, n_col)
+    xx, yy = np.meshgrid(x0 + (np.arange(n_col) + 0.5) * dx, y0 - (np.arange(n_row) + 0.5) * dy)
+    want = tri.get_trifinder()(xx, yy)
+    assert (got >= 0).sum() > 0.5 * got.size and (got == -1).sum() > 0
+    assert np.array_equal(got, want)
+
+
+def test_centres_on_shared_edges_and_nodes_go_to_the_lowest_face():
+    x, y, faces = structured(6, 4)  # centres at -0.5, 0, 0.5, ...: on the nodes and edges
+    rng = np.random.default_rng(2)
+    faces = faces[rng.permutation(len(faces))]
+    got = faces_on_grid(x, y, faces, -0.75, 4.75, 0.5, 0.5, 11, 15)
+    for i in range(11):
+        for j in range(15):
+            px, py = -0.75 + (j + 0.5) * 0.5, 4.75 - (i + 0.5) * 0.5
+            holders = [f for f in range(len(faces)) if contains(x, y, faces[f], px, py)]
+            assert got[i, j] == (min(holders) if holders else -1), (px, py)
+    assert (got >= 0).sum() == 13 * 9  # the centres in the closed 6 x 4 rectangle
+
+
+def test_orientation_and_degenerate_faces():
+    x, y, faces = structured(3, 3)
+    clockwise = faces[:, ::-1].copy()
+    a = faces_on_grid(x, y, faces, 0.0, 3.0, 0.3, 0.3, 10, 10)
+    b = faces_on_grid(x, y, clockwise, 0.0, 3.0, 0.3, 0.3, 10, 10)
+    assert np.array_equal(a, b) and (a >= 0).all()
+    flat = np.vstack([[0, 1, 2], faces])  # nodes 0, 1, 2 lie on one line: covers nothing
+    c = faces_on_grid(x, y, flat, 0.0, 3.0, 0.3, 0.3, 10, 10)
+    assert np.array_equal(c, a + 1)

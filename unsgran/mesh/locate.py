@@ -1,0 +1,61 @@
+"""Which triangle lies under each cell centre of a regular grid (the hazard rasters).
+
+Each triangle paints the grid cells whose centres it covers, scanning only its bounding
+box: O(triangles + cells), where a point-location structure first has to be built
+(matplotlib's trifinder took 1.8 s to build and 0.5 s to query for a 150k-triangle mesh on
+an 815k-cell grid). A centre on an edge or node shared by several triangles goes to the
+lowest-numbered of them. Each edge's side test is computed from its lower-numbered node,
+so the two triangles of an interior edge evaluate it with exactly opposite signs: no
+centre inside the mesh falls between them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _side(x, y, a, b, px, py):
+    """Twice the signed area of (a, b, p), evaluated from the lower node of a and b
+    (the sign flipped where b is the lower one), so that both triangles of edge (a, b)
+    get exactly opposite values."""
+    if a > b:
+        return -((x[a] - x[b]) * (py - y[b]) - (y[a] - y[b]) * (px - x[b]))
+    return (x[b] - x[a]) * (py - y[a]) - (y[b] - y[a]) * (px - x[a])
+
+
+@njit(cache=True)
+def faces_on_grid(x, y, faces, x0, y0, dx, dy, n_row, n_col):
+    """(n_row, n_col) int64: the triangle (row of ``faces``, node indices into the node
+    coordinates ``x``, ``y`` [m]) under the centre of each grid cell, -1 where none is. The
+    grid's top-left corner is (x0, y0) [m], its cells dx wide and dy high [m], row 0 at the
+    top: cell (i, j) has its centre at (x0 + (j + 0.5) dx, y0 - (i + 0.5) dy)."""
+    out = np.full((n_row, n_col), -1, dtype=np.int64)
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        area = (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
+        if area == 0.0:
+            continue
+        sign = 1.0 if area > 0.0 else -1.0
+        # the cells whose centres may lie in the bounding box, one more each way against
+        # the rounding of these divisions (the side tests decide)
+        j0 = max(int(math.floor((min(x[a], x[b], x[c]) - x0) / dx - 0.5)), 0)
+        j1 = min(int(math.ceil((max(x[a], x[b], x[c]) - x0) / dx - 0.5)), n_col - 1)
+        i0 = max(int(math.floor((y0 - max(y[a], y[b], y[c])) / dy - 0.5)), 0)
+        i1 = min(int(math.ceil((y0 - min(y[a], y[b], y[c])) / dy - 0.5)), n_row - 1)
+        for i in range(i0, i1 + 1):
+            py = y0 - (i + 0.5) * dy
+            for j in range(j0, j1 + 1):
+                if out[i, j] >= 0:
+                    continue  # a lower-numbered triangle has it
+                px = x0 + (j + 0.5) * dx
+                if (
+                    sign * _side(x, y, a, b, px, py) >= 0.0
+                    and sign * _side(x, y, b, c, px, py) >= 0.0
+                    and sign * _side(x, y, c, a, px, py) >= 0.0
+                ):
+                    out[i, j] = f
+    return out
