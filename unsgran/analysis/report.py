@@ -180,7 +180,9 @@ def map_figure(analysis: Analysis, run: RunData, path: Path) -> Path:
     ax.ticklabel_format(useOffset=False, style="plain")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.legend(fontsize=8, loc="best")
+    # below the map: loc="best" tests every one of the faces' polygons for overlap (4 minutes
+    # for 150k faces), and the map has no corner that is always empty
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, frameon=False)
     ax.set_title(f"{analysis.name}: peak thickness and the analysis path")
     fig.tight_layout()
     return _save(fig, path)
