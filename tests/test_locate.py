@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from unsgran.mesh.locate import faces_on_grid
+from unsgran.mesh.locate import faces_on_grid, linear_at_points
 
 
 def structured(nx: int, ny: int, size: float = 1.0):
@@ -67,3 +67,30 @@ def test_orientation_and_degenerate_faces():
     flat = np.vstack([[0, 1, 2], faces])  # nodes 0, 1, 2 lie on one line: covers nothing
     c = faces_on_grid(x, y, flat, 0.0, 3.0, 0.3, 0.3, 10, 10)
     assert np.array_equal(c, a + 1)
+
+
+def test_linear_at_points_agrees_with_matplotlib():
+    pytest.importorskip("matplotlib")
+    from matplotlib.tri import LinearTriInterpolator, Triangulation
+
+    rng = np.random.default_rng(7)
+    pts = rng.random((600, 2)) * [50.0, 30.0]
+    tri = Triangulation(pts[:, 0], pts[:, 1])
+    z = np.sin(pts[:, 0] / 7.0) + 0.1 * pts[:, 1]
+    q = np.vstack([rng.random((2000, 2)) * [60.0, 40.0] - 5.0, pts[:50]])  # some off the mesh, some on nodes
+    got = linear_at_points(pts[:, 0], pts[:, 1], tri.triangles.astype(np.int64), z, q[:, 0], q[:, 1])
+    want = np.ma.filled(LinearTriInterpolator(tri, z)(q[:, 0], q[:, 1]).astype(float), np.nan)
+    assert np.array_equal(np.isnan(got), np.isnan(want)) and np.isnan(got).sum() > 100
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got[-50:], z[:50], rtol=0, atol=1e-12)  # at a node: its value
+
+
+def test_linear_at_points_is_exact_on_a_plane_and_nan_off_the_mesh():
+    x, y, faces = structured(8, 5, size=2.5)
+    z = 3.0 - 0.4 * x + 0.25 * y
+    px = np.array([0.0, 20.0, 7.3, 12.5, -0.1, 20.1, 5.0])
+    py = np.array([0.0, 12.5, 4.4, 5.0, 3.0, 3.0, 12.6])
+    got = linear_at_points(x, y, faces, z, px, py)
+    np.testing.assert_allclose(got[:4], 3.0 - 0.4 * px[:4] + 0.25 * py[:4], rtol=0, atol=1e-13)
+    assert np.isnan(got[4:]).all()
+    assert np.isnan(linear_at_points(x, y, faces[:0], z, px, py)).all()

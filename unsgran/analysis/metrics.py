@@ -46,11 +46,18 @@ def peak_speed(h: np.ndarray, speed: np.ndarray, threshold: float) -> np.ndarray
 
 def bed_elevation_at(nodes: np.ndarray, faces: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Bed elevation [m] at plan points (n, 2), linear on the triangle under each (NaN outside)."""
-    from matplotlib.tri import LinearTriInterpolator, Triangulation
+    from unsgran.mesh.locate import linear_at_points
 
-    tri = Triangulation(nodes[:, 0], nodes[:, 1], faces)
-    z = LinearTriInterpolator(tri, nodes[:, 2])(xy[:, 0], xy[:, 1])
-    return np.ma.filled(z.astype(float), np.nan)
+    nodes = np.ascontiguousarray(nodes, dtype=np.float64)
+    xy = np.ascontiguousarray(np.asarray(xy, dtype=np.float64).reshape(-1, 2))
+    return linear_at_points(
+        nodes[:, 0].copy(),
+        nodes[:, 1].copy(),
+        np.ascontiguousarray(faces, dtype=np.int64),
+        nodes[:, 2].copy(),
+        xy[:, 0].copy(),
+        xy[:, 1].copy(),
+    )
 
 
 @dataclass

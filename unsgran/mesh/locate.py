@@ -59,3 +59,65 @@ def faces_on_grid(x, y, faces, x0, y0, dx, dy, n_row, n_col):
                 ):
                     out[i, j] = f
     return out
+
+
+@njit(cache=True)
+def _inside(x, y, a, b, c, px, py):
+    """The three side values of p in triangle (a, b, c) (:func:`_side`), signed so that
+    all are >= 0 where p lies in the closed triangle; and whether it does."""
+    area = (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
+    sign = 1.0 if area > 0.0 else -1.0
+    wa = sign * _side(x, y, b, c, px, py)
+    wb = sign * _side(x, y, c, a, px, py)
+    wc = sign * _side(x, y, a, b, px, py)
+    return wa, wb, wc, area != 0.0 and wa >= 0.0 and wb >= 0.0 and wc >= 0.0
+
+
+@njit(cache=True)
+def linear_at_points(x, y, faces, values, px, py):
+    """(n,) the node field ``values`` interpolated linearly on the triangle under each plan
+    point (px, py) [m] (NaN off the mesh; a point on an edge or node of several triangles:
+    the lowest-numbered of them). The triangles are binned by their bounding boxes into a
+    grid of about one triangle per bin, so each point tests the few triangles of its bin."""
+    n_face = faces.shape[0]
+    out = np.full(px.shape[0], np.nan)
+    if n_face == 0:
+        return out
+    x_min, x_max, y_min, y_max = x.min(), x.max(), y.min(), y.max()
+    n_bin = max(int(math.sqrt(n_face)), 1)
+    wx = max((x_max - x_min) / n_bin, 1e-300)
+    wy = max((y_max - y_min) / n_bin, 1e-300)
+    lo = np.empty((n_face, 2), dtype=np.int64)
+    hi = np.empty((n_face, 2), dtype=np.int64)
+    count = np.zeros(n_bin * n_bin + 1, dtype=np.int64)
+    for f in range(n_face):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        lo[f, 0] = min(int((min(x[a], x[b], x[c]) - x_min) / wx), n_bin - 1)
+        hi[f, 0] = min(int((max(x[a], x[b], x[c]) - x_min) / wx), n_bin - 1)
+        lo[f, 1] = min(int((min(y[a], y[b], y[c]) - y_min) / wy), n_bin - 1)
+        hi[f, 1] = min(int((max(y[a], y[b], y[c]) - y_min) / wy), n_bin - 1)
+        for i in range(lo[f, 1], hi[f, 1] + 1):
+            for j in range(lo[f, 0], hi[f, 0] + 1):
+                count[i * n_bin + j + 1] += 1
+    start = np.cumsum(count)  # bin k's triangles: members[start[k]:start[k + 1]], ascending
+    fill = start[:-1].copy()
+    members = np.empty(start[-1], dtype=np.int64)
+    for f in range(n_face):
+        for i in range(lo[f, 1], hi[f, 1] + 1):
+            for j in range(lo[f, 0], hi[f, 0] + 1):
+                members[fill[i * n_bin + j]] = f
+                fill[i * n_bin + j] += 1
+    for k in range(px.shape[0]):
+        p, q = px[k], py[k]
+        if not (x_min <= p <= x_max and y_min <= q <= y_max):
+            continue
+        j = min(int((p - x_min) / wx), n_bin - 1)
+        i = min(int((q - y_min) / wy), n_bin - 1)
+        for m in range(start[i * n_bin + j], start[i * n_bin + j + 1]):
+            f = members[m]
+            a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+            wa, wb, wc, inside = _inside(x, y, a, b, c, p, q)
+            if inside:
+                out[k] = (wa * values[a] + wb * values[b] + wc * values[c]) / (wa + wb + wc)
+                break
+    return out
