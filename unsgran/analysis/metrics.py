@@ -48,16 +48,10 @@ def bed_elevation_at(nodes: np.ndarray, faces: np.ndarray, xy: np.ndarray) -> np
     """Bed elevation [m] at plan points (n, 2), linear on the triangle under each (NaN outside)."""
     from unsgran.mesh.locate import linear_at_points
 
-    nodes = np.ascontiguousarray(nodes, dtype=np.float64)
-    xy = np.ascontiguousarray(np.asarray(xy, dtype=np.float64).reshape(-1, 2))
-    return linear_at_points(
-        nodes[:, 0].copy(),
-        nodes[:, 1].copy(),
-        np.ascontiguousarray(faces, dtype=np.int64),
-        nodes[:, 2].copy(),
-        xy[:, 0].copy(),
-        xy[:, 1].copy(),
-    )
+    x, y, z = (np.ascontiguousarray(nodes[:, k], dtype=np.float64) for k in range(3))
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    px, py = (np.ascontiguousarray(xy[:, k]) for k in range(2))
+    return linear_at_points(x, y, np.ascontiguousarray(faces, dtype=np.int64), z, px, py)
 
 
 @dataclass

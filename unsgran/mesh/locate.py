@@ -1,12 +1,15 @@
-"""Which triangle lies under each cell centre of a regular grid (the hazard rasters).
+"""Which triangle lies under a point: under each cell centre of a regular grid (the hazard
+rasters, :func:`faces_on_grid`) and under scattered points (a node field interpolated
+there, :func:`linear_at_points`).
 
-Each triangle paints the grid cells whose centres it covers, scanning only its bounding
-box: O(triangles + cells), where a point-location structure first has to be built
-(matplotlib's trifinder took 1.8 s to build and 0.5 s to query for a 150k-triangle mesh on
-an 815k-cell grid). A centre on an edge or node shared by several triangles goes to the
+On a grid, each triangle paints the cells whose centres it covers, scanning only its
+bounding box: O(triangles + cells), where a point-location structure first has to be
+built (matplotlib's trifinder took 1.8 s to build and 0.5 s to query for a 150k-triangle
+mesh on an 815k-cell grid). For scattered points the triangles are binned by their
+bounding boxes. A point on an edge or node shared by several triangles goes to the
 lowest-numbered of them. Each edge's side test is computed from its lower-numbered node,
 so the two triangles of an interior edge evaluate it with exactly opposite signs: no
-centre inside the mesh falls between them.
+point inside the mesh falls between them.
 """
 
 from __future__ import annotations
@@ -36,10 +39,9 @@ def faces_on_grid(x, y, faces, x0, y0, dx, dy, n_row, n_col):
     out = np.full((n_row, n_col), -1, dtype=np.int64)
     for f in range(faces.shape[0]):
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-        area = (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
-        if area == 0.0:
+        sign = orientation(x, y, a, b, c)
+        if sign == 0.0:
             continue
-        sign = 1.0 if area > 0.0 else -1.0
         # the cells whose centres may lie in the bounding box, one more each way against
         # the rounding of these divisions (the side tests decide)
         j0 = max(int(math.floor((min(x[a], x[b], x[c]) - x0) / dx - 0.5)), 0)
@@ -51,26 +53,28 @@ def faces_on_grid(x, y, faces, x0, y0, dx, dy, n_row, n_col):
             for j in range(j0, j1 + 1):
                 if out[i, j] >= 0:
                     continue  # a lower-numbered triangle has it
-                px = x0 + (j + 0.5) * dx
-                if (
-                    sign * _side(x, y, a, b, px, py) >= 0.0
-                    and sign * _side(x, y, b, c, px, py) >= 0.0
-                    and sign * _side(x, y, c, a, px, py) >= 0.0
-                ):
+                if _inside(x, y, a, b, c, sign, x0 + (j + 0.5) * dx, py)[3]:
                     out[i, j] = f
     return out
 
 
 @njit(cache=True)
-def _inside(x, y, a, b, c, px, py):
-    """The three side values of p in triangle (a, b, c) (:func:`_side`), signed so that
-    all are >= 0 where p lies in the closed triangle; and whether it does."""
+def orientation(x, y, a, b, c):
+    """1.0 for a counter-clockwise triangle (a, b, c), -1.0 for a clockwise one, 0.0 for
+    a degenerate one (its nodes on a line)."""
     area = (x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a])
-    sign = 1.0 if area > 0.0 else -1.0
+    return 1.0 if area > 0.0 else (-1.0 if area < 0.0 else 0.0)
+
+
+@njit(cache=True)
+def _inside(x, y, a, b, c, sign, px, py):
+    """The three side values of p in triangle (a, b, c) of :func:`orientation` ``sign``
+    (:func:`_side`, times the sign: all >= 0 where p lies in the closed triangle, each
+    twice the area of the sub-triangle opposite its node); and whether p lies in it."""
     wa = sign * _side(x, y, b, c, px, py)
     wb = sign * _side(x, y, c, a, px, py)
     wc = sign * _side(x, y, a, b, px, py)
-    return wa, wb, wc, area != 0.0 and wa >= 0.0 and wb >= 0.0 and wc >= 0.0
+    return wa, wb, wc, sign != 0.0 and wa >= 0.0 and wb >= 0.0 and wc >= 0.0
 
 
 @njit(cache=True)
@@ -116,7 +120,7 @@ def linear_at_points(x, y, faces, values, px, py):
         for m in range(start[i * n_bin + j], start[i * n_bin + j + 1]):
             f = members[m]
             a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-            wa, wb, wc, inside = _inside(x, y, a, b, c, p, q)
+            wa, wb, wc, inside = _inside(x, y, a, b, c, orientation(x, y, a, b, c), p, q)
             if inside:
                 out[k] = (wa * values[a] + wb * values[b] + wc * values[c]) / (wa + wb + wc)
                 break
