@@ -136,14 +136,11 @@ def add_north_arrow(ax) -> None:
 
 def boundary_segments(faces: np.ndarray) -> np.ndarray:
     """(n, 2) node pairs (lower node first, in that order) of the edges that belong to one
-    face only: the mesh's boundary."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    edges = edges.astype(np.int64)
-    n = int(edges.max(initial=0)) + 1
-    keys = edges[:, 0] * n + edges[:, 1]  # one integer per pair, in the pairs' order
-    unique, count = np.unique(keys, return_counts=True)  # 1-D: 18x faster than axis=0 at 150k faces
-    once = unique[count == 1]
-    return np.column_stack([once // n, once % n])
+    face only: the mesh's boundary (the edges of :func:`unsgran.mesh.topology.build_topology`)."""
+    from unsgran.mesh.topology import build_topology
+
+    topology = build_topology(faces, int(np.max(faces)) + 1, "the result's faces")
+    return np.sort(topology.edge_nodes[topology.boundary_edges].astype(np.int64), axis=1)
 
 
 def draw_background(ax, ds: xr.Dataset, dem=None, boundary: np.ndarray | None = None) -> None:
