@@ -317,14 +317,11 @@ def test_render_writes_pictures_animation_and_maps(run, tmp_path):
 
 def test_boundary_segments_are_the_edges_of_one_face():
     pytest.importorskip("matplotlib")
+    from unsgran.geometry import structured_rectangle
     from unsgran.viz.maps import boundary_segments
 
     nx, ny = 7, 5  # a structured grid of 2 nx ny triangles: 2 (nx + ny) boundary edges
-    i = (np.arange(nx)[None, :] + (nx + 1) * np.arange(ny)[:, None]).ravel()
-    faces = np.concatenate(
-        [np.column_stack([i, i + 1, i + nx + 2]), np.column_stack([i, i + nx + 2, i + nx + 1])]
-    )
-    faces = np.random.default_rng(1).permutation(faces)
+    faces = np.random.default_rng(1).permutation(structured_rectangle(nx, ny, 7.0, 5.0).triangles)
     segments = boundary_segments(faces)
     assert len(segments) == 2 * (nx + ny)
     assert np.all(segments[:, 0] < segments[:, 1])

@@ -6,16 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from unsgran.geometry import structured_rectangle
 from unsgran.mesh.locate import faces_on_grid, linear_at_points
 
 
 def structured(nx: int, ny: int, size: float = 1.0):
-    x, y = np.meshgrid(np.arange(nx + 1) * size, np.arange(ny + 1) * size)
-    i = (np.arange(nx)[None, :] + (nx + 1) * np.arange(ny)[:, None]).ravel()
-    faces = np.concatenate(
-        [np.column_stack([i, i + 1, i + nx + 2]), np.column_stack([i, i + nx + 2, i + nx + 1])]
-    )
-    return x.ravel().astype(float), y.ravel().astype(float), faces.astype(np.int64)
+    """Node x, y [m] and triangles of nx x ny squares of side ``size`` from (0, 0), each cut
+    along one diagonal (:func:`unsgran.geometry.structured_rectangle`)."""
+    raw = structured_rectangle(nx, ny, nx * size, ny * size)
+    return raw.nodes[:, 0].copy(), raw.nodes[:, 1].copy(), raw.triangles
 
 
 def contains(x, y, face, px, py) -> bool:

@@ -10,16 +10,14 @@ import numpy as np
 import pytest
 
 import unsgran.io.vtu as vtu
+from unsgran.geometry import structured_rectangle
 from unsgran.io.vtu import VtuFrames, encode
 
 
 def small_mesh(nx: int = 40, ny: int = 30):
-    """A structured triangulation of a tilted rectangle: (nodes, triangles)."""
-    x, y = np.meshgrid(np.linspace(0.0, 4.0, nx + 1), np.linspace(0.0, 3.0, ny + 1))
-    nodes = np.column_stack([x.ravel(), y.ravel(), 0.3 * x.ravel() + 0.01 * y.ravel() ** 2])
-    i = np.arange(nx)[None, :] + (nx + 1) * np.arange(ny)[:, None]
-    a, b, c, d = i.ravel(), i.ravel() + 1, i.ravel() + nx + 1, i.ravel() + nx + 2
-    return nodes, np.concatenate([np.column_stack([a, b, d]), np.column_stack([a, d, c])])
+    """A structured triangulation of a bent 4 m x 3 m rectangle: (nodes, triangles)."""
+    raw = structured_rectangle(nx, ny, 4.0, 3.0, z=lambda x, y: 0.3 * x + 0.01 * y**2)
+    return raw.nodes, raw.triangles
 
 
 def frames_and_fields(seed: int = 3):
