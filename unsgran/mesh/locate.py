@@ -4,7 +4,7 @@ there, :func:`linear_at_points`).
 
 On a grid, each triangle paints the cells whose centres it covers, scanning only its
 bounding box: O(triangles + cells), where a point-location structure first has to be
-built (matplotlib's trifinder took 1.8 s to build and 0.5 s to query for a 150k-triangle
+built (matplotlib's trifinder takes 1.8 s to build and 0.5 s to query for a 150k-triangle
 mesh on an 815k-cell grid). For scattered points the triangles are binned by their
 bounding boxes. A point on an edge or node shared by several triangles goes to the
 lowest-numbered of them. Each edge's side test is computed from its lower-numbered node,
